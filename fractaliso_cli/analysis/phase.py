@@ -1,0 +1,82 @@
+"""The asymptotic phase Θ(x) as the argument of a Fourier average (Sec. II.C, Appendix C).
+
+ODEs: Θ(x) = ∠ ∫_{t_w}^{T} g(φ(t, x)) e^{-i ω0 t} dt  with t_w = 0 (eq. Fourier_av) or
+t_w = T − 2π/ω0 (the last-period average of Appendix C).  Maps: Θ(x) = ∠ Σ_{t=t_w}^{T}
+g(x_t) e^{-i ω0 t} (eq. Fourier_av2).  Θ is returned in [0, 2π), NaN where the trajectory
+failed or escaped.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+
+from ..integrate import api
+from ..integrate.api import Integrator
+from ..models.base import Model
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass(frozen=True)
+class PhaseProblem:
+    """Everything needed to compute Θ for any batch of initial conditions (picklable)."""
+
+    model: Model
+    params: tuple[float, ...]
+    omega0: float
+    observable: int
+    horizon: float
+    window: Literal["full", "last_period"]
+    integrator: Integrator
+    radius: float
+
+    @property
+    def window_start(self) -> float:
+        if self.window == "full":
+            return 0.0
+        start = self.horizon - TWO_PI / self.omega0
+        if self.model.kind == "map":
+            return float(max(0, math.floor(start)))
+        return max(0.0, start)
+
+
+@dataclass
+class PhaseChunk:
+    phase: np.ndarray  # (m,) radians in [0, 2π) or NaN
+    status: np.ndarray  # (m,) int8
+    nfev: np.ndarray  # (m,) int64
+
+
+def phase_from_average(average: np.ndarray, status: np.ndarray) -> np.ndarray:
+    """∠average in [0, 2π), NaN where status != 0 or the average vanishes."""
+    theta = np.mod(np.angle(average), TWO_PI)
+    bad = (status != 0) | (np.abs(average) == 0) | ~np.isfinite(average)
+    theta[bad] = np.nan
+    return theta
+
+
+def compute_phases(problem: PhaseProblem, x0: np.ndarray) -> PhaseChunk:
+    """Θ for each row of x0 (serial; the execution layer parallelises over chunks)."""
+    params = np.asarray(problem.params, dtype=np.float64)
+    if problem.model.kind == "map":
+        res = api.map_fourier_averages(problem.model, x0, params, omega=problem.omega0,
+                                       observable=problem.observable,
+                                       n_iter=int(problem.horizon),
+                                       n_window=int(problem.window_start), radius=problem.radius)
+    else:
+        res = api.ode_fourier_averages(problem.model, x0, params, omega=problem.omega0,
+                                       observable=problem.observable, t_end=problem.horizon,
+                                       t_window=problem.window_start,
+                                       integrator=problem.integrator, radius=problem.radius)
+    return PhaseChunk(phase_from_average(res.average, res.status), res.status.astype(np.int8),
+                      res.nfev)
+
+
+def geodesic_distance(a, b):
+    """Distance on the circle, min(|a − b| mod 2π, 2π − that), eq. (geo_dist)."""
+    d = np.mod(np.abs(np.asarray(a) - np.asarray(b)), TWO_PI)
+    return np.minimum(d, TWO_PI - d)

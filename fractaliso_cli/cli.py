@@ -1,0 +1,145 @@
+"""The command line: thin Typer commands (load config → run experiment → write → plot).
+
+Heavy modules are imported inside the commands so that `fractaliso --help` is instant.
+Exit codes: 0 success, 1 a computation failed, 2 bad input (config or options), 130 interrupted.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+                  help="Asymptotic phases, fractal isochrons and phase sensitivity of "
+                       "limit-cycle systems (Mauroy & Mezić).")
+
+ConfigArg = Annotated[Path, typer.Argument(help="experiment config (.toml, .yaml or .yml)")]
+QuickOpt = Annotated[bool, typer.Option("--quick", help="use the config's reduced profile "
+                                                          "[profiles.quick]")]
+ProfileOpt = Annotated[str | None, typer.Option("--profile", help="use the named profile "
+                                                                     "of the config")]
+OutOpt = Annotated[Path, typer.Option("--out", help="folder for the result files")]
+WorkersOpt = Annotated[int | None, typer.Option("--workers", min=1,
+                                                   help="cores to use (default: all)")]
+ProgressOpt = Annotated[bool, typer.Option("--progress/--no-progress",
+                                           help="show progress on long runs")]
+
+
+def _fail(message: str, code: int) -> None:
+    typer.echo(f"fractaliso: {message}", err=True)
+    raise typer.Exit(code)
+
+
+def _load(config: Path, quick: bool, profile: str | None):
+    from .config import ConfigError, load_config
+
+    if quick and profile and profile != "quick":
+        _fail(f"--quick and --profile {profile} are exclusive", 2)
+    chosen = "quick" if quick else profile
+    try:
+        cfg, text = load_config(config, chosen)
+    except ConfigError as exc:
+        _fail(str(exc), 2)
+    return cfg, text, chosen
+
+
+def _out_path(out: Path, name: str, suffix: str) -> Path:
+    out.mkdir(parents=True, exist_ok=True)
+    return out / f"{name}{suffix}"
+
+
+@app.command("models")
+def models_cmd() -> None:
+    """List the built-in models with their variables, parameters and paper defaults."""
+    from .models import all_models
+
+    for m in all_models():
+        typer.echo(f"{m.name}  ({m.kind}) {m.title}")
+        typer.echo(f"    {m.summary}")
+        typer.echo(f"    variables: {', '.join(m.variables)}"
+                   + (f"   (mod: {', '.join(f'{k} mod {v:g}' for k, v in m.moduli.items())})"
+                      if m.moduli else ""))
+        typer.echo("    parameters: " + ", ".join(f"{k}={v:g}" for k, v in m.parameters.items()))
+        typer.echo(f"    observable g = {m.observable}, omega0 (paper) = {m.omega0_paper:g}, "
+                   f"horizon T = {m.horizon:g}, window = {m.window}, rtol = {m.rtol:g}")
+
+
+@app.command("cycle")
+def cycle_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = None,
+              out: OutOpt = Path("outputs")) -> None:
+    """Find the limit cycle (or invariant circle): T0, omega0, variable ranges, phase points."""
+    cfg, text, chosen = _load(config, quick, profile)
+    from .analysis.cycle import CycleNotFound
+    from .config import resolved_json
+    from .experiments.common import find_cycle, resolve_model
+    from .io.results import write_cycle
+
+    model, params = resolve_model(cfg)
+    try:
+        cyc = find_cycle(cfg, model, params)
+    except (CycleNotFound, ValueError) as exc:
+        _fail(f"no cycle found: {exc}", 1)
+    unit = "iterations" if model.kind == "map" else "time units"
+    typer.echo(f"{model.title}: {'invariant circle' if model.kind == 'map' else 'limit cycle'}")
+    typer.echo(f"  period T0        = {cyc.period:.12g} {unit}"
+               + (f"  (rotation number nu0 = {1.0 / cyc.period:.12g})" if model.kind == "map"
+                  else ""))
+    typer.echo(f"  omega0 computed  = {cyc.omega0:.12g}")
+    typer.echo(f"  omega0 paper     = {model.omega0_paper:.12g}   (relative difference "
+               f"{(model.omega0_paper - cyc.omega0) / cyc.omega0:+.2e})")
+    if model.reference is not None and not cfg.model.parameters:
+        typer.echo(f"  omega0 reference = {model.reference.omega0:.12g}   ({model.reference.source})")
+    for name, (lo, hi) in zip(model.variables, cyc.ranges):
+        typer.echo(f"  {name:>3} range on cycle: [{lo:.8g}, {hi:.8g}]  (length {hi - lo:.8g})")
+    typer.echo(f"  point on cycle: ({', '.join(f'{v:.10g}' for v in cyc.point)})")
+    path = write_cycle(_out_path(out, cfg.name, ".cycle.h5"), cyc, model=model,
+                       omega0_paper=model.omega0_paper, config_text=text,
+                       config_json=resolved_json(cfg), profile=chosen,
+                       reference=None if cfg.model.parameters else model.reference)
+    typer.echo(f"wrote {path}")
+
+
+@app.command("phase")
+def phase_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = None,
+              out: OutOpt = Path("outputs"), workers: WorkersOpt = None,
+              progress: ProgressOpt = True) -> None:
+    """Compute the asymptotic phase on a grid; write <name>.h5 and <name>.png."""
+    cfg, text, chosen = _load(config, quick, profile)
+    if cfg.grid is None:
+        _fail(f"config error in {config}: field 'grid': the phase command needs a [grid] "
+              "table with [grid.axes.<variable>] entries", 2)
+    from .analysis.cycle import CycleNotFound
+    from .config import resolved_json
+    from .experiments import phase
+    from .io.results import write_phase
+    from .plots.phase import plot_phase, save
+
+    try:
+        res = phase.run(cfg, workers=workers, progress=progress)
+    except CycleNotFound as exc:
+        _fail(f"no cycle found: {exc}", 1)
+    h5 = write_phase(_out_path(out, cfg.name, ".h5"), res, config_text=text,
+                     config_json=resolved_json(cfg), profile=chosen)
+    fig = plot_phase(res, title=cfg.plot.title, isochrons=cfg.plot.isochrons,
+                     show_cycle=cfg.plot.show_cycle, cmap=cfg.plot.cmap, markers=cfg.plot.markers)
+    png = _out_path(out, cfg.name, ".png")
+    save(fig, png, dpi=cfg.plot.dpi)
+    n = res.phase.size
+    typer.echo(f"omega0 = {res.problem.omega0:.10g} ({res.omega0_source}); "
+               f"{n - res.n_failed}/{n} phases, {res.n_failed} outside the basin or failed")
+    typer.echo(f"wrote {h5} and {png}")
+
+
+def main() -> None:
+    try:
+        app()
+    except KeyboardInterrupt:
+        typer.echo("fractaliso: interrupted", err=True)
+        sys.exit(130)
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,252 @@
+"""Experiment configs: Pydantic schemas and ``load_config(path)`` (TOML or YAML).
+
+A config names a model, the phase settings (defaults: the paper's, Table table_simu), the set
+of initial conditions, and optional named profiles (``[profiles.quick]`` is what ``--quick``
+selects) whose tables are deep-merged over the config before validation.
+
+Every problem is reported as :class:`ConfigError` naming the field and the allowed values.
+"""
+
+from __future__ import annotations
+
+import copy
+import json
+import sys
+from pathlib import Path
+from typing import Any, Literal
+
+import yaml
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    NonNegativeFloat,
+    PositiveFloat,
+    PositiveInt,
+    ValidationError,
+    field_validator,
+)
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover
+    import tomli as tomllib
+
+
+class ConfigError(ValueError):
+    """A config problem; ``field`` is the dotted path of the offending entry."""
+
+    def __init__(self, field: str, message: str, path: str | None = None):
+        self.field = field
+        self.path = path
+        where = f" in {path}" if path else ""
+        super().__init__(f"config error{where}: field '{field}': {message}")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ModelSpec(_Strict):
+    name: str = Field(description="a registered model (see `fractaliso models`)")
+    parameters: dict[str, float] = Field(default_factory=dict)
+
+
+class PhaseSpec(_Strict):
+    """How Θ is computed; unset fields take the model's paper defaults."""
+
+    observable: str | None = None
+    omega0: Literal["paper", "computed"] | PositiveFloat = "paper"
+    horizon: PositiveFloat | None = None
+    window: Literal["full", "last_period"] | None = None
+    method: Literal["RK45", "DOP853"] = "DOP853"
+    rtol: PositiveFloat | None = None
+    atol: PositiveFloat | None = None
+    max_steps: PositiveInt = 50_000_000
+    first_step: NonNegativeFloat = 0.0
+    max_step: PositiveFloat | None = None
+    domain_radius: PositiveFloat | None = None
+
+
+class Axis(_Strict):
+    start: float
+    stop: float
+    num: PositiveInt
+
+    @field_validator("stop")
+    @classmethod
+    def _increasing(cls, stop, info):
+        start = info.data.get("start")
+        if start is not None and not stop > start:
+            raise ValueError(f"stop ({stop}) must be greater than start ({start})")
+        return stop
+
+
+class GridSpec(_Strict):
+    """A uniform 1-D line or 2-D cross-section: varied axes by variable, the others fixed."""
+
+    axes: dict[str, Axis]
+    fixed: dict[str, float] = Field(default_factory=dict)
+
+    @field_validator("axes")
+    @classmethod
+    def _one_or_two(cls, axes):
+        if not 1 <= len(axes) <= 2:
+            raise ValueError(f"give 1 or 2 varied axes, not {len(axes)}")
+        return axes
+
+
+class CycleSpec(_Strict):
+    """Settings of the limit-cycle search (``fractaliso cycle``, and ``omega0 = "computed"``)."""
+
+    start: list[float] | None = None
+    transient_periods: PositiveFloat = 100.0
+    returns: PositiveInt = 5
+    method: Literal["RK45", "DOP853"] = "DOP853"
+    rtol: PositiveFloat = 1e-11
+    atol: PositiveFloat = 1e-12
+    n_points: PositiveInt = 1000
+    section_variable: str | None = None
+
+
+class PlotSpec(_Strict):
+    isochrons: int = Field(5, ge=0, le=64)
+    show_cycle: bool = True
+    cmap: str = "hsv"
+    title: str | None = None
+    markers: list[float] = Field(default_factory=list)
+    dpi: PositiveInt = 150
+
+
+class ExecutionSpec(_Strict):
+    chunk_size: int = Field(0, ge=0, description="0 chooses automatically")
+    workers: int = Field(0, ge=0, description="0 uses every core")
+    progress: bool = True
+
+
+class Config(_Strict):
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
+    description: str = ""
+    seed: int = 0
+    model: ModelSpec
+    phase: PhaseSpec = PhaseSpec()
+    grid: GridSpec | None = None
+    cycle: CycleSpec = CycleSpec()
+    plot: PlotSpec = PlotSpec()
+    execution: ExecutionSpec = ExecutionSpec()
+    profiles: dict[str, dict[str, Any]] = Field(default_factory=dict)
+
+
+def _deep_merge(base: dict, over: dict) -> dict:
+    out = copy.deepcopy(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _deep_merge(out[key], value)
+        else:
+            out[key] = copy.deepcopy(value)
+    return out
+
+
+def _format_validation_error(err: ValidationError, path: str) -> ConfigError:
+    first = err.errors()[0]
+    field = ".".join(str(p) for p in first["loc"]) or "(top level)"
+    msg = first["msg"]
+    if first["type"] == "extra_forbidden":
+        msg = "unknown field (misspelt?)"
+    elif first["type"] == "missing":
+        msg = "required field is missing"
+    elif "input" in first and first["type"] not in ("model_type", "dict_type"):
+        msg = f"{msg} (got {first['input']!r})"
+    more = len(err.errors()) - 1
+    if more:
+        msg += f"; and {more} more problem{'s' if more > 1 else ''}"
+    return ConfigError(field, msg, path)
+
+
+def read_config_text(path: str | Path) -> tuple[str, dict]:
+    """The file's text and its parsed mapping (TOML by default, YAML for .yaml/.yml)."""
+    p = Path(path)
+    try:
+        text = p.read_text()
+    except OSError as exc:
+        raise ConfigError("file", f"cannot read {p}: {exc.strerror or exc}") from None
+    try:
+        if p.suffix.lower() in (".yaml", ".yml"):
+            raw = yaml.safe_load(text)
+        else:
+            raw = tomllib.loads(text)
+    except (tomllib.TOMLDecodeError, yaml.YAMLError) as exc:
+        raise ConfigError("file", f"{p} is not valid {p.suffix.lstrip('.') or 'TOML'}: {exc}",
+                          str(p)) from None
+    if not isinstance(raw, dict):
+        raise ConfigError("file", f"{p} must hold a table of fields at top level", str(p))
+    return text, raw
+
+
+def validate_config(raw: dict, profile: str | None = None, path: str = "") -> Config:
+    """Validate a parsed config, with profile ``profile`` merged over it."""
+    data = raw
+    if profile is not None:
+        profiles = raw.get("profiles") or {}
+        if profile not in profiles:
+            known = ", ".join(sorted(profiles)) or "none"
+            raise ConfigError("profiles", f"no profile '{profile}' (this config has: {known})",
+                              path)
+        data = _deep_merge(raw, profiles[profile])
+    try:
+        cfg = Config.model_validate(data)
+    except ValidationError as err:
+        raise _format_validation_error(err, path) from None
+    _check_against_model(cfg, path)
+    return cfg
+
+
+def load_config(path: str | Path, profile: str | None = None) -> tuple[Config, str]:
+    """Read, merge ``profile`` and validate; returns (config, file text)."""
+    text, raw = read_config_text(path)
+    # Validate every profile up front so a typo in [profiles.quick] shows without --quick.
+    for name in (raw.get("profiles") or {}):
+        if isinstance(raw["profiles"][name], dict):
+            validate_config(raw, name, str(path))
+    return validate_config(raw, profile, str(path)), text
+
+
+def _check_against_model(cfg: Config, path: str) -> None:
+    from .models import get_model
+
+    try:
+        model = get_model(cfg.model.name)
+    except KeyError as exc:
+        raise ConfigError("model.name", exc.args[0], path) from None
+    unknown = sorted(set(cfg.model.parameters) - set(model.parameters))
+    if unknown:
+        raise ConfigError("model.parameters", f"unknown parameter {unknown[0]!r}; model "
+                          f"'{model.name}' has {', '.join(model.parameters)}", path)
+    allowed = ", ".join(model.variables)
+    for field, var in (("phase.observable", cfg.phase.observable),
+                       ("cycle.section_variable", cfg.cycle.section_variable)):
+        if var is not None and var not in model.variables:
+            raise ConfigError(field, f"unknown variable {var!r}; allowed: {allowed}", path)
+    if cfg.cycle.start is not None and len(cfg.cycle.start) != model.dim:
+        raise ConfigError("cycle.start", f"needs {model.dim} values ({allowed}), "
+                          f"got {len(cfg.cycle.start)}", path)
+    if model.kind == "map" and cfg.phase.horizon is not None and cfg.phase.horizon != int(
+            cfg.phase.horizon):
+        raise ConfigError("phase.horizon", "a map's horizon is a whole number of iterations",
+                          path)
+    if cfg.grid is not None:
+        for var in list(cfg.grid.axes) + list(cfg.grid.fixed):
+            if var not in model.variables:
+                raise ConfigError("grid", f"unknown variable {var!r}; allowed: {allowed}", path)
+        both = set(cfg.grid.axes) & set(cfg.grid.fixed)
+        if both:
+            raise ConfigError("grid.fixed", f"{sorted(both)[0]!r} is also a varied axis", path)
+        missing = [v for v in model.variables if v not in cfg.grid.axes and v not in cfg.grid.fixed]
+        if missing:
+            raise ConfigError("grid.fixed", f"give a value for {', '.join(missing)} (every "
+                              "variable is either a varied axis or fixed)", path)
+
+
+def resolved_json(cfg: Config) -> str:
+    """The validated config with defaults filled in, as JSON (stored in result files)."""
+    return json.dumps(cfg.model_dump(mode="json", exclude={"profiles"}), sort_keys=True)

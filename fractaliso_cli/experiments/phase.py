@@ -1,0 +1,50 @@
+"""`fractaliso phase`: Θ on a uniform 1-D line or 2-D cross-section (Figs. 1, 2, 5, 6)."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..analysis.cycle import CycleResult
+from ..analysis.phase import PhaseProblem
+from ..config import Config
+from ..execution.runner import run_phases
+from .common import find_cycle, grid_points, phase_problem, resolve_model
+
+
+@dataclass
+class PhaseResult:
+    """Θ on a grid: ``phase`` has shape (num of axis 1[, num of axis 2]), NaN off the basin."""
+
+    problem: PhaseProblem
+    omega0_source: str
+    coords: dict[str, np.ndarray]
+    fixed: dict[str, float]
+    phase: np.ndarray
+    status: np.ndarray
+    nfev: np.ndarray
+    cycle: CycleResult | None
+    summary: str
+
+    @property
+    def n_failed(self) -> int:
+        return int(np.count_nonzero(self.status))
+
+
+def run(cfg: Config, *, workers: int | None = None, progress: bool = True) -> PhaseResult:
+    if cfg.grid is None:
+        raise ValueError("the phase command needs a [grid] table")
+    model, params = resolve_model(cfg)
+    cycle = None
+    if cfg.plot.show_cycle or cfg.phase.omega0 == "computed":
+        cycle = find_cycle(cfg, model, params)
+    problem, source = phase_problem(cfg, model, params, cycle)
+    coords, x0 = grid_points(cfg, model)
+    shape = tuple(len(c) for c in coords.values())
+    res, summary = run_phases(problem, x0,
+                              workers=cfg.execution.workers if workers is None else workers,
+                              chunk_size=cfg.execution.chunk_size,
+                              progress=progress and cfg.execution.progress, label=cfg.name)
+    return PhaseResult(problem, source, coords, dict(cfg.grid.fixed), res.phase.reshape(shape),
+                       res.status.reshape(shape), res.nfev.reshape(shape), cycle, summary)

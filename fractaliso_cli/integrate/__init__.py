@@ -1,0 +1,1 @@
+"""Tableaus, compiled kernels and a small Python API around them."""

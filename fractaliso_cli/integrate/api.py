@@ -1,0 +1,165 @@
+"""A small Python API around the compiled kernels: validate, allocate, call, wrap.
+
+Every function here is serial over its batch; :mod:`fractaliso_cli.execution` cuts large
+batches into chunks and runs them on all cores.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from types import ModuleType
+
+import numpy as np
+
+from ..models.base import Model
+from .codegen import kernels_for
+from .tableaus import METHOD_IDS
+
+STATUS_NAMES = {0: "ok", 1: "escaped", 2: "step_underflow", 3: "max_steps"}
+
+
+def kernels(model: Model) -> ModuleType:
+    """The compiled kernel module specialised to ``model``."""
+    return kernels_for(model.module, model.rhs_name, model.jac_name, getattr(model, "cache_key", ""))
+
+
+@dataclass(frozen=True)
+class Integrator:
+    """Settings of the adaptive Runge–Kutta integration.
+
+    ``max_steps`` bounds accepted plus rejected steps per trajectory; ``first_step`` = 0 lets
+    Hairer's heuristic choose; ``max_step`` = inf leaves the step unbounded.
+    """
+
+    method: str = "DOP853"
+    rtol: float = 1e-9
+    atol: float = 1e-300
+    max_steps: int = 50_000_000
+    first_step: float = 0.0
+    max_step: float = np.inf
+
+    def __post_init__(self):
+        if self.method not in METHOD_IDS:
+            raise ValueError(f"method must be one of {', '.join(METHOD_IDS)}, not {self.method!r}")
+        if not (self.rtol > 0 and self.atol > 0):
+            raise ValueError("rtol and atol must be positive")
+
+    @property
+    def method_id(self) -> int:
+        return METHOD_IDS[self.method]
+
+
+@dataclass
+class FourierAverages:
+    """Result of a batch of Fourier averages.
+
+    ``average`` (m,) complex: (1/L) times the sum or integral over the window of length L;
+    ``status`` (m,) int (see STATUS_NAMES); ``nfev`` (m,) RHS (or map) evaluations;
+    ``final_state`` (m, n).
+    """
+
+    average: np.ndarray
+    status: np.ndarray
+    nfev: np.ndarray
+    final_state: np.ndarray
+
+
+def _as_batch(model: Model, x0) -> np.ndarray:
+    x0 = np.ascontiguousarray(np.atleast_2d(np.asarray(x0, dtype=np.float64)))
+    if x0.shape[1] != model.dim:
+        raise ValueError(f"initial conditions have {x0.shape[1]} columns, model '{model.name}' "
+                         f"has {model.dim} variables")
+    return x0
+
+
+def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, observable: int,
+                         t_end: float, t_window: float, integrator: Integrator,
+                         radius: float | None = None) -> FourierAverages:
+    """(1/(t_end - t_window)) ∫_{t_window}^{t_end} g(φ(t, x0)) e^{-i omega t} dt for each x0.
+
+    The paper's eq. (Fourier_av) over [0, T] (``t_window`` = 0) or its last-period variant of
+    Appendix C (``t_window`` = T - T0), with g = x[observable].
+    """
+    x0 = _as_batch(model, x0)
+    m = x0.shape[0]
+    acc = np.zeros((m, 2))
+    status = np.zeros(m, dtype=np.int64)
+    nfev = np.zeros(m, dtype=np.int64)
+    state = np.empty_like(x0)
+    kernels(model).ode_fourier_batch(
+        x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
+        integrator.rtol, integrator.atol, float(t_end), float(t_window), float(omega),
+        int(observable), float(radius or model.domain_radius), int(integrator.max_steps),
+        float(integrator.first_step), float(integrator.max_step), acc, status, nfev, state,
+    )
+    average = (acc[:, 0] + 1j * acc[:, 1]) / (t_end - t_window)
+    return FourierAverages(average, status, nfev, state)
+
+
+def map_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, observable: int,
+                         n_iter: int, n_window: int = 0,
+                         radius: float | None = None) -> FourierAverages:
+    """(1/(n_iter - n_window + 1)) Σ_{t=n_window}^{n_iter} g(x_t) e^{-i omega t} (eq. Fourier_av2)."""
+    x0 = _as_batch(model, x0)
+    m = x0.shape[0]
+    acc = np.zeros((m, 2))
+    status = np.zeros(m, dtype=np.int64)
+    state = np.empty_like(x0)
+    kernels(model).map_fourier_batch(
+        x0, np.ascontiguousarray(params, dtype=np.float64), model.modulus_vector(),
+        int(n_iter), int(n_window), float(omega), int(observable),
+        float(radius or model.domain_radius), acc, status, state,
+    )
+    average = (acc[:, 0] + 1j * acc[:, 1]) / (n_iter - n_window + 1)
+    nfev = np.full(m, n_iter, dtype=np.int64)
+    return FourierAverages(average, status, nfev, state)
+
+
+def sample_trajectories(model: Model, x0, params: np.ndarray, times, *,
+                        integrator: Integrator, radius: float | None = None):
+    """States at the given increasing times; returns (states (m, nt, n), status (m,))."""
+    x0 = _as_batch(model, x0)
+    times = np.ascontiguousarray(times, dtype=np.float64)
+    if times.ndim != 1 or len(times) == 0 or np.any(np.diff(times) < 0) or times[0] < 0:
+        raise ValueError("times must be a non-empty increasing sequence of non-negative values")
+    out = np.empty((x0.shape[0], len(times), model.dim))
+    status = np.zeros(x0.shape[0], dtype=np.int64)
+    kernels(model).ode_sample_batch(
+        x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
+        integrator.rtol, integrator.atol, times, float(radius or model.domain_radius),
+        int(integrator.max_steps), float(integrator.first_step), float(integrator.max_step),
+        out, status,
+    )
+    return out, status
+
+
+def section_crossings(model: Model, x0, params: np.ndarray, *, variable: int, level: float,
+                      t_end: float, integrator: Integrator, max_crossings: int = 10_000):
+    """Upward crossings of x[variable] = level: (times (k,), states (k, n), status)."""
+    x0 = np.ascontiguousarray(np.asarray(x0, dtype=np.float64))
+    out_t = np.empty(max_crossings)
+    out_x = np.empty((max_crossings, model.dim))
+    count, status = kernels(model).ode_section_crossings(
+        x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
+        integrator.rtol, integrator.atol, float(t_end), int(variable), float(level),
+        float(model.domain_radius), int(integrator.max_steps), out_t, out_x,
+    )
+    return out_t[:count], out_x[:count], int(status)
+
+
+def map_orbit(model: Model, x0, params: np.ndarray, n_iter: int) -> np.ndarray:
+    """The orbit x_0 .. x_{n_iter-1} of a map, shape (n_iter, n)."""
+    out = np.empty((int(n_iter), model.dim))
+    kernels(model).map_orbit(np.ascontiguousarray(x0, dtype=np.float64),
+                             np.ascontiguousarray(params, dtype=np.float64),
+                             model.modulus_vector(), int(n_iter), out)
+    return out
+
+
+def map_rotation_number(model: Model, x0, params: np.ndarray, *, variable: int,
+                        n_transient: int, n_average: int):
+    """Rotation number of x[variable] (weighted Birkhoff average) and the post-transient point."""
+    nu, start = kernels(model).map_rotation_number(
+        np.ascontiguousarray(x0, dtype=np.float64), np.ascontiguousarray(params, dtype=np.float64),
+        model.modulus_vector(), int(variable), int(n_transient), int(n_average))
+    return float(nu), start

@@ -1,0 +1,487 @@
+"""Compiled batch kernels, specialised per model by :mod:`.codegen`.
+
+This file is a template: :func:`fractaliso_cli.integrate.codegen.kernels_for` writes a copy in
+which the placeholder line below imports one model's ``rhs``/``jac`` as the globals ``rhs`` and
+``jac``, so numba's on-disk cache holds one compiled set of kernels per model and a new process
+does not recompile them.  Every kernel is serial over its batch and releases the GIL; the
+execution layer runs chunks of a batch on several threads.
+
+Step control follows scipy's ``RK45``/``DOP853`` (Hairer's rules): weighted RMS error with
+scale atol + rtol max(|y|, |y_new|) over the *state only*; the Fourier quadrature is carried by
+the same stages but never enters the error norm, so pure relative control (atol = 1e-300) cannot
+stall on a quadrature component that starts at zero.
+
+Status codes (per trajectory; the phase is NaN unless OK):
+    0 OK, 1 ESCAPED (non-finite or beyond the domain radius), 2 STEP_UNDERFLOW, 3 MAX_STEPS.
+"""
+
+import math
+
+import numpy as np
+from numba import njit
+
+from fractaliso_cli.integrate.tableaus import DOP853 as _DOP853
+from fractaliso_cli.integrate.tableaus import RK45 as _RK45
+
+rhs = jac = None  # CODEGEN: model functions are imported here
+
+OK, ESCAPED, STEP_UNDERFLOW, MAX_STEPS = 0, 1, 2, 3
+
+SAFETY = 0.9  # margin on the optimal step factor, as in scipy and Hairer
+MIN_FACTOR = 0.2  # a rejected step shrinks by at most 5x
+MAX_FACTOR = 10.0  # an accepted step grows by at most 10x
+EPS = 2.220446049250313e-16
+
+RK45_A, RK45_B, RK45_C, RK45_E = _RK45.A, _RK45.B, _RK45.C, _RK45.E
+DOP_A, DOP_B, DOP_C, DOP_E5, DOP_E3 = _DOP853.A, _DOP853.B, _DOP853.C, _DOP853.E, _DOP853.E3
+N_STAGES_MAX = 12
+
+# Solver state carried between calls (float64 vector): step proposal, last-step-rejected flag,
+# RHS evaluations, accepted+rejected steps.
+H, REJECTED, NFEV, NSTEPS = 0, 1, 2, 3
+
+
+@njit(cache=True, nogil=True)
+def _stages(meth):
+    if meth == 1:
+        return 12
+    return 6
+
+
+@njit(cache=True, nogil=True)
+def _attempt(y, h, p, meth, K, ytmp, ynew, gst, obs):
+    """One RK attempt of size h from y (K[0] = F(y) on entry); fills K, ynew and gst.
+
+    gst[i] is the observable at stage i, for the Fourier quadrature.
+    """
+    n = y.shape[0]
+    s = _stages(meth)
+    gst[0] = y[obs]
+    for i in range(1, s):
+        for k in range(n):
+            acc = 0.0
+            for j in range(i):
+                a = DOP_A[i, j] if meth == 1 else RK45_A[i, j]
+                acc += a * K[j, k]
+            ytmp[k] = y[k] + h * acc
+        gst[i] = ytmp[obs]
+        rhs(ytmp, p, K[i])
+    for k in range(n):
+        acc = 0.0
+        for j in range(s):
+            b = DOP_B[j] if meth == 1 else RK45_B[j]
+            acc += b * K[j, k]
+        ynew[k] = y[k] + h * acc
+    rhs(ynew, p, K[s])
+
+
+@njit(cache=True, nogil=True)
+def _error_norm(y, ynew, K, h, meth, rtol, atol):
+    n = y.shape[0]
+    s = _stages(meth)
+    if meth == 1:
+        e5sum = 0.0
+        e3sum = 0.0
+        for k in range(n):
+            sc = atol + rtol * max(abs(y[k]), abs(ynew[k]))
+            e5 = 0.0
+            e3 = 0.0
+            for j in range(s + 1):
+                e5 += DOP_E5[j] * K[j, k]
+                e3 += DOP_E3[j] * K[j, k]
+            e5 /= sc
+            e3 /= sc
+            e5sum += e5 * e5
+            e3sum += e3 * e3
+        if e5sum == 0.0 and e3sum == 0.0:
+            return 0.0
+        return abs(h) * e5sum / math.sqrt((e5sum + 0.01 * e3sum) * n)
+    esum = 0.0
+    for k in range(n):
+        sc = atol + rtol * max(abs(y[k]), abs(ynew[k]))
+        e = 0.0
+        for j in range(s + 1):
+            e += RK45_E[j] * K[j, k]
+        e = h * e / sc
+        esum += e * e
+    return math.sqrt(esum / n)
+
+
+@njit(cache=True, nogil=True)
+def _rms_scaled(v, scale):
+    acc = 0.0
+    for k in range(v.shape[0]):
+        q = v[k] / scale[k]
+        acc += q * q
+    return math.sqrt(acc / v.shape[0])
+
+
+@njit(cache=True, nogil=True)
+def _initial_step(y, f0, p, meth, rtol, atol, span, ytmp, ftmp):
+    """Hairer's starting-step heuristic (scipy ``select_initial_step``).
+
+    The scale is floored at rtol * 1e-3 max|y| so that pure relative control with a zero
+    state component does not give an infinite derivative norm and a zero step.
+    """
+    n = y.shape[0]
+    ymax = 0.0
+    for k in range(n):
+        ymax = max(ymax, abs(y[k]))
+    floor = rtol * 1e-3 * (ymax if ymax > 0.0 else 1.0)
+    scale = np.empty(n)
+    for k in range(n):
+        scale[k] = max(atol + rtol * abs(y[k]), floor)
+    d0 = _rms_scaled(y, scale)
+    d1 = _rms_scaled(f0, scale)
+    if d0 < 1e-5 or d1 < 1e-5 or not math.isfinite(d1):
+        h0 = 1e-6
+    else:
+        h0 = 0.01 * d0 / d1
+    h0 = min(h0, span)
+    for k in range(n):
+        ytmp[k] = y[k] + h0 * f0[k]
+    rhs(ytmp, p, ftmp)
+    for k in range(n):
+        ftmp[k] = ftmp[k] - f0[k]
+    d2 = _rms_scaled(ftmp, scale) / h0
+    order = 8.0 if meth == 1 else 5.0
+    if not math.isfinite(d2):
+        h1 = 1e-6 * span
+    elif d1 <= 1e-15 and d2 <= 1e-15:
+        h1 = max(1e-6, h0 * 1e-3)
+    else:
+        h1 = (0.01 / max(d1, d2)) ** (1.0 / order)
+    return min(100.0 * h0, h1, span)
+
+
+@njit(cache=True, nogil=True)
+def _escaped(y, radius):
+    for k in range(y.shape[0]):
+        v = y[k]
+        if not math.isfinite(v) or abs(v) > radius:
+            return True
+    return False
+
+
+@njit(cache=True, nogil=True)
+def _start(y, t, t_end, p, meth, rtol, atol, first_step, st, K, ytmp, ynew):
+    """Evaluate K[0] = F(y) and choose the first step (unless ``first_step`` > 0)."""
+    rhs(y, p, K[0])
+    st[NFEV] += 1.0
+    if first_step > 0.0:
+        st[H] = first_step
+    else:
+        st[H] = _initial_step(y, K[0], p, meth, rtol, atol, t_end - t, ytmp, ynew)
+        st[NFEV] += 1.0
+    st[REJECTED] = 0.0
+
+
+@njit(cache=True, nogil=True)
+def _step(y, t, t_stop, p, meth, rtol, atol, max_step, st, K, ytmp, ynew, gst, obs):
+    """Attempt one step towards t_stop; returns (status, accepted, h_used).
+
+    On acceptance ynew holds the new state and K[s] = F(ynew); y is left unchanged so that
+    the caller can use both ends of the step.  Never steps past t_stop.
+    """
+    s = _stages(meth)
+    h = st[H]
+    hh = min(h, t_stop - t, max_step)
+    clamped = hh < h
+    if hh <= 10.0 * EPS * max(abs(t), 1e-300):
+        return STEP_UNDERFLOW, False, hh
+    _attempt(y, hh, p, meth, K, ytmp, ynew, gst, obs)
+    st[NFEV] += s
+    st[NSTEPS] += 1.0
+    err = _error_norm(y, ynew, K, hh, meth, rtol, atol)
+    expo = -1.0 / 8.0 if meth == 1 else -1.0 / 5.0
+    if err < 1.0:
+        if err == 0.0:
+            factor = MAX_FACTOR
+        else:
+            factor = min(MAX_FACTOR, SAFETY * err**expo)
+        if st[REJECTED] != 0.0:
+            factor = min(1.0, factor)
+        st[H] = max(h, hh * factor) if clamped else hh * factor
+        st[REJECTED] = 0.0
+        return OK, True, hh
+    if math.isfinite(err):
+        st[H] = hh * max(MIN_FACTOR, SAFETY * err**expo)
+    else:
+        st[H] = hh * MIN_FACTOR
+    st[REJECTED] = 1.0
+    return OK, False, hh
+
+
+@njit(cache=True, nogil=True)
+def _accept(y, ynew, K, meth):
+    s = _stages(meth)
+    for k in range(y.shape[0]):
+        y[k] = ynew[k]
+        K[0, k] = K[s, k]
+
+
+@njit(cache=True, nogil=True)
+def _advance(y, t, t_stop, p, meth, rtol, atol, max_step, max_steps, radius, st, K, ytmp,
+             ynew, gst, obs, quad, omega, acc):
+    """Integrate y from t to t_stop in place; if ``quad``, add the Fourier quadrature
+    ∫ g(x(t)) exp(-i omega t) dt to acc[0] (real) and acc[1] (imaginary).
+
+    Returns (status, t).
+    """
+    s = _stages(meth)
+    while t < t_stop:
+        if st[NSTEPS] >= max_steps:
+            return MAX_STEPS, t
+        status, accepted, hh = _step(y, t, t_stop, p, meth, rtol, atol, max_step, st, K,
+                                     ytmp, ynew, gst, obs)
+        if status != OK:
+            return status, t
+        if not accepted:
+            continue
+        if quad:
+            for i in range(s):
+                b = DOP_B[i] if meth == 1 else RK45_B[i]
+                if b != 0.0:
+                    c = DOP_C[i] if meth == 1 else RK45_C[i]
+                    ang = omega * (t + c * hh)
+                    w = hh * b * gst[i]
+                    acc[0] += w * math.cos(ang)
+                    acc[1] -= w * math.sin(ang)
+        t = t_stop if hh == t_stop - t else t + hh
+        _accept(y, ynew, K, meth)
+        if _escaped(y, radius):
+            return ESCAPED, t
+    return OK, t
+
+
+@njit(cache=True, nogil=True)
+def ode_fourier_batch(x0s, p, meth, rtol, atol, t_end, t_window, omega, obs, radius,
+                      max_steps, first_step, max_step, out_acc, out_status, out_nfev,
+                      out_state):
+    """Fourier averages of g = x[obs] over [t_window, t_end] for every row of x0s.
+
+    Parameters
+    ----------
+    x0s : (m, n) initial conditions at t = 0.
+    out_acc : (m, 2) written: real and imaginary part of ∫ g exp(-i omega t) dt.
+    out_status : (m,) int64 written; out_nfev : (m,) int64 written (RHS evaluations).
+    out_state : (m, n) written: the state at t_end (or where the trajectory stopped).
+    """
+    m, n = x0s.shape
+    K = np.empty((N_STAGES_MAX + 1, n))
+    ytmp = np.empty(n)
+    ynew = np.empty(n)
+    gst = np.empty(N_STAGES_MAX)
+    st = np.zeros(4)
+    acc = np.zeros(2)
+    y = np.empty(n)
+    for i in range(m):
+        for k in range(n):
+            y[k] = x0s[i, k]
+        st[:] = 0.0
+        acc[:] = 0.0
+        status = ESCAPED if _escaped(y, radius) else OK
+        if status == OK:
+            _start(y, 0.0, t_end, p, meth, rtol, atol, first_step, st, K, ytmp, ynew)
+            t = 0.0
+            if t_window > 0.0:
+                status, t = _advance(y, t, t_window, p, meth, rtol, atol, max_step, max_steps,
+                                     radius, st, K, ytmp, ynew, gst, obs, False, omega, acc)
+            if status == OK:
+                status, t = _advance(y, t, t_end, p, meth, rtol, atol, max_step, max_steps,
+                                     radius, st, K, ytmp, ynew, gst, obs, True, omega, acc)
+        out_acc[i, 0] = acc[0]
+        out_acc[i, 1] = acc[1]
+        out_status[i] = status
+        out_nfev[i] = int(st[NFEV])
+        for k in range(n):
+            out_state[i, k] = y[k]
+
+
+@njit(cache=True, nogil=True)
+def ode_sample_batch(x0s, p, meth, rtol, atol, times, radius, max_steps, first_step, max_step,
+                     out_states, out_status):
+    """States at the increasing ``times`` (>= 0) of the trajectory from each row of x0s.
+
+    out_states : (m, len(times), n) written (NaN after a failure); out_status : (m,) written.
+    """
+    m, n = x0s.shape
+    nt = times.shape[0]
+    K = np.empty((N_STAGES_MAX + 1, n))
+    ytmp = np.empty(n)
+    ynew = np.empty(n)
+    gst = np.empty(N_STAGES_MAX)
+    st = np.zeros(4)
+    acc = np.zeros(2)
+    y = np.empty(n)
+    for i in range(m):
+        for k in range(n):
+            y[k] = x0s[i, k]
+        st[:] = 0.0
+        status = OK
+        t = 0.0
+        _start(y, 0.0, max(times[nt - 1], 1e-300), p, meth, rtol, atol, first_step, st, K,
+               ytmp, ynew)
+        for j in range(nt):
+            if status == OK and times[j] > t:
+                status, t = _advance(y, t, times[j], p, meth, rtol, atol, max_step, max_steps,
+                                     radius, st, K, ytmp, ynew, gst, 0, False, 0.0, acc)
+            for k in range(n):
+                out_states[i, j, k] = y[k] if status == OK else np.nan
+        out_status[i] = status
+
+
+@njit(cache=True, nogil=True)
+def ode_section_crossings(x0, p, meth, rtol, atol, t_end, var, level, radius, max_steps,
+                          out_t, out_states):
+    """Upward crossings of x[var] = level along the trajectory from x0, over [0, t_end].
+
+    Each crossing is located to round-off by the Illinois method on the step size of one RK
+    step from the last accepted point (the step polynomial is accurate to the method's order).
+    Fills out_t (k,) and out_states (k, n) up to their length; returns (count, status).
+    """
+    n = x0.shape[0]
+    K = np.empty((N_STAGES_MAX + 1, n))
+    Kc = np.empty((N_STAGES_MAX + 1, n))
+    ytmp = np.empty(n)
+    ynew = np.empty(n)
+    yc = np.empty(n)
+    gst = np.empty(N_STAGES_MAX)
+    st = np.zeros(4)
+    y = x0.copy()
+    cap = out_t.shape[0]
+    count = 0
+    t = 0.0
+    _start(y, t, t_end, p, meth, rtol, atol, 0.0, st, K, ytmp, ynew)
+    while t < t_end and count < cap:
+        if st[NSTEPS] >= max_steps:
+            return count, MAX_STEPS
+        status, accepted, hh = _step(y, t, t_end, p, meth, rtol, atol, np.inf, st, K, ytmp,
+                                     ynew, gst, var)
+        if status != OK:
+            return count, status
+        if not accepted:
+            continue
+        f0 = y[var] - level
+        f1 = ynew[var] - level
+        if f0 < 0.0 <= f1:
+            # Illinois (modified regula falsi) on h in [0, hh]; Kc[0] = F(y) is reused.
+            for k in range(n):
+                Kc[0, k] = K[0, k]
+            lo, hi, flo, fhi = 0.0, hh, f0, f1
+            side = 0
+            hc = hh
+            for _ in range(60):
+                hc = (lo * fhi - hi * flo) / (fhi - flo)
+                _attempt(y, hc, p, meth, Kc, ytmp, yc, gst, var)
+                fc = yc[var] - level
+                if fc == 0.0 or hi - lo <= 4.0 * EPS * max(abs(t), 1.0):
+                    break
+                if (fc < 0.0) == (flo < 0.0):
+                    lo, flo = hc, fc
+                    if side == -1:
+                        fhi *= 0.5
+                    side = -1
+                else:
+                    hi, fhi = hc, fc
+                    if side == 1:
+                        flo *= 0.5
+                    side = 1
+            out_t[count] = t + hc
+            for k in range(n):
+                out_states[count, k] = yc[k]
+            count += 1
+        t = t_end if hh == t_end - t else t + hh
+        _accept(y, ynew, K, meth)
+        if _escaped(y, radius):
+            return count, ESCAPED
+    return count, OK
+
+
+@njit(cache=True, nogil=True)
+def _map_step(y, p, moduli, ynew):
+    rhs(y, p, ynew)
+    for k in range(y.shape[0]):
+        mod = moduli[k]
+        if mod > 0.0:
+            ynew[k] = ynew[k] - mod * math.floor(ynew[k] / mod)
+
+
+@njit(cache=True, nogil=True)
+def map_fourier_batch(x0s, p, moduli, n_iter, n_window, omega, obs, radius, out_acc,
+                      out_status, out_state):
+    """Sums of g(x_t) exp(-i omega t) for t = n_window, ..., n_iter (eq. Fourier_av2).
+
+    x0s (m, n); out_acc (m, 2), out_status (m,), out_state (m, n) written.  ``moduli[k]`` > 0
+    reduces variable k modulo that period after every iteration.
+    """
+    m, n = x0s.shape
+    y = np.empty(n)
+    ynew = np.empty(n)
+    for i in range(m):
+        for k in range(n):
+            y[k] = x0s[i, k]
+        re = 0.0
+        im = 0.0
+        status = OK
+        for it in range(n_iter + 1):
+            if _escaped(y, radius):
+                status = ESCAPED
+                break
+            if it >= n_window:
+                ang = omega * it
+                re += y[obs] * math.cos(ang)
+                im -= y[obs] * math.sin(ang)
+            if it < n_iter:
+                _map_step(y, p, moduli, ynew)
+                for k in range(n):
+                    y[k] = ynew[k]
+        out_acc[i, 0] = re
+        out_acc[i, 1] = im
+        out_status[i] = status
+        for k in range(n):
+            out_state[i, k] = y[k]
+
+
+@njit(cache=True, nogil=True)
+def map_orbit(x0, p, moduli, n_iter, out):
+    """out[t] = x_t for t = 0..n_iter-1 (out shape (n_iter, n), written)."""
+    y = x0.copy()
+    ynew = np.empty_like(y)
+    for it in range(n_iter):
+        for k in range(y.shape[0]):
+            out[it, k] = y[k]
+        _map_step(y, p, moduli, ynew)
+        for k in range(y.shape[0]):
+            y[k] = ynew[k]
+
+
+@njit(cache=True, nogil=True)
+def map_rotation_number(x0, p, moduli, var, n_transient, n_avg):
+    """Rotation number of x[var] by a weighted Birkhoff average of its lifted increments.
+
+    The weight w(s) = exp(-1/(s(1-s))) on s = t/n_avg makes the average converge faster than
+    any power of 1/n_avg on a quasi-periodic orbit (Das, Sander & Yorke, Nonlinearity 2017),
+    instead of the 1/n_avg of a plain average.  Returns (nu, x after the transient).
+    """
+    n = x0.shape[0]
+    y = x0.copy()
+    ynew = np.empty(n)
+    for _ in range(n_transient):
+        _map_step(y, p, moduli, ynew)
+        for k in range(n):
+            y[k] = ynew[k]
+    start = y.copy()
+    num = 0.0
+    den = 0.0
+    for it in range(1, n_avg):
+        rhs(y, p, ynew)
+        inc = ynew[var] - y[var]
+        s = it / n_avg
+        w = math.exp(-1.0 / (s * (1.0 - s)))
+        num += w * inc
+        den += w
+        for k in range(n):
+            mod = moduli[k]
+            y[k] = ynew[k] - mod * math.floor(ynew[k] / mod) if mod > 0.0 else ynew[k]
+    return num / den, start

@@ -1,0 +1,68 @@
+"""Per-command result files built on the HDF5 contract."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.cycle import CycleResult
+from ..experiments.phase import PhaseResult
+from .hdf5 import write_result
+from .provenance import provenance
+
+
+def _cycle_group(cycle: CycleResult, variables) -> tuple[dict, dict]:
+    members = {"phases": cycle.phases, "points": cycle.points, "ranges": cycle.ranges,
+               "point": cycle.point}
+    attrs = {"period": cycle.period, "omega0": cycle.omega0,
+             "phase_of_point": cycle.phase_of_point, "returns": cycle.returns,
+             "return_error": cycle.return_error, "variables": ",".join(variables)}
+    return members, attrs
+
+
+def base_attrs(command: str, config_text: str, config_json: str, profile: str | None,
+               model_name: str) -> dict:
+    return {"config": config_text, "config_resolved": config_json,
+            "profile": profile or "default", "model": model_name, **provenance(command)}
+
+
+def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: str,
+                profile: str | None) -> Path:
+    pb = res.problem
+    attrs = base_attrs("phase", config_text, config_json, profile, pb.model.name)
+    attrs.update({
+        "omega0": pb.omega0, "omega0_source": res.omega0_source,
+        "omega0_paper": pb.model.omega0_paper, "observable": pb.model.variables[pb.observable],
+        "horizon": pb.horizon, "window": pb.window, "window_start": pb.window_start,
+        "method": pb.integrator.method if pb.model.kind == "ode" else "map",
+        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol,
+        "variables": ",".join(pb.model.variables),
+        "parameters": ",".join(f"{k}={v!r}" for k, v in zip(pb.model.parameters, pb.params)),
+        "fixed": ",".join(f"{k}={v!r}" for k, v in res.fixed.items()),
+        "n_total": res.phase.size, "n_failed": res.n_failed, "summary": res.summary,
+    })
+    dims = tuple(res.coords)
+    groups, gattrs = {}, {}
+    if res.cycle is not None:
+        groups["cycle"], gattrs["cycle"] = _cycle_group(res.cycle, pb.model.variables)
+    return write_result(path, attrs=attrs, coords=res.coords,
+                        data={"phase": (dims, res.phase), "status": (dims, res.status),
+                              "nfev": (dims, res.nfev)},
+                        groups=groups, group_attrs=gattrs)
+
+
+def write_cycle(path: Path, cycle: CycleResult, *, model, omega0_paper: float, config_text: str,
+                config_json: str, profile: str | None, reference) -> Path:
+    attrs = base_attrs("cycle", config_text, config_json, profile, model.name)
+    members, cattrs = _cycle_group(cycle, model.variables)
+    attrs.update(cattrs)
+    attrs["omega0_paper"] = omega0_paper
+    if reference is not None:
+        attrs["omega0_reference"] = reference.omega0
+        attrs["omega0_reference_source"] = reference.source
+    phase_coord = {"cycle_phase": cycle.phases}
+    data = {"points": (("cycle_phase", "variable"), cycle.points)}
+    coords = {**phase_coord, "variable": np.arange(model.dim)}
+    return write_result(path, attrs=attrs, coords=coords, data=data,
+                        groups={"cycle": {"ranges": cycle.ranges, "point": cycle.point}})

@@ -1,0 +1,105 @@
+"""Discrete-time maps with an attracting invariant circle (Sec. II.B, III.B)."""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+from .base import Model, ReferenceCycle
+from .registry import register
+
+_TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def mezic_rhs(x, p, dx):
+    a, gamma = p[0], p[1]
+    s = math.sin(_TWO_PI * x[1])
+    dx[0] = (1.0 - gamma) * x[0] + a * s * s
+    dx[1] = x[0] + x[1] + a * s
+
+
+@njit(cache=True)
+def mezic_jac(x, p, J):
+    a, gamma = p[0], p[1]
+    s = math.sin(_TWO_PI * x[1])
+    c = math.cos(_TWO_PI * x[1])
+    J[0, 0] = 1.0 - gamma
+    J[0, 1] = 2.0 * a * s * c * _TWO_PI
+    J[1, 0] = 1.0
+    J[1, 1] = 1.0 + a * _TWO_PI * c
+
+
+register(
+    Model(
+        name="mezic_map",
+        kind="map",
+        title="Discrete map of eq. (discrete_map)",
+        summary=(
+            "x' = (1 - gamma) x + a sin^2(2 pi y),  y' = x + y + a sin(2 pi y) mod 1   "
+            "(paper eq. (discrete_map), Sec. III.B; only y is reduced mod 1, errata 13)"
+        ),
+        variables=("x", "y"),
+        parameters={"a": 0.03, "gamma": 0.06123456756432},
+        module=__name__,
+        rhs_name="mezic_rhs",
+        jac_name="mezic_jac",
+        observable="y",
+        # The paper prints nu0 = 0.24482525 (omega0 = 1.53828241); the accurate rotation
+        # number is 0.2448251956 (project errata sheet, item 13).
+        omega0_paper=1.53828241,
+        horizon=5000,
+        moduli={"y": 1.0},
+        reference=ReferenceCycle(
+            _TWO_PI * 0.2448251956,
+            1.0 / 0.2448251956,
+            (0.23959415, 0.69870337),
+            "rotation number by long orbit averaging (project errata sheet, item 13)",
+        ),
+    )
+)
+
+
+@njit(cache=True)
+def linear_circle_rhs(x, p, dx):
+    nu0, gamma = p[0], p[1]
+    dx[0] = gamma * (x[0] - nu0) + nu0
+    dx[1] = x[1] + x[0]
+
+
+@njit(cache=True)
+def linear_circle_jac(x, p, J):
+    gamma = p[1]
+    J[0, 0] = gamma
+    J[0, 1] = 0.0
+    J[1, 0] = 1.0
+    J[1, 1] = 1.0
+
+
+register(
+    Model(
+        name="fig1b_map",
+        kind="map",
+        title="Map of Fig. 1(b)",
+        summary=(
+            "x' = gamma (x - nu0) + nu0 mod 1,  y' = y + x mod 1   "
+            "(paper Fig. 1(b), after Mezic & Banaszuk; attractor x = nu0)"
+        ),
+        variables=("x", "y"),
+        parameters={"nu0": 0.5613245623, "gamma": 0.06123456756432},
+        module=__name__,
+        rhs_name="linear_circle_rhs",
+        jac_name="linear_circle_jac",
+        observable="y",
+        omega0_paper=3.52690624,
+        horizon=5000,
+        moduli={"x": 1.0, "y": 1.0},
+        reference=ReferenceCycle(
+            _TWO_PI * 0.5613245623,
+            1.0 / 0.5613245623,
+            (0.5613245623, 0.0),
+            "exact: the attractor is x = nu0, on which y rotates by nu0 (errata item 14)",
+        ),
+    )
+)
