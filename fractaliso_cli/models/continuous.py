@@ -95,3 +95,46 @@ register(
         ),
     )
 )
+
+
+@njit(cache=True)
+def radial_clock_rhs(x, p, dx):
+    omega = p[0]
+    s = 1.0 - (x[0] * x[0] + x[1] * x[1])
+    dx[0] = x[0] * s - omega * x[1]
+    dx[1] = x[1] * s + omega * x[0]
+
+
+@njit(cache=True)
+def radial_clock_jac(x, p, J):
+    omega = p[0]
+    s = 1.0 - (x[0] * x[0] + x[1] * x[1])
+    J[0, 0] = s - 2.0 * x[0] * x[0]
+    J[0, 1] = -2.0 * x[0] * x[1] - omega
+    J[1, 0] = -2.0 * x[0] * x[1] + omega
+    J[1, 1] = s - 2.0 * x[1] * x[1]
+
+
+register(
+    Model(
+        name="radial_clock",
+        kind="ode",
+        title="Radial isochron clock",
+        summary=(
+            "r' = r (1 - r^2), theta' = omega in Cartesian form; closed-form asymptotic phase "
+            "Theta(x, y) = atan2(y, x) for g = x (isochrons are rays; a test case, not in the paper)"
+        ),
+        variables=("x", "y"),
+        parameters={"omega": 1.0},
+        module=__name__,
+        rhs_name="radial_clock_rhs",
+        jac_name="radial_clock_jac",
+        observable="x",
+        omega0_paper=1.0,
+        horizon=40.0,
+        rtol=1e-10,
+        window="last_period",
+        reference=ReferenceCycle(1.0, 2.0 * 3.141592653589793, (1.0, 0.0),
+                                 "exact: the unit circle with angular speed omega"),
+    )
+)
