@@ -91,7 +91,8 @@ def cycle_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = 
     typer.echo(f"  omega0 paper     = {model.omega0_paper:.12g}   (relative difference "
                f"{(model.omega0_paper - cyc.omega0) / cyc.omega0:+.2e})")
     if model.reference is not None and not cfg.model.parameters:
-        typer.echo(f"  omega0 reference = {model.reference.omega0:.12g}   ({model.reference.source})")
+        ref = model.reference
+        typer.echo(f"  omega0 reference = {ref.omega0:.12g}   ({ref.source})")
     for name, (lo, hi) in zip(model.variables, cyc.ranges):
         typer.echo(f"  {name:>3} range on cycle: [{lo:.8g}, {hi:.8g}]  (length {hi - lo:.8g})")
     typer.echo(f"  point on cycle: ({', '.join(f'{v:.10g}' for v in cyc.point)})")

@@ -204,11 +204,15 @@ def validate_config(raw: dict, profile: str | None = None, path: str = "") -> Co
 def load_config(path: str | Path, profile: str | None = None) -> tuple[Config, str]:
     """Read, merge ``profile`` and validate; returns (config, file text)."""
     text, raw = read_config_text(path)
+    base = validate_config(raw, None, str(path))
     # Validate every profile up front so a typo in [profiles.quick] shows without --quick.
     for name in (raw.get("profiles") or {}):
-        if isinstance(raw["profiles"][name], dict):
+        try:
             validate_config(raw, name, str(path))
-    return validate_config(raw, profile, str(path)), text
+        except ConfigError as exc:
+            raise ConfigError(f"profiles.{name}.{exc.field}", str(exc).split("': ", 1)[1],
+                              str(path)) from None
+    return (base if profile is None else validate_config(raw, profile, str(path))), text
 
 
 def _check_against_model(cfg: Config, path: str) -> None:
@@ -235,9 +239,11 @@ def _check_against_model(cfg: Config, path: str) -> None:
         raise ConfigError("phase.horizon", "a map's horizon is a whole number of iterations",
                           path)
     if cfg.grid is not None:
-        for var in list(cfg.grid.axes) + list(cfg.grid.fixed):
-            if var not in model.variables:
-                raise ConfigError("grid", f"unknown variable {var!r}; allowed: {allowed}", path)
+        for table in ("axes", "fixed"):
+            for var in getattr(cfg.grid, table):
+                if var not in model.variables:
+                    raise ConfigError(f"grid.{table}.{var}", f"unknown variable {var!r}; "
+                                      f"allowed: {allowed}", path)
         both = set(cfg.grid.axes) & set(cfg.grid.fixed)
         if both:
             raise ConfigError("grid.fixed", f"{sorted(both)[0]!r} is also a varied axis", path)

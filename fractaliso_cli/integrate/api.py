@@ -20,7 +20,8 @@ STATUS_NAMES = {0: "ok", 1: "escaped", 2: "step_underflow", 3: "max_steps"}
 
 def kernels(model: Model) -> ModuleType:
     """The compiled kernel module specialised to ``model``."""
-    return kernels_for(model.module, model.rhs_name, model.jac_name, getattr(model, "cache_key", ""))
+    return kernels_for(model.module, model.rhs_name, model.jac_name,
+                       getattr(model, "cache_key", ""))
 
 
 @dataclass(frozen=True)
@@ -99,7 +100,10 @@ def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, 
 def map_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, observable: int,
                          n_iter: int, n_window: int = 0,
                          radius: float | None = None) -> FourierAverages:
-    """(1/(n_iter - n_window + 1)) Σ_{t=n_window}^{n_iter} g(x_t) e^{-i omega t} (eq. Fourier_av2)."""
+    """(1/(n_iter - n_window + 1)) Σ_{t=n_window}^{n_iter} g(x_t) e^{-i omega t}.
+
+    The paper's eq. (Fourier_av2), which divides by T instead (immaterial for the angle).
+    """
     x0 = _as_batch(model, x0)
     m = x0.shape[0]
     acc = np.zeros((m, 2))

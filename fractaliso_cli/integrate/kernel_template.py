@@ -20,10 +20,9 @@ import math
 import numpy as np
 from numba import njit
 
-from fractaliso_cli.integrate.tableaus import DOP853 as _DOP853
-from fractaliso_cli.integrate.tableaus import RK45 as _RK45
-
 rhs = jac = None  # CODEGEN: model functions are imported here
+_attempt_rk45 = _error_terms_rk45 = _quad_rk45 = None  # CODEGEN: unrolled RK45
+_attempt_dop853 = _error_terms_dop853 = _quad_dop853 = None  # CODEGEN: unrolled DOP853
 
 OK, ESCAPED, STEP_UNDERFLOW, MAX_STEPS = 0, 1, 2, 3
 
@@ -32,13 +31,26 @@ MIN_FACTOR = 0.2  # a rejected step shrinks by at most 5x
 MAX_FACTOR = 10.0  # an accepted step grows by at most 10x
 EPS = 2.220446049250313e-16
 
-RK45_A, RK45_B, RK45_C, RK45_E = _RK45.A, _RK45.B, _RK45.C, _RK45.E
-DOP_A, DOP_B, DOP_C, DOP_E5, DOP_E3 = _DOP853.A, _DOP853.B, _DOP853.C, _DOP853.E, _DOP853.E3
 N_STAGES_MAX = 12
 
 # Solver state carried between calls (float64 vector): step proposal, last-step-rejected flag,
 # RHS evaluations, accepted+rejected steps.
 H, REJECTED, NFEV, NSTEPS = 0, 1, 2, 3
+
+
+SMALL_ANGLE = 0.3  # |ω h| below which the quadrature uses _cis_small
+
+
+@njit(cache=True, nogil=True)
+def _cis_small(a):
+    """(cos a, sin a) by Taylor series for |a| <= SMALL_ANGLE (truncation error < 1e-21)."""
+    a2 = a * a
+    c = 1.0 + a2 * (-1.0 / 2 + a2 * (1.0 / 24 + a2 * (-1.0 / 720 + a2 * (1.0 / 40320 + a2 * (
+        -1.0 / 3628800 + a2 * (1.0 / 479001600 + a2 * (-1.0 / 87178291200)))))))
+    s = a * (1.0 + a2 * (-1.0 / 6 + a2 * (1.0 / 120 + a2 * (-1.0 / 5040 + a2 * (
+        1.0 / 362880 + a2 * (-1.0 / 39916800 + a2 * (1.0 / 6227020800 + a2 * (
+            -1.0 / 1307674368000))))))))
+    return c, s
 
 
 @njit(cache=True, nogil=True)
@@ -52,43 +64,26 @@ def _stages(meth):
 def _attempt(y, h, p, meth, K, ytmp, ynew, gst, obs):
     """One RK attempt of size h from y (K[0] = F(y) on entry); fills K, ynew and gst.
 
-    gst[i] is the observable at stage i, for the Fourier quadrature.
+    K[s] = F(ynew) (first-same-as-last); gst[i] is the observable at stage i, for the
+    Fourier quadrature.
     """
-    n = y.shape[0]
-    s = _stages(meth)
-    gst[0] = y[obs]
-    for i in range(1, s):
-        for k in range(n):
-            acc = 0.0
-            for j in range(i):
-                a = DOP_A[i, j] if meth == 1 else RK45_A[i, j]
-                acc += a * K[j, k]
-            ytmp[k] = y[k] + h * acc
-        gst[i] = ytmp[obs]
-        rhs(ytmp, p, K[i])
-    for k in range(n):
-        acc = 0.0
-        for j in range(s):
-            b = DOP_B[j] if meth == 1 else RK45_B[j]
-            acc += b * K[j, k]
-        ynew[k] = y[k] + h * acc
-    rhs(ynew, p, K[s])
+    if meth == 1:
+        _attempt_dop853(y, h, p, K, ytmp, ynew, gst, obs)
+    else:
+        _attempt_rk45(y, h, p, K, ytmp, ynew, gst, obs)
 
 
 @njit(cache=True, nogil=True)
 def _error_norm(y, ynew, K, h, meth, rtol, atol):
+    """scipy's error norms: RMS of h E·K / scale (RK45); Hairer's blend of the 5th- and
+    3rd-order estimates (DOP853)."""
     n = y.shape[0]
-    s = _stages(meth)
     if meth == 1:
         e5sum = 0.0
         e3sum = 0.0
         for k in range(n):
             sc = atol + rtol * max(abs(y[k]), abs(ynew[k]))
-            e5 = 0.0
-            e3 = 0.0
-            for j in range(s + 1):
-                e5 += DOP_E5[j] * K[j, k]
-                e3 += DOP_E3[j] * K[j, k]
+            e5, e3 = _error_terms_dop853(K, k)
             e5 /= sc
             e3 /= sc
             e5sum += e5 * e5
@@ -99,9 +94,7 @@ def _error_norm(y, ynew, K, h, meth, rtol, atol):
     esum = 0.0
     for k in range(n):
         sc = atol + rtol * max(abs(y[k]), abs(ynew[k]))
-        e = 0.0
-        for j in range(s + 1):
-            e += RK45_E[j] * K[j, k]
+        e, _ = _error_terms_rk45(K, k)
         e = h * e / sc
         esum += e * e
     return math.sqrt(esum / n)
@@ -228,7 +221,6 @@ def _advance(y, t, t_stop, p, meth, rtol, atol, max_step, max_steps, radius, st,
 
     Returns (status, t).
     """
-    s = _stages(meth)
     while t < t_stop:
         if st[NSTEPS] >= max_steps:
             return MAX_STEPS, t
@@ -239,14 +231,10 @@ def _advance(y, t, t_stop, p, meth, rtol, atol, max_step, max_steps, radius, st,
         if not accepted:
             continue
         if quad:
-            for i in range(s):
-                b = DOP_B[i] if meth == 1 else RK45_B[i]
-                if b != 0.0:
-                    c = DOP_C[i] if meth == 1 else RK45_C[i]
-                    ang = omega * (t + c * hh)
-                    w = hh * b * gst[i]
-                    acc[0] += w * math.cos(ang)
-                    acc[1] -= w * math.sin(ang)
+            if meth == 1:
+                _quad_dop853(gst, t, hh, omega, acc)
+            else:
+                _quad_rk45(gst, t, hh, omega, acc)
         t = t_stop if hh == t_stop - t else t + hh
         _accept(y, ynew, K, meth)
         if _escaped(y, radius):

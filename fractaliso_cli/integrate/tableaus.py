@@ -53,3 +53,81 @@ DOP853 = Tableau(
 )
 
 TABLEAUS = {"RK45": RK45, "DOP853": DOP853}
+
+
+def _lin(terms: list[tuple[float, str]]) -> str:
+    """A literal linear combination 'c1 * x1 + c2 * x2', zero coefficients left out."""
+    parts = [f"{c!r} * {x}" for c, x in terms if c != 0.0]
+    return " + ".join(parts) if parts else "0.0"
+
+
+def unrolled_source(tab: Tableau) -> str:
+    """Source of the stage, error and quadrature functions of ``tab`` with literal coefficients.
+
+    Written out like Hairer's Fortran/C codes: one loop over components per stage and zero
+    entries omitted, so numba compiles straight-line arithmetic instead of loops over the
+    tableau.  Functions (suffix = tableau name in lower case):
+
+    ``_attempt_<m>(y, h, p, K, ytmp, ynew, gst, obs)``: one step, see the template's _attempt.
+    ``_error_terms_<m>(K, k)``: the error combinations (E·K[:, k], E3·K[:, k]).
+    ``_quad_<m>(gst, t, h, omega, acc)``: adds h Σ b_i g_i e^{-i omega (t + c_i h)} to acc.
+    """
+    m = tab.name.lower()
+    s = tab.n_stages
+    lines = ["@njit(cache=True, nogil=True)",
+             f"def _attempt_{m}(y, h, p, K, ytmp, ynew, gst, obs):",
+             "    n = y.shape[0]",
+             "    gst[0] = y[obs]"]
+    for i in range(1, s):
+        combo = _lin([(float(tab.A[i, j]), f"K[{j}, k]") for j in range(i)])
+        lines += ["    for k in range(n):",
+                  f"        ytmp[k] = y[k] + h * ({combo})",
+                  f"    gst[{i}] = ytmp[obs]",
+                  f"    rhs(ytmp, p, K[{i}])"]
+    combo = _lin([(float(tab.B[j]), f"K[{j}, k]") for j in range(s)])
+    lines += ["    for k in range(n):",
+              f"        ynew[k] = y[k] + h * ({combo})",
+              f"    rhs(ynew, p, K[{s}])",
+              "", "",
+              "@njit(cache=True, nogil=True)",
+              f"def _error_terms_{m}(K, k):",
+              f"    return ({_lin([(float(tab.E[j]), f'K[{j}, k]') for j in range(s + 1)])}, "
+              f"{_lin([(float(tab.E3[j]), f'K[{j}, k]') for j in range(s + 1)])})",
+              "", "",
+              "@njit(cache=True, nogil=True)",
+              f"def _quad_{m}(gst, t, h, omega, acc):",
+              "    re = 0.0",
+              "    im = 0.0"]
+    for i in range(s):
+        b, c = float(tab.B[i]), float(tab.C[i])
+        if b != 0.0:
+            lines += [f"    ang = omega * (t + {c!r} * h)",
+                      f"    re += {b!r} * gst[{i}] * math.cos(ang)",
+                      f"    im -= {b!r} * gst[{i}] * math.sin(ang)"]
+    lines += ["    acc[0] += h * re",
+              "    acc[1] += h * im",
+              ""]
+    direct = "\n".join(lines) + "\n"
+    # Same sum with one cos/sin per step: e^{-iω(t + c h)} = e^{-iωt} e^{-iωch}, the second
+    # factor by its Taylor series while |ω h| <= SMALL_ANGLE (terms to order 15: error < 1e-21).
+    fast = ["@njit(cache=True, nogil=True)",
+            f"def _quad_{m}(gst, t, h, omega, acc):",
+            "    x = omega * h",
+            "    if abs(x) > SMALL_ANGLE:",
+            f"        _quad_direct_{m}(gst, t, h, omega, acc)",
+            "        return",
+            "    ct = math.cos(omega * t)",
+            "    st = math.sin(omega * t)",
+            "    re = 0.0",
+            "    im = 0.0"]
+    for i in range(s):
+        b, c = float(tab.B[i]), float(tab.C[i])
+        if b != 0.0:
+            fast += [f"    cs, sn = _cis_small({c!r} * x)",
+                     f"    re += {b!r} * gst[{i}] * (ct * cs - st * sn)",
+                     f"    im -= {b!r} * gst[{i}] * (st * cs + ct * sn)"]
+    fast += ["    acc[0] += h * re",
+             "    acc[1] += h * im",
+             ""]
+    return direct.replace(f"def _quad_{m}(", f"def _quad_direct_{m}(") + "\n\n" + \
+        "\n".join(fast) + "\n"

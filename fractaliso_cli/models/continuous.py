@@ -122,7 +122,8 @@ register(
         title="Radial isochron clock",
         summary=(
             "r' = r (1 - r^2), theta' = omega in Cartesian form; closed-form asymptotic phase "
-            "Theta(x, y) = atan2(y, x) for g = x (isochrons are rays; a test case, not in the paper)"
+            "Theta(x, y) = atan2(y, x) for g = x (isochrons are rays; a test case, not in the "
+            "paper)"
         ),
         variables=("x", "y"),
         parameters={"omega": 1.0},
