@@ -26,6 +26,19 @@ WorkersOpt = Annotated[int | None, typer.Option("--workers", min=1,
                                                    help="cores to use (default: all)")]
 ProgressOpt = Annotated[bool, typer.Option("--progress/--no-progress",
                                            help="show progress on long runs")]
+SchedulerOpt = Annotated[str | None, typer.Option(
+    "--scheduler", help="send the chunks to the dask.distributed scheduler at this address")]
+FreshOpt = Annotated[bool, typer.Option(
+    "--fresh", help="discard an existing checkpoint instead of resuming from it")]
+
+
+class Terminated(Exception):
+    """SIGTERM (e.g. from a batch system), turned into an exception so that the run stops
+    cleanly; finished chunks are already in the checkpoint."""
+
+
+def _on_sigterm(signum, frame):
+    raise Terminated()
 
 
 def _fail(message: str, code: int) -> None:
@@ -106,35 +119,56 @@ def cycle_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = 
 @app.command("phase")
 def phase_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = None,
               out: OutOpt = Path("outputs"), workers: WorkersOpt = None,
+              scheduler: SchedulerOpt = None, fresh: FreshOpt = False,
               progress: ProgressOpt = True) -> None:
-    """Compute the asymptotic phase on a grid; write <name>.h5 and <name>.png."""
+    """Compute the asymptotic phase on a grid; write <name>.h5 and <name>.png.
+
+    Finished chunks are checkpointed beside the result: re-running the same command after an
+    interruption computes only what is missing.
+    """
     cfg, text, chosen = _load(config, quick, profile)
     if cfg.grid is None:
         _fail(f"config error in {config}: field 'grid': the phase command needs a [grid] "
               "table with [grid.axes.<variable>] entries", 2)
     from .analysis.cycle import CycleNotFound
     from .config import resolved_json
+    from .execution.checkpoint import CheckpointMismatch, checkpoint_folder, remove_checkpoint
     from .experiments import phase
     from .io.results import write_phase
     from .plots.phase import plot_phase, save
 
+    h5_path = _out_path(out, cfg.name, ".h5")
     try:
-        res = phase.run(cfg, workers=workers, progress=progress)
+        res = phase.run(cfg, workers=workers, scheduler=scheduler, checkpoint_for=h5_path,
+                        fresh=fresh, progress=progress)
     except CycleNotFound as exc:
         _fail(f"no cycle found: {exc}", 1)
-    h5 = write_phase(_out_path(out, cfg.name, ".h5"), res, config_text=text,
-                     config_json=resolved_json(cfg), profile=chosen)
+    except CheckpointMismatch as exc:
+        _fail(f"config error in {config}: {exc}", 2)
+    except (KeyboardInterrupt, Terminated) as exc:
+        folder = checkpoint_folder(h5_path)
+        saved = len(list(folder.glob("*.npz"))) if folder.exists() else 0
+        typer.echo(f"\nfractaliso: interrupted; {saved} finished chunks are kept in {folder}; "
+                   "run the same command again to resume", err=True)
+        raise typer.Exit(143 if isinstance(exc, Terminated) else 130) from None
+    h5 = write_phase(h5_path, res, config_text=text, config_json=resolved_json(cfg),
+                     profile=chosen)
+    remove_checkpoint(h5_path)  # folded into the result
     fig = plot_phase(res, title=cfg.plot.title, isochrons=cfg.plot.isochrons,
                      show_cycle=cfg.plot.show_cycle, cmap=cfg.plot.cmap, markers=cfg.plot.markers)
     png = _out_path(out, cfg.name, ".png")
     save(fig, png, dpi=cfg.plot.dpi)
     n = res.phase.size
+    typer.echo(res.summary, err=True)
     typer.echo(f"omega0 = {res.problem.omega0:.10g} ({res.omega0_source}); "
                f"{n - res.n_failed}/{n} phases, {res.n_failed} outside the basin or failed")
     typer.echo(f"wrote {h5} and {png}")
 
 
 def main() -> None:
+    import signal
+
+    signal.signal(signal.SIGTERM, _on_sigterm)
     try:
         app()
     except KeyboardInterrupt:

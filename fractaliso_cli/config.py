@@ -118,10 +118,20 @@ class PlotSpec(_Strict):
     dpi: PositiveInt = 150
 
 
+class ClusterSpec(_Strict):
+    """A batch-system Dask cluster started through dask-jobqueue; other keys go to its class."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+    kind: Literal["slurm", "pbs", "sge", "lsf"]
+    jobs: PositiveInt = 1
+
+
 class ExecutionSpec(_Strict):
     chunk_size: int = Field(0, ge=0, description="0 chooses automatically")
     workers: int = Field(0, ge=0, description="0 uses every core")
     progress: bool = True
+    scheduler: str | None = Field(None, description="address of a running dask scheduler")
+    cluster: ClusterSpec | None = None
 
 
 class Config(_Strict):
@@ -254,5 +264,10 @@ def _check_against_model(cfg: Config, path: str) -> None:
 
 
 def resolved_json(cfg: Config) -> str:
-    """The validated config with defaults filled in, as JSON (stored in result files)."""
-    return json.dumps(cfg.model_dump(mode="json", exclude={"profiles"}), sort_keys=True)
+    """The validated config with defaults filled in, as JSON (stored in result files).
+
+    How the work is executed (cores, chunking, Dask) does not change the numbers, so the
+    ``execution`` table is left out: a checkpoint made on a laptop resumes on a cluster.
+    """
+    return json.dumps(cfg.model_dump(mode="json", exclude={"profiles", "execution"}),
+                      sort_keys=True)

@@ -62,16 +62,14 @@ class Progress:
         self.stream.flush()
 
     def close(self, workers: int) -> str:
-        """Finish the bar and return the summary line."""
+        """Clear the bar and return the summary line (the caller prints it)."""
         wall = self.elapsed
         new = self.done - self.resumed
         rate = new / wall if wall > 0 else 0.0
         resumed = f" ({self.resumed} from checkpoint)" if self.resumed else ""
         summary = (f"{self.label}: {self.done} {self.unit}{resumed} in {wall:.2f} s, "
                    f"{rate:,.0f} {self.unit}/s, {workers} worker{'s' if workers != 1 else ''}")
-        if self.enabled:
-            if self.tty:
-                self.stream.write("\r\033[K")
-            self.stream.write(summary + "\n")
+        if self.enabled and self.tty:
+            self.stream.write("\r\033[K")
             self.stream.flush()
         return summary

@@ -2,13 +2,16 @@
 
 from __future__ import annotations
 
+import json
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
 from ..analysis.cycle import CycleResult
 from ..analysis.phase import PhaseProblem
-from ..config import Config
+from ..config import Config, resolved_json
+from ..execution.engine import RunStats
 from ..execution.runner import run_phases
 from .common import find_cycle, grid_points, phase_problem, resolve_model
 
@@ -25,14 +28,22 @@ class PhaseResult:
     status: np.ndarray
     nfev: np.ndarray
     cycle: CycleResult | None
-    summary: str
+    stats: RunStats
+
+    @property
+    def summary(self) -> str:
+        return self.stats.summary
 
     @property
     def n_failed(self) -> int:
         return int(np.count_nonzero(self.status))
 
 
-def run(cfg: Config, *, workers: int | None = None, progress: bool = True) -> PhaseResult:
+def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
+        checkpoint_for: Path | None = None, fresh: bool = False,
+        progress: bool = True) -> PhaseResult:
+    """Θ on cfg's grid.  With ``checkpoint_for`` (the result path) finished chunks are kept
+    beside it and a re-run resumes (CheckpointMismatch if the config changed)."""
     if cfg.grid is None:
         raise ValueError("the phase command needs a [grid] table")
     model, params = resolve_model(cfg)
@@ -42,9 +53,12 @@ def run(cfg: Config, *, workers: int | None = None, progress: bool = True) -> Ph
     problem, source = phase_problem(cfg, model, params, cycle)
     coords, x0 = grid_points(cfg, model)
     shape = tuple(len(c) for c in coords.values())
-    res, summary = run_phases(problem, x0,
-                              workers=cfg.execution.workers if workers is None else workers,
-                              chunk_size=cfg.execution.chunk_size,
-                              progress=progress and cfg.execution.progress, label=cfg.name)
+    ex = cfg.execution
+    res, stats = run_phases(problem, x0, workers=ex.workers if workers is None else workers,
+                            chunk_size=ex.chunk_size, scheduler=scheduler or ex.scheduler,
+                            cluster=ex.cluster.model_dump() if ex.cluster else None,
+                            checkpoint_for=checkpoint_for,
+                            resolved=json.loads(resolved_json(cfg)), fresh=fresh,
+                            progress=progress and ex.progress, label=cfg.name)
     return PhaseResult(problem, source, coords, dict(cfg.grid.fixed), res.phase.reshape(shape),
-                       res.status.reshape(shape), res.nfev.reshape(shape), cycle, summary)
+                       res.status.reshape(shape), res.nfev.reshape(shape), cycle, stats)

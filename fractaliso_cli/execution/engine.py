@@ -1,0 +1,141 @@
+"""One execution layer for every command: chunks on local cores or a Dask cluster,
+checkpointed as they finish, resumable.
+
+``run_chunked(compute, x0, fields, ...)`` calls ``compute(x0[start:stop])`` for every chunk
+(``compute`` returns a dict of arrays whose first axis is the chunk's rows) and assembles the
+full arrays.  Because every chunk is a pure function of the problem and its rows, the result is
+the same whatever the chunk size, the number of workers, the backend, or the completion order.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from .checkpoint import Checkpoint
+from .chunks import Chunk, auto_chunk_size, make_chunks, resolve_workers, run_local
+from .progress import Progress
+
+
+@dataclass
+class RunStats:
+    n_items: int
+    chunks_total: int
+    chunks_computed: int
+    chunks_resumed: int
+    wall_s: float
+    workers: int
+    backend: str
+    summary: str
+
+
+def _dask_client(scheduler: str | None, cluster: dict | None):
+    try:
+        from distributed import Client
+    except ImportError as exc:  # pragma: no cover (dask[distributed] is a dependency)
+        raise RuntimeError("the Dask backend needs dask[distributed] installed") from exc
+    if scheduler:
+        return Client(scheduler), None
+    kind = cluster["kind"]
+    try:
+        import dask_jobqueue
+    except ImportError:
+        raise RuntimeError(f"execution.cluster.kind = {kind!r} needs dask-jobqueue "
+                           "(pip install dask-jobqueue)") from None
+    classes = {"slurm": "SLURMCluster", "pbs": "PBSCluster", "sge": "SGECluster",
+               "lsf": "LSFCluster"}
+    options = {k: v for k, v in cluster.items() if k not in ("kind", "jobs")}
+    job_cluster = getattr(dask_jobqueue, classes[kind])(**options)
+    job_cluster.scale(jobs=cluster.get("jobs", 1))
+    return Client(job_cluster), job_cluster
+
+
+def _run_dask(todo: list[Chunk], x0: np.ndarray, compute, on_done, client, key_prefix: str):
+    from distributed import as_completed
+
+    by_key = {}
+    futures = []
+    for chunk in todo:
+        key = f"{key_prefix}-{chunk.index}"
+        fut = client.submit(compute, x0[chunk.start:chunk.stop], key=key, pure=False, retries=3)
+        by_key[fut.key] = chunk
+        futures.append(fut)
+    try:
+        for fut, result in as_completed(futures, with_results=True):
+            on_done(by_key[fut.key], result)
+    except BaseException:
+        client.cancel(futures)
+        raise
+
+
+def run_chunked(compute: Callable[[np.ndarray], dict], x0: np.ndarray,
+                fields: dict[str, tuple[np.dtype, object]], *, workers: int = 0,
+                chunk_size: int = 0, scheduler: str | None = None, cluster: dict | None = None,
+                checkpoint_for: Path | None = None, resolved: dict | None = None,
+                fresh: bool = False, progress: bool = True,
+                label: str = "run") -> tuple[dict[str, np.ndarray], RunStats]:
+    """Compute every chunk of ``x0``; see the module docstring.
+
+    ``fields``: name → (dtype, fill value) of each output.  With ``checkpoint_for`` (the result
+    file's path) and ``resolved`` (the config as a dict), finished chunks are saved beside the
+    result and a re-run computes only the missing ones.
+    """
+    t0 = time.perf_counter()
+    n = x0.shape[0]
+    distributed = bool(scheduler or cluster)
+    workers = resolve_workers(workers)
+    size = chunk_size or auto_chunk_size(n, workers if not distributed else 4 * workers)
+    ckpt = None
+    if checkpoint_for is not None:
+        ckpt = Checkpoint.open(Path(checkpoint_for), resolved or {}, n_items=n,
+                               chunk_size=size, fresh=fresh)
+        size = ckpt.chunk_size
+    chunks = make_chunks(n, size)
+    out = {name: np.full(n, fill, dtype=dtype) for name, (dtype, fill) in fields.items()}
+    done = ckpt.done() if ckpt else set()
+    resumed = 0
+    for chunk in chunks:
+        if chunk.index in done:
+            for name, values in ckpt.load(chunk.index).items():
+                out[name][chunk.start:chunk.stop] = values
+            resumed += 1
+    todo = [c for c in chunks if c.index not in done]
+    bar = Progress(n, label, enabled=progress,
+                   already_done=sum(c.stop - c.start for c in chunks if c.index in done))
+    computed = 0
+
+    def on_done(chunk: Chunk, result: dict) -> None:
+        nonlocal computed
+        for name in fields:
+            out[name][chunk.start:chunk.stop] = result[name]
+        if ckpt is not None:
+            ckpt.save(chunk.index, {name: result[name] for name in fields})
+        computed += 1
+        bar.update(chunk.stop - chunk.start)
+
+    backend = "local"
+    if todo:
+        if distributed:
+            client, job_cluster = _dask_client(scheduler, cluster)
+            try:
+                workers = max(1, sum(w.get("nthreads", 1) for w in
+                                     client.scheduler_info()["workers"].values()))
+                backend = f"dask ({client.scheduler.address})"
+                prefix = f"{label}-{(ckpt.manifest['fingerprint'][:10] if ckpt else id(out))}"
+                _run_dask(todo, x0, compute, on_done, client, prefix)
+            finally:
+                client.close()
+                if job_cluster is not None:
+                    job_cluster.close()
+        else:
+            compute(x0[todo[0].start:todo[0].start + 1])  # compile before the threads start
+            run_local(todo, lambda c: compute(x0[c.start:c.stop]), on_done, workers)
+    summary = bar.close(workers)
+    summary += f"; chunks: {computed} computed, {resumed} from checkpoint, of {len(chunks)}"
+    stats = RunStats(n, len(chunks), computed, resumed, time.perf_counter() - t0, workers,
+                     backend, summary)
+    return out, stats
