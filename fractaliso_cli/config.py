@@ -96,6 +96,74 @@ class GridSpec(_Strict):
         return axes
 
 
+class SegmentSpec(_Strict):
+    """The set A of the sensitivity study: n_pt equally spaced points of a segment along one
+    variable, the others fixed (Table table_simu2)."""
+
+    variable: str
+    start: float
+    stop: float
+    num: int = Field(ge=2, description="n_pt, the number of sample points")
+    fixed: dict[str, float] = Field(default_factory=dict)
+
+    @field_validator("stop")
+    @classmethod
+    def _increasing(cls, stop, info):
+        start = info.data.get("start")
+        if start is not None and not stop > start:
+            raise ValueError(f"stop ({stop}) must be greater than start ({start})")
+        return stop
+
+
+class EpsilonRange(_Strict):
+    """Log-spaced ε from ``start`` to ``stop`` (both > 0), ``num`` values."""
+
+    start: PositiveFloat
+    stop: PositiveFloat
+    num: int = Field(ge=4)
+
+
+class PscSpec(_Strict):
+    """Phase sensitivity coefficient (Sec. IV, Appendix C)."""
+
+    segment: SegmentSpec
+    direction: str | list[float] = Field(description="a variable name or a vector")
+    epsilon: list[PositiveFloat] | EpsilonRange = EpsilonRange(start=1e-9, stop=1e-1, num=17)
+    delta_theta: list[PositiveFloat] = Field(default_factory=lambda: [0.5])
+    fit_range: Literal["auto"] | list[PositiveFloat] = "auto"
+    fit_tolerance: PositiveFloat = Field(0.15, description="max spread of the local slope "
+                                                           "within the automatic fit range")
+    bootstrap: int = Field(200, ge=0, description="bootstrap resamples of the sample points")
+    reference: float | None = Field(None, description="the paper's beta, shown beside ours")
+
+    @field_validator("epsilon")
+    @classmethod
+    def _enough_eps(cls, eps):
+        if isinstance(eps, list):
+            if len(eps) < 4:
+                raise ValueError(f"give at least 4 values of epsilon, not {len(eps)}")
+            if len(set(eps)) != len(eps):
+                raise ValueError("epsilon values must be distinct")
+        elif not eps.stop > eps.start:
+            raise ValueError("epsilon.stop must be greater than epsilon.start")
+        return eps
+
+    @field_validator("fit_range")
+    @classmethod
+    def _fit_pair(cls, fr):
+        if isinstance(fr, list) and (len(fr) != 2 or not fr[1] > fr[0]):
+            raise ValueError("fit_range is \"auto\" or [epsilon_min, epsilon_max] increasing")
+        return fr
+
+    @property
+    def epsilons(self) -> list[float]:
+        import numpy as np
+
+        if isinstance(self.epsilon, list):
+            return sorted(self.epsilon)
+        return list(np.geomspace(self.epsilon.start, self.epsilon.stop, self.epsilon.num))
+
+
 class CycleSpec(_Strict):
     """Settings of the limit-cycle search (``fractaliso cycle``, and ``omega0 = "computed"``)."""
 
@@ -141,6 +209,7 @@ class Config(_Strict):
     model: ModelSpec
     phase: PhaseSpec = PhaseSpec()
     grid: GridSpec | None = None
+    psc: PscSpec | None = None
     cycle: CycleSpec = CycleSpec()
     plot: PlotSpec = PlotSpec()
     execution: ExecutionSpec = ExecutionSpec()
@@ -248,6 +317,8 @@ def _check_against_model(cfg: Config, path: str) -> None:
             cfg.phase.horizon):
         raise ConfigError("phase.horizon", "a map's horizon is a whole number of iterations",
                           path)
+    if cfg.psc is not None:
+        _check_psc(cfg, model, path)
     if cfg.grid is not None:
         for table in ("axes", "fixed"):
             for var in getattr(cfg.grid, table):
@@ -261,6 +332,32 @@ def _check_against_model(cfg: Config, path: str) -> None:
         if missing:
             raise ConfigError("grid.fixed", f"give a value for {', '.join(missing)} (every "
                               "variable is either a varied axis or fixed)", path)
+
+
+def _check_psc(cfg: Config, model, path: str) -> None:
+    ps = cfg.psc
+    allowed = ", ".join(model.variables)
+    seg = ps.segment
+    if seg.variable not in model.variables:
+        raise ConfigError("psc.segment.variable", f"unknown variable {seg.variable!r}; allowed: "
+                          f"{allowed}", path)
+    for var in seg.fixed:
+        if var not in model.variables:
+            raise ConfigError(f"psc.segment.fixed.{var}", f"unknown variable {var!r}; allowed: "
+                              f"{allowed}", path)
+    missing = [v for v in model.variables if v != seg.variable and v not in seg.fixed]
+    if missing:
+        raise ConfigError("psc.segment.fixed", f"give a value for {', '.join(missing)}", path)
+    if isinstance(ps.direction, str):
+        if ps.direction not in model.variables:
+            raise ConfigError("psc.direction", f"unknown variable {ps.direction!r}; give one of "
+                              f"{allowed} or a vector of {model.dim} numbers", path)
+    else:
+        if len(ps.direction) != model.dim:
+            raise ConfigError("psc.direction", f"a vector needs {model.dim} components "
+                              f"({allowed}), got {len(ps.direction)}", path)
+        if not any(v != 0.0 for v in ps.direction):
+            raise ConfigError("psc.direction", "the direction has zero length", path)
 
 
 def resolved_json(cfg: Config) -> str:

@@ -13,7 +13,9 @@ import numpy as np
 
 from ..models.base import Model
 from .codegen import kernels_for
-from .tableaus import METHOD_IDS
+
+METHOD_IDS = {"RK45": 0, "DOP853": 1}
+"""Method name (as in configs and scipy) -> the integer id the kernels take."""
 
 STATUS_NAMES = {0: "ok", 1: "escaped", 2: "step_underflow", 3: "max_steps"}
 

@@ -21,7 +21,6 @@ from types import ModuleType
 import numba
 
 from . import kernel_template
-from .tableaus import TABLEAUS, unrolled_source
 
 _PLACEHOLDER = "rhs = jac = None  # CODEGEN: model functions are imported here"
 _UNROLLED = {
@@ -31,6 +30,7 @@ _UNROLLED = {
 }
 _LOCK = threading.Lock()
 _LOADED: dict[str, ModuleType] = {}
+_BY_MODEL: dict[tuple[str, str, str, str], ModuleType] = {}
 
 
 def cache_dir() -> Path:
@@ -49,6 +49,8 @@ def _template_source() -> str:
 
 def module_source(rhs_module: str, rhs_name: str, jac_name: str) -> str:
     """Source text of the kernel module for the model functions ``rhs_module.rhs_name``."""
+    from .tableaus import TABLEAUS, unrolled_source  # imports scipy: only when generating
+
     template = _template_source()
     for line in (_PLACEHOLDER, *_UNROLLED.values()):
         if line not in template:
@@ -66,16 +68,24 @@ def kernels_for(rhs_module: str, rhs_name: str, jac_name: str, extra_key: str = 
 
     ``extra_key`` is folded into the hash; user-defined models pass their content hash.
     """
-    source = module_source(rhs_module, rhs_name, jac_name)
-    key = hashlib.sha256(
-        "\n".join([source, numba.__version__, extra_key]).encode()
-    ).hexdigest()[:16]
+    ident = (rhs_module, rhs_name, jac_name, extra_key)
+    module = _BY_MODEL.get(ident)
+    if module is not None:
+        return module
+    # The key hashes the inputs of the generated source (not the source itself), so a warm
+    # start neither imports scipy for the tableaus nor regenerates the text.
+    generator_files = (kernel_template.__file__, Path(__file__).with_name("tableaus.py"),
+                       __file__)
+    key = hashlib.sha256("\n".join(
+        [*(Path(f).read_text() for f in generator_files), rhs_module, rhs_name, jac_name,
+         numba.__version__, extra_key]).encode()).hexdigest()[:16]
     mod_name = f"_fractaliso_kernels_{rhs_name}_{key}"
     with _LOCK:
         if mod_name in _LOADED:
             return _LOADED[mod_name]
         path = cache_dir() / f"{mod_name}.py"
-        if not path.exists() or path.read_text() != source:
+        if not path.exists():
+            source = module_source(rhs_module, rhs_name, jac_name)
             tmp = path.with_suffix(f".{os.getpid()}.tmp")
             tmp.write_text(source)
             os.replace(tmp, path)
@@ -84,4 +94,5 @@ def kernels_for(rhs_module: str, rhs_name: str, jac_name: str, extra_key: str = 
         sys.modules[mod_name] = module
         spec.loader.exec_module(module)
         _LOADED[mod_name] = module
+        _BY_MODEL[ident] = module
         return module

@@ -12,9 +12,6 @@ import numpy as np
 from scipy.integrate._ivp import dop853_coefficients as _dop
 from scipy.integrate._ivp.rk import RK45 as _RK45
 
-METHOD_IDS = {"RK45": 0, "DOP853": 1}
-"""Method name (as in configs and scipy) -> integer id passed to the kernels."""
-
 
 @dataclass(frozen=True)
 class Tableau:
