@@ -130,30 +130,18 @@ def phase_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = 
     if cfg.grid is None:
         _fail(f"config error in {config}: field 'grid': the phase command needs a [grid] "
               "table with [grid.axes.<variable>] entries", 2)
-    from .analysis.cycle import CycleNotFound
     from .config import resolved_json
-    from .execution.checkpoint import CheckpointMismatch, checkpoint_folder, remove_checkpoint
     from .experiments import phase
     from .io.results import write_phase
     from .plots.phase import plot_phase, save
 
     h5_path = _out_path(out, cfg.name, ".h5")
-    try:
-        res = phase.run(cfg, workers=workers, scheduler=scheduler, checkpoint_for=h5_path,
-                        fresh=fresh, progress=progress)
-    except CycleNotFound as exc:
-        _fail(f"no cycle found: {exc}", 1)
-    except CheckpointMismatch as exc:
-        _fail(f"config error in {config}: {exc}", 2)
-    except (KeyboardInterrupt, Terminated) as exc:
-        folder = checkpoint_folder(h5_path)
-        saved = len(list(folder.glob("*.npz"))) if folder.exists() else 0
-        typer.echo(f"\nfractaliso: interrupted; {saved} finished chunks are kept in {folder}; "
-                   "run the same command again to resume", err=True)
-        raise typer.Exit(143 if isinstance(exc, Terminated) else 130) from None
+    res = _run_checkpointed(config, h5_path, lambda: phase.run(
+        cfg, workers=workers, scheduler=scheduler, checkpoint_for=h5_path, fresh=fresh,
+        progress=progress))
     h5 = write_phase(h5_path, res, config_text=text, config_json=resolved_json(cfg),
                      profile=chosen)
-    remove_checkpoint(h5_path)  # folded into the result
+    _remove_checkpoint(h5_path)
     fig = plot_phase(res, title=cfg.plot.title, isochrons=cfg.plot.isochrons,
                      show_cycle=cfg.plot.show_cycle, cmap=cfg.plot.cmap, markers=cfg.plot.markers)
     png = _out_path(out, cfg.name, ".png")
@@ -163,6 +151,76 @@ def phase_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = 
     typer.echo(f"omega0 = {res.problem.omega0:.10g} ({res.omega0_source}); "
                f"{n - res.n_failed}/{n} phases, {res.n_failed} outside the basin or failed")
     typer.echo(f"wrote {h5} and {png}")
+
+
+@app.command("psc")
+def psc_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = None,
+            out: OutOpt = Path("outputs"), workers: WorkersOpt = None,
+            scheduler: SchedulerOpt = None, fresh: FreshOpt = False,
+            progress: ProgressOpt = True) -> None:
+    """Phase sensitivity coefficient beta = 1 - alpha on the set A of [psc]; write
+    <name>.psc.h5 and <name>.psc.png (checkpointed and resumable like phase)."""
+    cfg, text, chosen = _load(config, quick, profile)
+    if cfg.psc is None:
+        _fail(f"config error in {config}: field 'psc': the psc command needs a [psc] table "
+              "with [psc.segment] (variable, start, stop, num, fixed) and direction", 2)
+    from .config import resolved_json
+    from .experiments import psc
+    from .io.results import write_psc
+    from .plots.phase import save
+    from .plots.psc import plot_psc
+
+    h5_path = _out_path(out, cfg.name, ".psc.h5")
+    res = _run_checkpointed(config, h5_path, lambda: psc.run(
+        cfg, workers=workers, scheduler=scheduler, checkpoint_for=h5_path, fresh=fresh,
+        progress=progress))
+    h5 = write_psc(h5_path, res, config_text=text, config_json=resolved_json(cfg),
+                   profile=chosen)
+    _remove_checkpoint(h5_path)
+    png = _out_path(out, cfg.name, ".psc.png")
+    save(plot_psc(res), png, dpi=cfg.plot.dpi)
+    s = res.sensitivity
+    typer.echo(res.stats.summary, err=True)
+    ref = f"   (paper: {res.reference_beta:.2f})" if res.reference_beta is not None else ""
+    typer.echo(f"beta = {s.beta:.4f} +- {s.fit.stderr:.4f}{ref}")
+    typer.echo(f"alpha = {s.alpha:.5f} (first estimator, fit over epsilon in "
+               f"[{s.fit.eps_range[0]:.2e}, {s.fit.eps_range[1]:.2e}], {s.fit.decades:.1f} "
+               f"decades)")
+    for d, fm in zip(s.delta_theta, s.fits_mdelta):
+        typer.echo(f"alpha = {fm.slope:.5f} +- {fm.stderr:.4f} (second estimator, "
+                   f"delta_theta = {d:g})")
+    typer.echo(f"{s.n_valid}/{s.n_total} sample points in the basin")
+    for w in s.fit.warnings:
+        typer.echo(f"warning: {w}; the estimate may not be trustworthy", err=True)
+    typer.echo(f"wrote {h5} and {png}")
+
+
+def _run_checkpointed(config: Path, h5_path: Path, run):
+    """Run ``run()``, turning interruptions and checkpoint mismatches into clean exits."""
+    from .analysis.cycle import CycleNotFound
+    from .config import ConfigError
+    from .execution.checkpoint import CheckpointMismatch, checkpoint_folder
+
+    try:
+        return run()
+    except CycleNotFound as exc:
+        _fail(f"no cycle found: {exc}", 1)
+    except CheckpointMismatch as exc:
+        _fail(f"config error in {config}: {exc}", 2)
+    except ConfigError as exc:
+        _fail(f"config error in {config}: {str(exc).split(': ', 1)[1]}", 2)
+    except (KeyboardInterrupt, Terminated) as exc:
+        folder = checkpoint_folder(h5_path)
+        saved = len(list(folder.glob("*.npz"))) if folder.exists() else 0
+        typer.echo(f"\nfractaliso: interrupted; {saved} finished chunks are kept in {folder}; "
+                   "run the same command again to resume", err=True)
+        raise typer.Exit(143 if isinstance(exc, Terminated) else 130) from None
+
+
+def _remove_checkpoint(h5_path: Path) -> None:
+    from .execution.checkpoint import remove_checkpoint
+
+    remove_checkpoint(h5_path)  # folded into the result
 
 
 def main() -> None:

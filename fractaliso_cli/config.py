@@ -216,6 +216,10 @@ class Config(_Strict):
     profiles: dict[str, dict[str, Any]] = Field(default_factory=dict)
 
 
+_SCHEMA_CLASSES = {name for name, obj in list(globals().items())
+                   if isinstance(obj, type) and issubclass(obj, BaseModel)}
+
+
 def _deep_merge(base: dict, over: dict) -> dict:
     out = copy.deepcopy(base)
     for key, value in over.items():
@@ -226,9 +230,19 @@ def _deep_merge(base: dict, over: dict) -> dict:
     return out
 
 
+def _is_union_tag(part) -> bool:
+    """pydantic names the member of a union it tried inside ``loc`` (e.g.
+    'list[constrained-float]', 'EpsilonRange'): not a field of the config."""
+    return isinstance(part, str) and ("[" in part or part in _SCHEMA_CLASSES)
+
+
 def _format_validation_error(err: ValidationError, path: str) -> ConfigError:
-    first = err.errors()[0]
-    field = ".".join(str(p) for p in first["loc"]) or "(top level)"
+    errors = err.errors()
+    # For a union, prefer the member whose error is about the value, not about the type.
+    specific = [e for e in errors if e["type"] not in ("model_type", "dict_type", "list_type",
+                                                       "literal_error", "string_type")]
+    first = (specific or errors)[0]
+    field = ".".join(str(p) for p in first["loc"] if not _is_union_tag(p)) or "(top level)"
     msg = first["msg"]
     if first["type"] == "extra_forbidden":
         msg = "unknown field (misspelt?)"
@@ -236,8 +250,8 @@ def _format_validation_error(err: ValidationError, path: str) -> ConfigError:
         msg = "required field is missing"
     elif "input" in first and first["type"] not in ("model_type", "dict_type"):
         msg = f"{msg} (got {first['input']!r})"
-    more = len(err.errors()) - 1
-    if more:
+    more = len({tuple(p for p in e["loc"] if not _is_union_tag(p))[:2] for e in errors}) - 1
+    if more > 0:
         msg += f"; and {more} more problem{'s' if more > 1 else ''}"
     return ConfigError(field, msg, path)
 

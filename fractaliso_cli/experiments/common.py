@@ -41,9 +41,12 @@ def find_cycle(cfg: Config, model: Model, params: np.ndarray) -> CycleResult:
         start = np.array(model.reference.point, dtype=np.float64)
     else:
         raise ValueError(f"model '{model.name}' has no reference point: set cycle.start")
-    observable = model.index(cfg.phase.observable or model.observable)
+    observable_name = cfg.phase.observable or model.observable
+    observable = model.index(observable_name)
     if model.kind == "map":
-        angle = next(iter(model.moduli), model.variables[-1])
+        # The angle is the observable when it is reduced modulo a period (both paper maps).
+        angle = observable_name if observable_name in model.moduli else next(
+            iter(model.moduli), model.variables[-1])
         return map_circle(model, params, start, observable=observable,
                           angle_variable=model.index(angle), n_points=cy.n_points)
     section = model.index(cy.section_variable) if cy.section_variable else 0

@@ -66,3 +66,45 @@ def write_cycle(path: Path, cycle: CycleResult, *, model, omega0_paper: float, c
     coords = {**phase_coord, "variable": np.arange(model.dim)}
     return write_result(path, attrs=attrs, coords=coords, data=data,
                         groups={"cycle": {"ranges": cycle.ranges, "point": cycle.point}})
+
+
+def write_psc(path: Path, res, *, config_text: str, config_json: str,
+              profile: str | None) -> Path:
+    """The psc result contract (extends the phase one): datasets epsilon, mean_f, frac_above
+    (one row per δθ), phase_center, valid, f; attributes alpha, alpha_stderr, beta, fit_range,
+    alpha_mdelta (per δθ), n_valid, n_total."""
+    pb = res.problem
+    s = res.sensitivity
+    attrs = base_attrs("psc", config_text, config_json, profile, pb.model.name)
+    attrs.update({
+        "omega0": pb.omega0, "omega0_source": res.omega0_source, "horizon": pb.horizon,
+        "window": pb.window, "method": pb.integrator.method if pb.model.kind == "ode" else "map",
+        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol,
+        "observable": pb.model.variables[pb.observable], "direction": res.direction,
+        "alpha": s.fit.slope, "alpha_stderr": s.fit.stderr,
+        "alpha_regression_stderr": s.fit.regression_stderr, "beta": s.beta,
+        "fit_range": np.array(s.fit.eps_range), "fit_decades": s.fit.decades,
+        "fit_warnings": "; ".join(s.fit.warnings),
+        "delta_theta": s.delta_theta,
+        "alpha_mdelta": np.array([f.slope for f in s.fits_mdelta]),
+        "alpha_mdelta_stderr": np.array([f.stderr for f in s.fits_mdelta]),
+        "n_valid": s.n_valid, "n_total": s.n_total, "summary": res.stats.summary,
+    })
+    if res.reference_beta is not None:
+        attrs["beta_paper"] = res.reference_beta
+    valid = np.isfinite(res.phase_center)
+    coords = {res.variable: res.samples, "epsilon": s.epsilon, "delta_theta": s.delta_theta,
+              "epsilon_mid": s.eps_mid}
+    f_full = np.full((len(res.samples), len(s.epsilon)), np.nan)
+    f_full[valid] = s.f
+    data = {
+        "mean_f": (("epsilon",), s.mean_f),
+        "frac_above": (("delta_theta", "epsilon"), s.frac_above),
+        "phase_center": ((res.variable,), res.phase_center),
+        "valid": ((res.variable,), valid.astype(np.int8)),
+        "f": ((res.variable, "epsilon"), f_full),
+        "phase_minus": ((res.variable, "epsilon"), res.phase_minus),
+        "phase_plus": ((res.variable, "epsilon"), res.phase_plus),
+        "infinitesimal_coefficient": (("epsilon_mid",), s.infinitesimal),
+    }
+    return write_result(path, attrs=attrs, coords=coords, data=data)

@@ -70,7 +70,8 @@ def plot_phase(res: PhaseResult, *, title: str | None = None, isochrons: int = 5
         ax.set_yticks([0, math.pi, TWO_PI], ["0", "π", "2π"])
         ax.set_xlabel(names[0])
         ax.set_ylabel("Θ")
-    ax.set_title(title or f"{model.title}: asymptotic phase ({fixed})", fontsize=10)
+    where = f" ({fixed})" if fixed else ""
+    ax.set_title(title or f"{model.title}: asymptotic phase{where}", fontsize=10)
     fig.tight_layout()
     return fig
 

@@ -1,0 +1,231 @@
+"""The phase sensitivity coefficient β = 1 − α and its evidence (Sec. IV, Appendix C).
+
+Two-point approximation of the phase sensitivity function (Appendix C):
+    f̃(x_k, ε) = max_{x' ∈ {x_k − εe, x_k + εe}} d(Θ(x_k), Θ(x'))
+with d the geodesic distance on the circle (eq. geo_dist).  Estimators:
+
+(i)  ⟨f⟩(ε) ~ ε^α on A ∩ B (eq. phase_uncert_coeff): α is the slope of ln⟨f⟩ against ln ε;
+(ii) μ(M_δθ(ε)) ~ ε^(N − D) (eq. sensitivity): the fraction of sample points whose phase moves
+     by more than δθ, whose slope gives α by the second method.
+
+The slope is fitted over the longest run of ε on which the local slope stays constant within a
+tolerance (a linear-region detector, as in FractalDimensions.jl), with a bootstrap error over
+the sample points.  Pure numpy: arrays in, small dataclasses out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from .phase import geodesic_distance
+
+MIN_FIT_POINTS = 3  # fewer ε values than this in the scaling range cannot give a slope
+SHORT_RANGE_DECADES = 1.5  # a scaling range shorter than this is flagged as untrustworthy
+
+
+def two_point_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray) -> np.ndarray:
+    """f̃ of Appendix C.
+
+    center : (n,) Θ(x_k);  minus, plus : (n, m) Θ(x_k ∓ ε_j e).  Returns (n, m); a neighbour
+    outside the basin (NaN) is ignored, and f̃ is NaN where the centre or both are NaN.
+    """
+    d_minus = geodesic_distance(center[:, None], minus)
+    d_plus = geodesic_distance(center[:, None], plus)
+    both = np.stack([d_minus, d_plus])
+    out = np.full(d_minus.shape, np.nan)
+    ok = ~np.all(np.isnan(both), axis=0)
+    out[ok] = np.nanmax(both[:, ok], axis=0)
+    return out
+
+
+def mean_sensitivity(f: np.ndarray) -> np.ndarray:
+    """⟨f⟩ over the valid sample points, per ε: (n, m) -> (m,)."""
+    valid = np.isfinite(f)
+    counts = valid.sum(axis=0)
+    sums = np.where(valid, f, 0.0).sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+
+
+def fraction_above(f: np.ndarray, delta_theta: float) -> np.ndarray:
+    """μ(M_δθ(ε)) / μ(A ∩ B): the fraction of valid points with f̃ > δθ, per ε."""
+    valid = np.isfinite(f)
+    counts = valid.sum(axis=0)
+    above = (np.where(valid, f, 0.0) > delta_theta).sum(axis=0)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        return np.where(counts > 0, above / np.maximum(counts, 1), np.nan)
+
+
+def local_slopes(eps: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """d ln(values) / d ln ε between successive ε, (m,) -> (m - 1,); NaN where not positive."""
+    with np.errstate(invalid="ignore", divide="ignore"):
+        lv = np.log(np.where(values > 0, values, np.nan))
+    return np.diff(lv) / np.diff(np.log(eps))
+
+
+@dataclass(frozen=True)
+class LargestLinearRegion:
+    """Choose the longest run of ε over which the local slope stays within ``tol`` of the
+    run's median (ties: the run reaching the smallest ε)."""
+
+    tol: float = 0.15
+
+    def find(self, eps: np.ndarray, values: np.ndarray) -> tuple[int, int]:
+        """Indices [i, j] (inclusive) of the fit range in ``eps``."""
+        slopes = local_slopes(eps, values)
+        m = len(slopes)
+        best = (0, 0)
+        for i in range(m):
+            for j in range(i, m):
+                seg = slopes[i:j + 1]
+                if not np.all(np.isfinite(seg)):
+                    break
+                if np.max(np.abs(seg - np.median(seg))) > self.tol:
+                    break
+                if j - i > best[1] - best[0] or (j - i == best[1] - best[0] and
+                                                 best == (0, 0)):
+                    best = (i, j)
+        return best[0], best[1] + 1
+
+
+@dataclass
+class SlopeFit:
+    """A power law values ~ ε^slope fitted on eps[lo:hi+1]."""
+
+    slope: float
+    intercept: float
+    stderr: float  # bootstrap standard error if available, else the regression's
+    regression_stderr: float
+    lo: int
+    hi: int
+    eps_range: tuple[float, float]
+    decades: float
+    warnings: list[str] = field(default_factory=list)
+
+
+def _ols(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
+    A = np.column_stack([x, np.ones_like(x)])
+    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
+    if len(x) > 2:
+        resid = y - A @ coef
+        s2 = resid @ resid / (len(x) - 2)
+        se = float(np.sqrt(s2 / np.sum((x - x.mean()) ** 2)))
+    else:
+        se = np.nan
+    return float(coef[0]), float(coef[1]), se
+
+
+def fit_power_law(eps: np.ndarray, values: np.ndarray, *, lo: int | None = None,
+                  hi: int | None = None, region: LargestLinearRegion | None = None) -> SlopeFit:
+    """Least-squares slope of ln(values) against ln(eps) over [lo, hi] or an automatic range."""
+    eps = np.asarray(eps, dtype=float)
+    values = np.asarray(values, dtype=float)
+    if lo is None or hi is None:
+        lo, hi = (region or LargestLinearRegion()).find(eps, values)
+    sel = slice(lo, hi + 1)
+    x = np.log(eps[sel])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y = np.log(values[sel])
+    ok = np.isfinite(y)
+    warnings = []
+    if ok.sum() < 2:
+        return SlopeFit(np.nan, np.nan, np.nan, np.nan, lo, hi, (eps[lo], eps[hi]), 0.0,
+                        ["fewer than two positive values in the fit range: no slope"])
+    slope, intercept, se = _ols(x[ok], y[ok])
+    decades = float(np.log10(eps[hi] / eps[lo]))
+    if ok.sum() < MIN_FIT_POINTS:
+        warnings.append(f"only {int(ok.sum())} values of epsilon in the fit range")
+    if decades < SHORT_RANGE_DECADES:
+        warnings.append(f"the scaling range spans only {decades:.2f} decades of epsilon")
+    return SlopeFit(slope, intercept, se, se, lo, hi, (float(eps[lo]), float(eps[hi])), decades,
+                    warnings)
+
+
+def bootstrap_slope(f: np.ndarray, eps: np.ndarray, lo: int, hi: int, statistic, n_boot: int,
+                    rng: np.random.Generator) -> np.ndarray:
+    """Slopes of statistic(f[resampled points]) over [lo, hi] for n_boot resamples of the
+    sample points (rows of f)."""
+    n = f.shape[0]
+    x = np.log(eps[lo:hi + 1])
+    slopes = np.empty(n_boot)
+    for b in range(n_boot):
+        idx = rng.integers(0, n, n)
+        vals = statistic(f[idx])[lo:hi + 1]
+        with np.errstate(divide="ignore", invalid="ignore"):
+            y = np.log(vals)
+        ok = np.isfinite(y)
+        slopes[b] = _ols(x[ok], y[ok])[0] if ok.sum() >= 2 else np.nan
+    return slopes
+
+
+@dataclass
+class SensitivityResult:
+    """β with its evidence: the ε curve, the fit range, error bars, both estimators."""
+
+    epsilon: np.ndarray  # (m,)
+    f: np.ndarray  # (n, m) two-point sensitivity per sample point
+    mean_f: np.ndarray  # (m,)
+    delta_theta: np.ndarray  # (k,)
+    frac_above: np.ndarray  # (k, m)
+    fit: SlopeFit  # estimator (i)
+    fits_mdelta: list[SlopeFit]  # estimator (ii), one per δθ
+    infinitesimal: np.ndarray  # (m - 1,) 1 − d ln⟨f⟩/d ln ε at the geometric mid-points
+    eps_mid: np.ndarray  # (m - 1,)
+    n_valid: int
+    n_total: int
+
+    @property
+    def alpha(self) -> float:
+        return self.fit.slope
+
+    @property
+    def beta(self) -> float:
+        return 1.0 - self.fit.slope
+
+
+def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray,
+                         eps: np.ndarray, *, delta_theta=(0.5,), fit_range=None,
+                         region: LargestLinearRegion | None = None, n_boot: int = 200,
+                         rng: np.random.Generator | None = None) -> SensitivityResult:
+    """Both estimators of Sec. IV from the phases of the sample points and their neighbours.
+
+    ``fit_range`` = (ε_min, ε_max) fixes the scaling range; None finds it automatically on
+    ⟨f⟩ and uses the same range for the M_δθ fits.
+    """
+    eps = np.asarray(eps, dtype=float)
+    order = np.argsort(eps)
+    eps, minus, plus = eps[order], minus[:, order], plus[:, order]
+    f = two_point_sensitivity(center, minus, plus)
+    valid_rows = np.isfinite(center)
+    f = f[valid_rows]
+    mf = mean_sensitivity(f)
+    if fit_range is not None:
+        lo = int(np.searchsorted(eps, fit_range[0] * (1 - 1e-9)))
+        hi = int(np.searchsorted(eps, fit_range[1] * (1 + 1e-9), side="right") - 1)
+        fit = fit_power_law(eps, mf, lo=lo, hi=hi)
+    else:
+        fit = fit_power_law(eps, mf, region=region)
+    rng = rng or np.random.default_rng(0)
+    if n_boot > 0 and f.shape[0] > 1 and np.isfinite(fit.slope):
+        boots = bootstrap_slope(f, eps, fit.lo, fit.hi, mean_sensitivity, n_boot, rng)
+        fit.stderr = float(np.nanstd(boots, ddof=1))
+    dts = np.atleast_1d(np.asarray(delta_theta, dtype=float))
+    frac = np.array([fraction_above(f, d) for d in dts]) if f.size else \
+        np.full((len(dts), len(eps)), np.nan)
+    fits_m = []
+    for k, d in enumerate(dts):
+        # M_δθ(ε) is empty at small ε for a smooth Θ; fit where it is not, over its own range.
+        if fit_range is not None:
+            fm = fit_power_law(eps, frac[k], lo=fit.lo, hi=fit.hi)
+        else:
+            fm = fit_power_law(eps, frac[k], region=region)
+        if n_boot > 0 and f.shape[0] > 1 and np.isfinite(fm.slope):
+            boots = bootstrap_slope(f, eps, fm.lo, fm.hi,
+                                    lambda ff, d=d: fraction_above(ff, d), n_boot, rng)
+            fm.stderr = float(np.nanstd(boots, ddof=1))
+        fits_m.append(fm)
+    slopes = local_slopes(eps, mf)
+    return SensitivityResult(eps, f, mf, dts, frac, fit, fits_m, 1.0 - slopes,
+                             np.sqrt(eps[1:] * eps[:-1]), int(valid_rows.sum()), len(center))

@@ -1,0 +1,105 @@
+"""`fractaliso psc`: the phase sensitivity coefficient on a set A (Sec. IV, Appendix C).
+
+All phases of a run — the n_pt sample points x_k and their neighbours x_k ± ε e for every ε —
+go through the execution layer as one batch, so a study is chunked, parallel, checkpointed and
+resumable like any phase portrait.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.phase import PhaseProblem
+from ..analysis.sensitivity import LargestLinearRegion, SensitivityResult, estimate_sensitivity
+from ..config import Config, ConfigError, resolved_json
+from ..execution.engine import RunStats
+from ..execution.runner import run_phases
+from ..models import Model
+from .common import phase_problem, resolve_model
+
+
+@dataclass
+class PscResult:
+    problem: PhaseProblem
+    omega0_source: str
+    variable: str
+    samples: np.ndarray  # (n_pt,) coordinate of the sample points along the segment
+    direction: np.ndarray  # (dim,) unit vector e
+    phase_center: np.ndarray  # (n_pt,)
+    phase_minus: np.ndarray  # (n_pt, m)
+    phase_plus: np.ndarray  # (n_pt, m)
+    sensitivity: SensitivityResult
+    reference_beta: float | None
+    stats: RunStats
+
+
+def direction_vector(model: Model, direction) -> np.ndarray:
+    """Unit vector e from a variable name or a vector."""
+    if isinstance(direction, str):
+        e = np.zeros(model.dim)
+        e[model.index(direction)] = 1.0
+        return e
+    e = np.asarray(direction, dtype=float)
+    norm = np.linalg.norm(e)
+    if norm == 0:
+        raise ValueError("psc.direction has zero length")
+    return e / norm
+
+
+def sample_points(cfg: Config, model: Model) -> tuple[np.ndarray, np.ndarray]:
+    """The n_pt equally spaced points of the segment A: (coordinates (n,), states (n, dim))."""
+    seg = cfg.psc.segment
+    coord = np.linspace(seg.start, seg.stop, seg.num)
+    x = np.empty((seg.num, model.dim))
+    x[:, model.index(seg.variable)] = coord
+    for var, value in seg.fixed.items():
+        x[:, model.index(var)] = value
+    return coord, x
+
+
+def neighbour_batch(x: np.ndarray, e: np.ndarray, eps: np.ndarray) -> np.ndarray:
+    """Rows: the n sample points, then x_k − ε_j e and x_k + ε_j e for every (k, j):
+    shape (n (1 + 2 m), dim), minus block then plus block, each in (k, j) C order."""
+    shift = eps[None, :, None] * e[None, None, :]
+    minus = (x[:, None, :] - shift).reshape(-1, x.shape[1])
+    plus = (x[:, None, :] + shift).reshape(-1, x.shape[1])
+    return np.vstack([x, minus, plus])
+
+
+def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
+        checkpoint_for: Path | None = None, fresh: bool = False,
+        progress: bool = True) -> PscResult:
+    ps = cfg.psc
+    if ps is None:
+        raise ValueError("the psc command needs a [psc] table")
+    model, params = resolve_model(cfg)
+    problem, source = phase_problem(cfg, model, params)
+    coord, x = sample_points(cfg, model)
+    e = direction_vector(model, ps.direction)
+    eps = np.asarray(ps.epsilons, dtype=float)
+    batch = neighbour_batch(x, e, eps)
+    ex = cfg.execution
+    res, stats = run_phases(problem, batch, workers=ex.workers if workers is None else workers,
+                            chunk_size=ex.chunk_size, scheduler=scheduler or ex.scheduler,
+                            cluster=ex.cluster.model_dump() if ex.cluster else None,
+                            checkpoint_for=checkpoint_for,
+                            resolved=json.loads(resolved_json(cfg)), fresh=fresh,
+                            progress=progress and ex.progress, label=cfg.name)
+    n, m = len(coord), len(eps)
+    center = res.phase[:n]
+    minus = res.phase[n:n + n * m].reshape(n, m)
+    plus = res.phase[n + n * m:].reshape(n, m)
+    if not np.any(np.isfinite(center)):
+        raise ConfigError("psc.segment", "every sample point is outside the basin of the cycle "
+                          "(all phases NaN): move the set A")
+    fit_range = None if ps.fit_range == "auto" else tuple(ps.fit_range)
+    sens = estimate_sensitivity(center, minus, plus, eps, delta_theta=ps.delta_theta,
+                                fit_range=fit_range,
+                                region=LargestLinearRegion(ps.fit_tolerance),
+                                n_boot=ps.bootstrap, rng=np.random.default_rng(cfg.seed))
+    return PscResult(problem, source, ps.segment.variable, coord, e, center, minus, plus, sens,
+                     ps.reference, stats)
