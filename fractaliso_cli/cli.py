@@ -195,6 +195,30 @@ def psc_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = No
     typer.echo(f"wrote {h5} and {png}")
 
 
+@app.command("overlay")
+def overlay_cmd(output: Annotated[Path, typer.Argument(help="the PNG to write")],
+                results: Annotated[list[Path], typer.Argument(help="psc result files (.psc.h5)")],
+                title: Annotated[str | None, typer.Option(help="figure title")] = None) -> None:
+    """Draw several psc results in one figure (paper Figs. 10 and 11)."""
+    from .io.results import read_psc_curve
+    from .plots.phase import save
+    from .plots.psc import plot_overlay
+
+    curves = []
+    for path in results:
+        try:
+            curves.append(read_psc_curve(path))
+        except (OSError, KeyError) as exc:
+            _fail(f"{path} is not a readable psc result file ({exc})", 2)
+    curves.sort(key=lambda c: c["beta"])
+    output.parent.mkdir(parents=True, exist_ok=True)
+    save(plot_overlay(curves, title=title), output)
+    for c in curves:
+        typer.echo(f"{c['label']}: beta = {c['beta']:.3f} +- {c['alpha_stderr']:.3f}"
+                   + (f" (paper {c['beta_paper']:.2f})" if c["beta_paper"] is not None else ""))
+    typer.echo(f"wrote {output}")
+
+
 def _run_checkpointed(config: Path, h5_path: Path, run):
     """Run ``run()``, turning interruptions and checkpoint mismatches into clean exits."""
     from .analysis.cycle import CycleNotFound

@@ -168,3 +168,18 @@ def test_bad_psc_input_exits_2(kw, field, words, tmp_path):
     assert r.exit_code == 2, r.output
     assert field in r.output and words in r.output
     assert "Traceback" not in r.output
+
+
+def test_integration_noise_floor_is_left_out_of_the_fit():
+    """Noise of 1e-6 rad on a smooth phase: the plateau is not mistaken for β ≈ 1."""
+    rng = np.random.default_rng(5)
+    xs = np.linspace(0, 1, 3000)
+    eps = np.geomspace(1e-9, 1e-2, 15)
+
+    def noisy(x):
+        return np.mod(2.0 * x + 1e-6 * rng.standard_normal(np.shape(x)), 2 * np.pi)
+
+    res = _estimate(noisy, xs, eps, n_boot=20)
+    assert res.noise_floor > 0
+    assert abs(res.alpha - 1.0) < 0.05
+    assert any("integration noise" in w for w in res.fit.warnings)

@@ -65,6 +65,28 @@ def local_slopes(eps: np.ndarray, values: np.ndarray) -> np.ndarray:
     return np.diff(lv) / np.diff(np.log(eps))
 
 
+FLOOR_SLOPE = 0.25  # local slopes below this at the small-ε end, rising above...
+FLOOR_RISE = 0.6  # ...this further on, mark an integration-noise floor, not scaling
+FLOOR_MARGIN = 3.0  # points with ⟨f⟩ below this multiple of the floor are left out of fits
+
+
+def noise_floor(eps: np.ndarray, values: np.ndarray) -> float:
+    """The level of a plateau of ⟨f⟩ at small ε caused by integration error, or 0.
+
+    Phase errors of the integrator make ⟨f⟩ level off at small ε (local slope near 0) and
+    then rise with slope near 1.  Fractal scaling bends the other way (the local slope
+    decreases towards α as ε → 0, or stays constant), so a flat start followed by a rise is
+    read as noise: the floor is the median of the plateau.
+    """
+    slopes = local_slopes(eps, values)
+    k = 0
+    while k < len(slopes) and np.isfinite(slopes[k]) and slopes[k] < FLOOR_SLOPE:
+        k += 1
+    if k == 0 or k >= len(slopes) or not np.any(slopes[k:] > FLOOR_RISE):
+        return 0.0
+    return float(np.median(values[:k + 1]))
+
+
 @dataclass(frozen=True)
 class LargestLinearRegion:
     """Choose the longest run of ε over which the local slope stays within ``tol`` of the
@@ -72,12 +94,12 @@ class LargestLinearRegion:
 
     tol: float = 0.15
 
-    def find(self, eps: np.ndarray, values: np.ndarray) -> tuple[int, int]:
-        """Indices [i, j] (inclusive) of the fit range in ``eps``."""
+    def find(self, eps: np.ndarray, values: np.ndarray, start: int = 0) -> tuple[int, int]:
+        """Indices [i, j] (inclusive, i >= start) of the fit range in ``eps``."""
         slopes = local_slopes(eps, values)
         m = len(slopes)
-        best = (0, 0)
-        for i in range(m):
+        best = (start, start)
+        for i in range(start, m):
             for j in range(i, m):
                 seg = slopes[i:j + 1]
                 if not np.all(np.isfinite(seg)):
@@ -85,7 +107,7 @@ class LargestLinearRegion:
                 if np.max(np.abs(seg - np.median(seg))) > self.tol:
                     break
                 if j - i > best[1] - best[0] or (j - i == best[1] - best[0] and
-                                                 best == (0, 0)):
+                                                 best == (start, start)):
                     best = (i, j)
         return best[0], best[1] + 1
 
@@ -118,12 +140,16 @@ def _ols(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
 
 
 def fit_power_law(eps: np.ndarray, values: np.ndarray, *, lo: int | None = None,
-                  hi: int | None = None, region: LargestLinearRegion | None = None) -> SlopeFit:
-    """Least-squares slope of ln(values) against ln(eps) over [lo, hi] or an automatic range."""
+                  hi: int | None = None, region: LargestLinearRegion | None = None,
+                  floor: float = 0.0) -> SlopeFit:
+    """Least-squares slope of ln(values) against ln(eps) over [lo, hi] or an automatic range
+    (starting above ``FLOOR_MARGIN`` × ``floor``)."""
     eps = np.asarray(eps, dtype=float)
     values = np.asarray(values, dtype=float)
     if lo is None or hi is None:
-        lo, hi = (region or LargestLinearRegion()).find(eps, values)
+        above = np.flatnonzero(np.nan_to_num(values) > FLOOR_MARGIN * floor) if floor else [0]
+        start = int(above[0]) if len(above) else len(eps) - 1
+        lo, hi = (region or LargestLinearRegion()).find(eps, values, start)
     sel = slice(lo, hi + 1)
     x = np.log(eps[sel])
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -170,6 +196,7 @@ class SensitivityResult:
     delta_theta: np.ndarray  # (k,)
     frac_above: np.ndarray  # (k, m)
     fit: SlopeFit  # estimator (i)
+    noise_floor: float  # ⟨f⟩ level of the integration-noise plateau left out of the fit (0: none)
     fits_mdelta: list[SlopeFit]  # estimator (ii), one per δθ
     infinitesimal: np.ndarray  # (m - 1,) 1 − d ln⟨f⟩/d ln ε at the geometric mid-points
     eps_mid: np.ndarray  # (m - 1,)
@@ -201,12 +228,17 @@ def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray
     valid_rows = np.isfinite(center)
     f = f[valid_rows]
     mf = mean_sensitivity(f)
+    floor = noise_floor(eps, mf) if fit_range is None else 0.0
     if fit_range is not None:
         lo = int(np.searchsorted(eps, fit_range[0] * (1 - 1e-9)))
         hi = int(np.searchsorted(eps, fit_range[1] * (1 + 1e-9), side="right") - 1)
         fit = fit_power_law(eps, mf, lo=lo, hi=hi)
     else:
-        fit = fit_power_law(eps, mf, region=region)
+        fit = fit_power_law(eps, mf, region=region, floor=floor)
+        if floor:
+            fit.warnings.append(f"<f> levels off at {floor:.2e} rad at small epsilon "
+                                "(integration noise): those epsilon are left out of the fit; "
+                                "tighten rtol to extend the scaling range")
     rng = rng or np.random.default_rng(0)
     if n_boot > 0 and f.shape[0] > 1 and np.isfinite(fit.slope):
         boots = bootstrap_slope(f, eps, fit.lo, fit.hi, mean_sensitivity, n_boot, rng)
@@ -227,5 +259,5 @@ def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray
             fm.stderr = float(np.nanstd(boots, ddof=1))
         fits_m.append(fm)
     slopes = local_slopes(eps, mf)
-    return SensitivityResult(eps, f, mf, dts, frac, fit, fits_m, 1.0 - slopes,
+    return SensitivityResult(eps, f, mf, dts, frac, fit, floor, fits_m, 1.0 - slopes,
                              np.sqrt(eps[1:] * eps[:-1]), int(valid_rows.sum()), len(center))

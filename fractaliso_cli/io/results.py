@@ -84,7 +84,7 @@ def write_psc(path: Path, res, *, config_text: str, config_json: str,
         "alpha": s.fit.slope, "alpha_stderr": s.fit.stderr,
         "alpha_regression_stderr": s.fit.regression_stderr, "beta": s.beta,
         "fit_range": np.array(s.fit.eps_range), "fit_decades": s.fit.decades,
-        "fit_warnings": "; ".join(s.fit.warnings),
+        "fit_warnings": "; ".join(s.fit.warnings), "noise_floor": s.noise_floor,
         "delta_theta": s.delta_theta,
         "alpha_mdelta": np.array([f.slope for f in s.fits_mdelta]),
         "alpha_mdelta_stderr": np.array([f.stderr for f in s.fits_mdelta]),
@@ -108,3 +108,23 @@ def write_psc(path: Path, res, *, config_text: str, config_json: str,
         "infinitesimal_coefficient": (("epsilon_mid",), s.infinitesimal),
     }
     return write_result(path, attrs=attrs, coords=coords, data=data)
+
+
+def read_psc_curve(path: Path) -> dict:
+    """What an overlay figure needs from a psc result file."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        a = f.attrs
+        desc = ""
+        try:
+            import json
+
+            desc = json.loads(a["config_resolved"]).get("description", "")
+        except (KeyError, ValueError):
+            pass
+        return {"label": desc or str(a["model"]), "model": str(a["model"]),
+                "epsilon": f["epsilon"][()], "mean_f": f["mean_f"][()],
+                "alpha": float(a["alpha"]), "alpha_stderr": float(a["alpha_stderr"]),
+                "beta": float(a["beta"]), "fit_range": tuple(a["fit_range"]),
+                "beta_paper": float(a["beta_paper"]) if "beta_paper" in a else None}

@@ -54,3 +54,29 @@ def plot_psc(res, *, title: str | None = None):
                  f"(n_pt = {s.n_total}, {s.n_valid} in the basin)", fontsize=11)
     fig.tight_layout()
     return fig
+
+
+def plot_overlay(curves: list[dict], *, title: str | None = None, normalise: bool = True):
+    """Several ⟨f⟩(ε) curves in one log-log figure with their slopes α written on them, as in
+    Figs. 10 and 11.  ``normalise`` divides each curve by its value at the smallest ε so that
+    the slopes are comparable (the paper's Fig. 11 stacks the models the same way)."""
+    fig, ax = plt.subplots(figsize=(7.2, 5.2))
+    for c in curves:
+        eps, mf = np.asarray(c["epsilon"]), np.asarray(c["mean_f"])
+        scale = mf[np.isfinite(mf) & (mf > 0)][0] if normalise else 1.0
+        paper = f", paper β = {c['beta_paper']:.2f}" if c.get("beta_paper") is not None else ""
+        line, = ax.loglog(eps, mf / scale, "o-", ms=3, lw=0.8,
+                          label=f"{c['label']}: β = {c['beta']:.2f} ± {c['alpha_stderr']:.2f}"
+                                f"{paper}")
+        lo, hi = c["fit_range"]
+        sel = (eps >= lo * (1 - 1e-9)) & (eps <= hi * (1 + 1e-9))
+        if sel.any():
+            k = np.flatnonzero(sel)[len(np.flatnonzero(sel)) // 2]
+            ax.annotate(f"{c['alpha']:.2f}", (eps[k], mf[k] / scale), textcoords="offset points",
+                        xytext=(4, 6), fontsize=8, color=line.get_color())
+    ax.set_xlabel(r"$\epsilon$")
+    ax.set_ylabel(r"$\langle f\rangle$" + (" (normalised)" if normalise else ""))
+    ax.set_title(title or "phase sensitivity: slopes α of ln⟨f⟩ against ln ε", fontsize=10)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    return fig
