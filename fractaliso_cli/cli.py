@@ -65,8 +65,21 @@ def _out_path(out: Path, name: str, suffix: str) -> Path:
 
 
 @app.command("models")
-def models_cmd() -> None:
-    """List the built-in models with their variables, parameters and paper defaults."""
+def models_cmd(
+    config: Annotated[Path | None, typer.Option(
+        "--config", help="show the model of this config as the tool understands it (for a "
+                         "user-defined model: its parsed equations and derived Jacobian)")] = None,
+    quick: QuickOpt = False, profile: ProfileOpt = None,
+) -> None:
+    """List the built-in models with their variables, parameters and paper defaults; with
+    --config, show that config's model (user-defined: parsed equations, derived Jacobian)."""
+    if config is not None:
+        cfg, _, _ = _load(config, quick, profile)
+        from .experiments.common import resolve_model
+        from .models.user import describe_model
+
+        typer.echo(describe_model(*resolve_model(cfg)))
+        return
     from .models import all_models
 
     for m in all_models():
@@ -217,6 +230,83 @@ def overlay_cmd(output: Annotated[Path, typer.Argument(help="the PNG to write")]
         typer.echo(f"{c['label']}: beta = {c['beta']:.3f} +- {c['alpha_stderr']:.3f}"
                    + (f" (paper {c['beta_paper']:.2f})" if c["beta_paper"] is not None else ""))
     typer.echo(f"wrote {output}")
+
+
+@app.command("ftle")
+def ftle_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = None,
+             out: OutOpt = Path("outputs"), workers: WorkersOpt = None,
+             scheduler: SchedulerOpt = None, fresh: FreshOpt = False,
+             progress: ProgressOpt = True,
+             compare: Annotated[Path | None, typer.Option(
+                 "--compare", help="a phase result of the same grid to draw beside it")] = None
+             ) -> None:
+    """Largest finite-time Lyapunov exponent on the config's grid; <name>.ftle.h5/.png."""
+    cfg, text, chosen = _load(config, quick, profile)
+    if cfg.ftle is None or cfg.grid is None:
+        _fail(f"config error in {config}: field 'ftle': the ftle command needs an [ftle] table "
+              "(horizon, optional threshold) and a [grid]", 2)
+    import numpy as np
+
+    from .config import resolved_json
+    from .experiments import ftle
+    from .io.results import read_phase_grid, write_ftle
+    from .plots.ftle import plot_ftle
+    from .plots.phase import save
+
+    h5_path = _out_path(out, cfg.name, ".ftle.h5")
+    res = _run_checkpointed(config, h5_path, lambda: ftle.run(
+        cfg, workers=workers, scheduler=scheduler, checkpoint_for=h5_path, fresh=fresh,
+        progress=progress))
+    h5 = write_ftle(h5_path, res, config_text=text, config_json=resolved_json(cfg),
+                    profile=chosen)
+    _remove_checkpoint(h5_path)
+    phase = None
+    compare = compare or (Path(cfg.ftle.compare_phase) if cfg.ftle.compare_phase else None)
+    if compare is not None:
+        try:
+            phase = read_phase_grid(compare)
+        except (OSError, KeyError) as exc:
+            _fail(f"cannot read the phase result {compare} to compare with ({exc})", 2)
+    orbit = None
+    if res.model.kind == "map" and cfg.plot.show_cycle:
+        from .experiments.common import find_cycle, resolve_model
+
+        model, params = resolve_model(cfg)
+        orbit = find_cycle(cfg, model, params).points
+    png = _out_path(out, cfg.name, ".ftle.png")
+    save(plot_ftle(res, phase=phase, orbit=orbit), png, dpi=cfg.plot.dpi)
+    typer.echo(res.stats.summary, err=True)
+    finite = res.ftle[np.isfinite(res.ftle)]
+    typer.echo(f"largest FTLE over T = {res.horizon:g}: min {finite.min():.4g}, median "
+               f"{np.median(finite):.4g}, max {finite.max():.4g}")
+    if res.threshold is not None:
+        typer.echo(f"fraction above {res.threshold:g}: {np.mean(finite > res.threshold):.4f}")
+    typer.echo(f"wrote {h5} and {png}")
+
+
+@app.command("trajectories")
+def trajectories_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = None,
+                     out: OutOpt = Path("outputs")) -> None:
+    """Integrate the [trajectories] initial conditions, store them and their asymptotic
+    phases, and draw them (paper Fig. 3); <name>.traj.h5/.png."""
+    cfg, text, chosen = _load(config, quick, profile)
+    if cfg.trajectories is None:
+        _fail(f"config error in {config}: field 'trajectories': the trajectories command "
+              "needs a [trajectories] table (initial, t_end)", 2)
+    from .config import resolved_json
+    from .experiments import ftle
+    from .io.results import write_trajectories
+    from .plots.ftle import plot_trajectories
+    from .plots.phase import save
+
+    res = ftle.run_trajectories(cfg)
+    h5 = write_trajectories(_out_path(out, cfg.name, ".traj.h5"), res, config_text=text,
+                            config_json=resolved_json(cfg), profile=chosen)
+    png = _out_path(out, cfg.name, ".traj.png")
+    save(plot_trajectories(res, title=cfg.plot.title), png, dpi=cfg.plot.dpi)
+    for label, th in zip(res.labels, res.phase):
+        typer.echo(f"{label}: asymptotic phase {th:.6f} rad")
+    typer.echo(f"wrote {h5} and {png}")
 
 
 def _run_checkpointed(config: Path, h5_path: Path, run):

@@ -48,8 +48,27 @@ class _Strict(BaseModel):
 
 
 class ModelSpec(_Strict):
-    name: str = Field(description="a registered model (see `fractaliso models`)")
+    """A built-in model by ``name`` (``parameters`` override its defaults), or, with ``kind``,
+    a user-defined model whose ``parameters`` are its own (fractaliso_cli/models/user.py)."""
+
+    name: str = Field(description="a registered model (see `fractaliso models`), or the name "
+                                  "of a user-defined model")
     parameters: dict[str, float] = Field(default_factory=dict)
+    # User-defined models only (issue 4); defaults are documented in models/user.py.
+    kind: Literal["ode", "map"] | None = None
+    title: str | None = None
+    variables: list[str] | None = None
+    equations: dict[str, str | float] | None = None
+    auxiliary: dict[str, str | float] | None = None
+    moduli: dict[str, PositiveFloat] | None = None
+    observable: str | None = None
+    omega0: PositiveFloat | None = None
+    horizon: PositiveFloat | None = None
+    rtol: PositiveFloat | None = None
+    atol: PositiveFloat | None = None
+    window: Literal["full", "last_period"] | None = None
+    start: list[float] | None = None
+    domain_radius: PositiveFloat | None = None
 
 
 class PhaseSpec(_Strict):
@@ -164,6 +183,26 @@ class PscSpec(_Strict):
         return list(np.geomspace(self.epsilon.start, self.epsilon.stop, self.epsilon.num))
 
 
+class FtleSpec(_Strict):
+    """Largest finite-time Lyapunov exponent on cfg.grid (Sec. III, Figs. 4 and 7)."""
+
+    horizon: PositiveFloat
+    threshold: float | None = Field(None, description="draw FTLE above this in black")
+    rtol: PositiveFloat | None = None
+    compare_phase: str | None = Field(None, description="a phase result (.h5) of the same grid "
+                                                        "to draw beside the FTLE field")
+
+
+class TrajectorySpec(_Strict):
+    """A few named trajectories with their asymptotic phases (Fig. 3)."""
+
+    initial: list[list[float]] = Field(min_length=1)
+    labels: list[str] = Field(default_factory=list)
+    t_end: PositiveFloat
+    samples: int = Field(4000, ge=2)
+    variable: str | None = None
+
+
 class CycleSpec(_Strict):
     """Settings of the limit-cycle search (``fractaliso cycle``, and ``omega0 = "computed"``)."""
 
@@ -210,6 +249,8 @@ class Config(_Strict):
     phase: PhaseSpec = PhaseSpec()
     grid: GridSpec | None = None
     psc: PscSpec | None = None
+    ftle: FtleSpec | None = None
+    trajectories: TrajectorySpec | None = None
     cycle: CycleSpec = CycleSpec()
     plot: PlotSpec = PlotSpec()
     execution: ExecutionSpec = ExecutionSpec()
@@ -310,15 +351,27 @@ def load_config(path: str | Path, profile: str | None = None) -> tuple[Config, s
 
 def _check_against_model(cfg: Config, path: str) -> None:
     from .models import get_model
+    from .models.user import USER_FIELDS, UserModelError, check_user_config, user_model
 
-    try:
-        model = get_model(cfg.model.name)
-    except KeyError as exc:
-        raise ConfigError("model.name", exc.args[0], path) from None
-    unknown = sorted(set(cfg.model.parameters) - set(model.parameters))
-    if unknown:
-        raise ConfigError("model.parameters", f"unknown parameter {unknown[0]!r}; model "
-                          f"'{model.name}' has {', '.join(model.parameters)}", path)
+    if cfg.model.kind is not None:
+        try:
+            model = user_model(cfg.model)
+        except UserModelError as exc:
+            raise ConfigError(exc.field, exc.message, path) from None
+    else:
+        for name in USER_FIELDS:
+            if getattr(cfg.model, name) is not None:
+                raise ConfigError(f"model.{name}", "only a user-defined model has this field: "
+                                  "add kind = \"ode\" or \"map\" to [model] to define one, or "
+                                  "remove it to use the built-in model", path)
+        try:
+            model = get_model(cfg.model.name)
+        except KeyError as exc:
+            raise ConfigError("model.name", exc.args[0], path) from None
+        unknown = sorted(set(cfg.model.parameters) - set(model.parameters))
+        if unknown:
+            raise ConfigError("model.parameters", f"unknown parameter {unknown[0]!r}; model "
+                              f"'{model.name}' has {', '.join(model.parameters)}", path)
     allowed = ", ".join(model.variables)
     for field, var in (("phase.observable", cfg.phase.observable),
                        ("cycle.section_variable", cfg.cycle.section_variable)):
@@ -333,6 +386,22 @@ def _check_against_model(cfg: Config, path: str) -> None:
                           path)
     if cfg.psc is not None:
         _check_psc(cfg, model, path)
+    if cfg.ftle is not None and model.kind == "map" and cfg.ftle.horizon != int(
+            cfg.ftle.horizon):
+        raise ConfigError("ftle.horizon", "a map's horizon is a whole number of iterations",
+                          path)
+    if cfg.trajectories is not None:
+        tr = cfg.trajectories
+        for k, x in enumerate(tr.initial):
+            if len(x) != model.dim:
+                raise ConfigError(f"trajectories.initial.{k}", f"needs {model.dim} values "
+                                  f"({allowed}), got {len(x)}", path)
+        if tr.labels and len(tr.labels) != len(tr.initial):
+            raise ConfigError("trajectories.labels", f"give one label per initial condition "
+                              f"({len(tr.initial)}), not {len(tr.labels)}", path)
+        if tr.variable is not None and tr.variable not in model.variables:
+            raise ConfigError("trajectories.variable", f"unknown variable {tr.variable!r}; "
+                              f"allowed: {allowed}", path)
     if cfg.grid is not None:
         for table in ("axes", "fixed"):
             for var in getattr(cfg.grid, table):
@@ -346,6 +415,11 @@ def _check_against_model(cfg: Config, path: str) -> None:
         if missing:
             raise ConfigError("grid.fixed", f"give a value for {', '.join(missing)} (every "
                               "variable is either a varied axis or fixed)", path)
+    if cfg.model.kind is not None:
+        try:
+            check_user_config(cfg, model)
+        except UserModelError as exc:
+            raise ConfigError(exc.field, exc.message, path) from None
 
 
 def _check_psc(cfg: Config, model, path: str) -> None:

@@ -8,7 +8,8 @@ from fractaliso_cli.integrate.api import Integrator
 from fractaliso_cli.models import all_models, get_model, register
 
 MODELS = [m.name for m in all_models()]
-ODES = [m.name for m in all_models() if m.kind == "ode"]
+CYCLIC = [m.name for m in all_models() if m.reference is not None]
+ODES = [m.name for m in all_models() if m.kind == "ode" and m.reference is not None]
 
 # Paper's printed frequencies (Table table_simu) and the accurate values (DOP853 rtol 1e-11,
 # Poincaré sections; team errata sheet).  Copied here so the test does not trust the registry.
@@ -26,12 +27,12 @@ PAPER_OMEGA0 = {
 
 
 def _near_cycle_states(model, rng, k=10):
-    base = np.array(model.reference.point)
+    base = np.array(model.reference.point) if model.reference else np.ones(model.dim)
     scale = np.maximum(np.abs(base), 1e-2)
     return base + 0.05 * scale * rng.standard_normal((k, model.dim))
 
 
-@pytest.mark.parametrize("name", MODELS)
+@pytest.mark.parametrize("name", CYCLIC)
 def test_rhs_finite_at_reference_point(name):
     m = get_model(name)
     rhs, _ = m.compiled()

@@ -169,3 +169,37 @@ def map_rotation_number(model: Model, x0, params: np.ndarray, *, variable: int,
         np.ascontiguousarray(x0, dtype=np.float64), np.ascontiguousarray(params, dtype=np.float64),
         model.modulus_vector(), int(variable), int(n_transient), int(n_average))
     return float(nu), start
+
+
+@dataclass
+class FtleBatch:
+    """Largest finite-time Lyapunov exponents: ``ftle`` (m,), NaN where ``status`` != 0."""
+
+    ftle: np.ndarray
+    status: np.ndarray
+    nfev: np.ndarray
+    final_state: np.ndarray
+
+
+def ftle(model: Model, x0, params: np.ndarray, *, horizon: float,
+         integrator: Integrator | None = None, radius: float | None = None) -> FtleBatch:
+    """log σ_max(M(T)) / T with M the fundamental matrix (ODE) or the Jacobian product (map)."""
+    x0 = _as_batch(model, x0)
+    m = x0.shape[0]
+    out = np.empty(m)
+    status = np.zeros(m, dtype=np.int64)
+    nfev = np.zeros(m, dtype=np.int64)
+    state = np.empty_like(x0)
+    p = np.ascontiguousarray(params, dtype=np.float64)
+    r = float(radius or model.domain_radius)
+    if model.kind == "map":
+        kernels(model).map_ftle_batch(x0, p, model.modulus_vector(), int(horizon), r, out,
+                                      status, state)
+        nfev[:] = int(horizon)
+    else:
+        integ = integrator or Integrator()
+        kernels(model).ode_ftle_batch(x0, p, integ.method_id, integ.rtol, integ.atol,
+                                      float(horizon), r, int(integ.max_steps),
+                                      float(integ.first_step), float(integ.max_step), out,
+                                      status, nfev, state)
+    return FtleBatch(out, status, nfev, state)

@@ -54,6 +54,38 @@ def _cis_small(a):
 
 
 @njit(cache=True, nogil=True)
+def _variational(u, p, du):
+    """x' = F(x), M' = J(x) M for u = (x, M row-major), n + n^2 components."""
+    n = _state_dim(u.shape[0], 1)
+    rhs(u[:n], p, du[:n])
+    J = np.empty((n, n))
+    jac(u[:n], p, J)
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += J[i, k] * u[n + k * n + j]
+            du[n + i * n + j] = acc
+
+
+@njit(cache=True, nogil=True)
+def _state_dim(size, sysid):
+    """Model dimension n of an integrated vector: size (sysid 0) or n + n^2 = size (1)."""
+    if sysid == 0:
+        return size
+    return int((math.sqrt(1.0 + 4.0 * size) - 1.0) / 2.0 + 0.5)
+
+
+@njit(cache=True, nogil=True)
+def _f(y, p, out, sysid):
+    """The integrated vector field: the model (sysid 0) or its variational system (1)."""
+    if sysid == 0:
+        rhs(y, p, out)
+    else:
+        _variational(y, p, out)
+
+
+@njit(cache=True, nogil=True)
 def _stages(meth):
     if meth == 1:
         return 12
@@ -61,23 +93,22 @@ def _stages(meth):
 
 
 @njit(cache=True, nogil=True)
-def _attempt(y, h, p, meth, K, ytmp, ynew, gst, obs):
+def _attempt(y, h, p, meth, K, ytmp, ynew, gst, obs, sysid):
     """One RK attempt of size h from y (K[0] = F(y) on entry); fills K, ynew and gst.
 
     K[s] = F(ynew) (first-same-as-last); gst[i] is the observable at stage i, for the
     Fourier quadrature.
     """
     if meth == 1:
-        _attempt_dop853(y, h, p, K, ytmp, ynew, gst, obs)
+        _attempt_dop853(y, h, p, K, ytmp, ynew, gst, obs, sysid)
     else:
-        _attempt_rk45(y, h, p, K, ytmp, ynew, gst, obs)
+        _attempt_rk45(y, h, p, K, ytmp, ynew, gst, obs, sysid)
 
 
 @njit(cache=True, nogil=True)
-def _error_norm(y, ynew, K, h, meth, rtol, atol):
-    """scipy's error norms: RMS of h E·K / scale (RK45); Hairer's blend of the 5th- and
-    3rd-order estimates (DOP853)."""
-    n = y.shape[0]
+def _error_norm(y, ynew, K, h, meth, rtol, atol, n):
+    """scipy's error norms over the first n components: RMS of h E·K / scale (RK45);
+    Hairer's blend of the 5th- and 3rd-order estimates (DOP853)."""
     if meth == 1:
         e5sum = 0.0
         e3sum = 0.0
@@ -110,7 +141,7 @@ def _rms_scaled(v, scale):
 
 
 @njit(cache=True, nogil=True)
-def _initial_step(y, f0, p, meth, rtol, atol, span, ytmp, ftmp):
+def _initial_step(y, f0, p, meth, rtol, atol, span, ytmp, ftmp, sysid):
     """Hairer's starting-step heuristic (scipy ``select_initial_step``).
 
     The scale is floored at rtol * 1e-3 max|y| so that pure relative control with a zero
@@ -133,7 +164,7 @@ def _initial_step(y, f0, p, meth, rtol, atol, span, ytmp, ftmp):
     h0 = min(h0, span)
     for k in range(n):
         ytmp[k] = y[k] + h0 * f0[k]
-    rhs(ytmp, p, ftmp)
+    _f(ytmp, p, ftmp, sysid)
     for k in range(n):
         ftmp[k] = ftmp[k] - f0[k]
     d2 = _rms_scaled(ftmp, scale) / h0
@@ -157,20 +188,20 @@ def _escaped(y, radius):
 
 
 @njit(cache=True, nogil=True)
-def _start(y, t, t_end, p, meth, rtol, atol, first_step, st, K, ytmp, ynew):
+def _start(y, t, t_end, p, meth, rtol, atol, first_step, st, K, ytmp, ynew, sysid=0):
     """Evaluate K[0] = F(y) and choose the first step (unless ``first_step`` > 0)."""
-    rhs(y, p, K[0])
+    _f(y, p, K[0], sysid)
     st[NFEV] += 1.0
     if first_step > 0.0:
         st[H] = first_step
     else:
-        st[H] = _initial_step(y, K[0], p, meth, rtol, atol, t_end - t, ytmp, ynew)
+        st[H] = _initial_step(y, K[0], p, meth, rtol, atol, t_end - t, ytmp, ynew, sysid)
         st[NFEV] += 1.0
     st[REJECTED] = 0.0
 
 
 @njit(cache=True, nogil=True)
-def _step(y, t, t_stop, p, meth, rtol, atol, max_step, st, K, ytmp, ynew, gst, obs):
+def _step(y, t, t_stop, p, meth, rtol, atol, max_step, st, K, ytmp, ynew, gst, obs, sysid=0):
     """Attempt one step towards t_stop; returns (status, accepted, h_used).
 
     On acceptance ynew holds the new state and K[s] = F(ynew); y is left unchanged so that
@@ -182,10 +213,11 @@ def _step(y, t, t_stop, p, meth, rtol, atol, max_step, st, K, ytmp, ynew, gst, o
     clamped = hh < h
     if hh <= 10.0 * EPS * max(abs(t), 1e-300):
         return STEP_UNDERFLOW, False, hh
-    _attempt(y, hh, p, meth, K, ytmp, ynew, gst, obs)
+    _attempt(y, hh, p, meth, K, ytmp, ynew, gst, obs, sysid)
     st[NFEV] += s
     st[NSTEPS] += 1.0
-    err = _error_norm(y, ynew, K, hh, meth, rtol, atol)
+    # The variational part M of (x, M) is carried by the state's steps, not error-controlled.
+    err = _error_norm(y, ynew, K, hh, meth, rtol, atol, _state_dim(y.shape[0], sysid))
     expo = -1.0 / 8.0 if meth == 1 else -1.0 / 5.0
     if err < 1.0:
         if err == 0.0:
@@ -361,7 +393,7 @@ def ode_section_crossings(x0, p, meth, rtol, atol, t_end, var, level, radius, ma
             hc = hh
             for _ in range(60):
                 hc = (lo * fhi - hi * flo) / (fhi - flo)
-                _attempt(y, hc, p, meth, Kc, ytmp, yc, gst, var)
+                _attempt(y, hc, p, meth, Kc, ytmp, yc, gst, var, 0)
                 fc = yc[var] - level
                 if fc == 0.0 or hi - lo <= 4.0 * EPS * max(abs(t), 1.0):
                     break
@@ -384,6 +416,135 @@ def ode_section_crossings(x0, p, meth, rtol, atol, t_end, var, level, radius, ma
         if _escaped(y, radius):
             return count, ESCAPED
     return count, OK
+
+
+RESCALE_ABOVE = 1e32  # M is divided by its norm when it exceeds this (scalar: keeps directions)
+
+
+@njit(cache=True, nogil=True)
+def _rescale_matrix(M):
+    """Divide M by its largest |entry|; returns the log of the factor."""
+    big = 0.0
+    for v in M.flat:
+        big = max(big, abs(v))
+    if big > RESCALE_ABOVE or (0.0 < big < 1.0 / RESCALE_ABOVE):
+        for i in range(M.shape[0]):
+            for j in range(M.shape[1]):
+                M[i, j] /= big
+        return math.log(big)
+    return 0.0
+
+
+@njit(cache=True, nogil=True)
+def _log_largest_singular_value(M):
+    _, s, _ = np.linalg.svd(M)
+    return math.log(s[0]) if s[0] > 0.0 else -np.inf
+
+
+@njit(cache=True, nogil=True)
+def ode_ftle_batch(x0s, p, meth, rtol, atol, t_end, radius, max_steps, first_step, max_step,
+                   out_ftle, out_status, out_nfev, out_state):
+    """Largest finite-time Lyapunov exponent log σ_max(M(T)) / T (Sec. III.A).
+
+    M solves M' = J(φ(t, x)) M, M(0) = I, integrated with the state (steps controlled on the
+    state).  M is rescaled by a scalar whenever it grows past RESCALE_ABOVE, so long horizons
+    neither overflow nor lose the leading direction; the scale is added back in the log.
+    out_ftle (m,), out_status (m,), out_nfev (m,), out_state (m, n) are written.
+    """
+    m, n = x0s.shape
+    size = n + n * n
+    K = np.empty((N_STAGES_MAX + 1, size))
+    ytmp = np.empty(size)
+    ynew = np.empty(size)
+    u = np.empty(size)
+    gst = np.empty(N_STAGES_MAX)
+    st = np.zeros(4)
+    Mv = np.empty((n, n))
+    for i in range(m):
+        u[:] = 0.0
+        for k in range(n):
+            u[k] = x0s[i, k]
+            u[n + k * n + k] = 1.0
+        st[:] = 0.0
+        log_scale = 0.0
+        t = 0.0
+        status = ESCAPED if _escaped(u[:n], radius) else OK
+        if status == OK:
+            _start(u, 0.0, t_end, p, meth, rtol, atol, first_step, st, K, ytmp, ynew, 1)
+        while status == OK and t < t_end:
+            if st[NSTEPS] >= max_steps:
+                status = MAX_STEPS
+                break
+            status, accepted, hh = _step(u, t, t_end, p, meth, rtol, atol, max_step, st, K,
+                                         ytmp, ynew, gst, 0, 1)
+            if status != OK or not accepted:
+                continue
+            t = t_end if hh == t_end - t else t + hh
+            _accept(u, ynew, K, meth)
+            if _escaped(u[:n], radius):
+                status = ESCAPED
+                break
+            for a in range(n):
+                for b in range(n):
+                    Mv[a, b] = u[n + a * n + b]
+            shift = _rescale_matrix(Mv)
+            if shift != 0.0:
+                log_scale += shift
+                for a in range(n):
+                    for b in range(n):
+                        u[n + a * n + b] = Mv[a, b]
+                # F(u) at the new point is linear in M: rescale the stored FSAL stage too.
+                for c in range(n, size):
+                    K[0, c] /= math.exp(shift)
+        for a in range(n):
+            for b in range(n):
+                Mv[a, b] = u[n + a * n + b]
+        out_ftle[i] = (log_scale + _log_largest_singular_value(Mv)) / t_end \
+            if status == OK else np.nan
+        out_status[i] = status
+        out_nfev[i] = int(st[NFEV])
+        for k in range(n):
+            out_state[i, k] = u[k]
+
+
+@njit(cache=True, nogil=True)
+def map_ftle_batch(x0s, p, moduli, n_iter, radius, out_ftle, out_status, out_state):
+    """Largest FTLE of a map: log σ_max(Π_{t<T} J(x_t)) / T, with scalar rescaling."""
+    m, n = x0s.shape
+    y = np.empty(n)
+    ynew = np.empty(n)
+    M = np.empty((n, n))
+    Mn = np.empty((n, n))
+    J = np.empty((n, n))
+    for i in range(m):
+        for k in range(n):
+            y[k] = x0s[i, k]
+        M[:, :] = 0.0
+        for k in range(n):
+            M[k, k] = 1.0
+        log_scale = 0.0
+        status = OK
+        for _ in range(n_iter):
+            if _escaped(y, radius):
+                status = ESCAPED
+                break
+            jac(y, p, J)
+            for a in range(n):
+                for b in range(n):
+                    acc = 0.0
+                    for c in range(n):
+                        acc += J[a, c] * M[c, b]
+                    Mn[a, b] = acc
+            M[:, :] = Mn
+            log_scale += _rescale_matrix(M)
+            _map_step(y, p, moduli, ynew)
+            for k in range(n):
+                y[k] = ynew[k]
+        out_ftle[i] = (log_scale + _log_largest_singular_value(M)) / n_iter \
+            if status == OK else np.nan
+        out_status[i] = status
+        for k in range(n):
+            out_state[i, k] = y[k]
 
 
 @njit(cache=True, nogil=True)

@@ -65,14 +65,15 @@ def unrolled_source(tab: Tableau) -> str:
     entries omitted, so numba compiles straight-line arithmetic instead of loops over the
     tableau.  Functions (suffix = tableau name in lower case):
 
-    ``_attempt_<m>(y, h, p, K, ytmp, ynew, gst, obs)``: one step, see the template's _attempt.
+    ``_attempt_<m>(y, h, p, K, ytmp, ynew, gst, obs, sysid)``: one step (the template's
+    _attempt); ``sysid`` selects the model (0) or its variational system (1).
     ``_error_terms_<m>(K, k)``: the error combinations (E·K[:, k], E3·K[:, k]).
     ``_quad_<m>(gst, t, h, omega, acc)``: adds h Σ b_i g_i e^{-i omega (t + c_i h)} to acc.
     """
     m = tab.name.lower()
     s = tab.n_stages
     lines = ["@njit(cache=True, nogil=True)",
-             f"def _attempt_{m}(y, h, p, K, ytmp, ynew, gst, obs):",
+             f"def _attempt_{m}(y, h, p, K, ytmp, ynew, gst, obs, sysid):",
              "    n = y.shape[0]",
              "    gst[0] = y[obs]"]
     for i in range(1, s):
@@ -80,11 +81,11 @@ def unrolled_source(tab: Tableau) -> str:
         lines += ["    for k in range(n):",
                   f"        ytmp[k] = y[k] + h * ({combo})",
                   f"    gst[{i}] = ytmp[obs]",
-                  f"    rhs(ytmp, p, K[{i}])"]
+                  f"    _f(ytmp, p, K[{i}], sysid)"]
     combo = _lin([(float(tab.B[j]), f"K[{j}, k]") for j in range(s)])
     lines += ["    for k in range(n):",
               f"        ynew[k] = y[k] + h * ({combo})",
-              f"    rhs(ynew, p, K[{s}])",
+              f"    _f(ynew, p, K[{s}], sysid)",
               "", "",
               "@njit(cache=True, nogil=True)",
               f"def _error_terms_{m}(K, k):",

@@ -128,3 +128,46 @@ def read_psc_curve(path: Path) -> dict:
                 "alpha": float(a["alpha"]), "alpha_stderr": float(a["alpha_stderr"]),
                 "beta": float(a["beta"]), "fit_range": tuple(a["fit_range"]),
                 "beta_paper": float(a["beta_paper"]) if "beta_paper" in a else None}
+
+
+def write_ftle(path: Path, res, *, config_text: str, config_json: str,
+               profile: str | None) -> Path:
+    """Dataset ``ftle`` on the grid coordinates (as in phase); attributes horizon, threshold."""
+    attrs = base_attrs("ftle", config_text, config_json, profile, res.model.name)
+    attrs.update({"horizon": res.horizon, "method": res.integrator.method,
+                  "rtol": res.integrator.rtol, "atol": res.integrator.atol,
+                  "variables": ",".join(res.model.variables),
+                  "fixed": ",".join(f"{k}={v!r}" for k, v in res.fixed.items()),
+                  "n_total": res.ftle.size, "n_failed": int(np.count_nonzero(res.status)),
+                  "summary": res.stats.summary})
+    if res.threshold is not None:
+        attrs["threshold"] = res.threshold
+    dims = tuple(res.coords)
+    return write_result(path, attrs=attrs, coords=res.coords,
+                        data={"ftle": (dims, res.ftle), "status": (dims, res.status),
+                              "nfev": (dims, res.nfev)})
+
+
+def write_trajectories(path: Path, res, *, config_text: str, config_json: str,
+                       profile: str | None) -> Path:
+    pb = res.problem
+    attrs = base_attrs("trajectories", config_text, config_json, profile, pb.model.name)
+    attrs.update({"omega0": pb.omega0, "omega0_source": res.omega0_source,
+                  "horizon": pb.horizon, "labels": ",".join(res.labels),
+                  "variables": ",".join(pb.model.variables)})
+    coords = {"trajectory": np.arange(len(res.labels)), "time": res.time,
+              "variable": np.arange(pb.model.dim)}
+    return write_result(path, attrs=attrs, coords=coords, data={
+        "states": (("trajectory", "time", "variable"), res.states),
+        "initial": (("trajectory", "variable"), res.initial),
+        "phase": (("trajectory",), res.phase)})
+
+
+def read_phase_grid(path: Path) -> dict:
+    """Coordinates and Θ of a 2-D phase result, for overlays."""
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        phase = f["phase"][()]
+        names = [d.label for d in f["phase"].dims]
+        return {"coords": [f[n][()] for n in names], "phase": phase, "names": names}

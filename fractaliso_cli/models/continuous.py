@@ -139,3 +139,40 @@ register(
                                  "exact: the unit circle with angular speed omega"),
     )
 )
+
+
+@njit(cache=True)
+def linear_rhs(x, p, dx):
+    dx[0] = p[0] * x[0] + p[1] * x[1]
+    dx[1] = p[2] * x[0] + p[3] * x[1]
+
+
+@njit(cache=True)
+def linear_jac(x, p, J):
+    J[0, 0] = p[0]
+    J[0, 1] = p[1]
+    J[1, 0] = p[2]
+    J[1, 1] = p[3]
+
+
+register(
+    Model(
+        name="linear",
+        kind="ode",
+        title="Linear system (test)",
+        summary=(
+            "x' = a x + b y,  y' = c x + d y: FTLEs known in closed form, "
+            "log sigma_max(expm(A T)) / T (a test case without a limit cycle)"
+        ),
+        variables=("x", "y"),
+        parameters={"a": -1.0, "b": 2.0, "c": 0.0, "d": 0.5},
+        module=__name__,
+        rhs_name="linear_rhs",
+        jac_name="linear_jac",
+        observable="x",
+        omega0_paper=1.0,
+        horizon=10.0,
+        rtol=1e-10,
+        reference=None,
+    )
+)
