@@ -161,6 +161,14 @@ def phase_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = 
     save(fig, png, dpi=cfg.plot.dpi)
     n = res.phase.size
     typer.echo(res.summary, err=True)
+    _report_check(res.check)
+    if res.problem.adaptive:
+        import numpy as np
+
+        settled = int(np.count_nonzero(res.converged == 1))
+        typer.echo(f"adaptive horizon: {settled}/{n} phases settled to "
+                   f"{res.problem.settle_tol:g} rad; horizon used median "
+                   f"{np.nanmedian(res.horizon):.6g}, max {np.nanmax(res.horizon):.6g}")
     typer.echo(f"omega0 = {res.problem.omega0:.10g} ({res.omega0_source}); "
                f"{n - res.n_failed}/{n} phases, {res.n_failed} outside the basin or failed")
     typer.echo(f"wrote {h5} and {png}")
@@ -194,6 +202,7 @@ def psc_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = No
     save(plot_psc(res), png, dpi=cfg.plot.dpi)
     s = res.sensitivity
     typer.echo(res.stats.summary, err=True)
+    _report_check(res.check)
     ref = f"   (paper: {res.reference_beta:.2f})" if res.reference_beta is not None else ""
     typer.echo(f"beta = {s.beta:.4f} +- {s.fit.stderr:.4f}{ref}")
     typer.echo(f"alpha = {s.alpha:.5f} (first estimator, fit over epsilon in "
@@ -307,6 +316,15 @@ def trajectories_cmd(config: ConfigArg, quick: QuickOpt = False, profile: Profil
     for label, th in zip(res.labels, res.phase):
         typer.echo(f"{label}: asymptotic phase {th:.6f} rad")
     typer.echo(f"wrote {h5} and {png}")
+
+
+def _report_check(check) -> None:
+    if check is None:
+        return
+    typer.echo(check.summary(), err=not check.passed)
+    if not check.passed:
+        typer.echo("warning: phases are not converged at these settings; tighten rtol or "
+                   "lengthen the horizon (or see --profile)", err=True)
 
 
 def _run_checkpointed(config: Path, h5_path: Path, run):

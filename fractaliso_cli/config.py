@@ -85,6 +85,22 @@ class PhaseSpec(_Strict):
     first_step: NonNegativeFloat = 0.0
     max_step: PositiveFloat | None = None
     domain_radius: PositiveFloat | None = None
+    adaptive: bool = Field(False, description="last-period window only: stop each trajectory "
+                                              "once its per-period phase has settled; horizon "
+                                              "is then the maximum T_max")
+    settle_tol: PositiveFloat = 1e-8
+    settle_periods: PositiveInt = 2
+    min_horizon: NonNegativeFloat = 0.0
+
+
+class CheckSpec(_Strict):
+    """Convergence check: re-run a random sample at a tighter tolerance and a longer horizon."""
+
+    sample: int = Field(0, ge=0, description="points to re-run (0: no check)")
+    rtol_factor: PositiveFloat = Field(0.01, description="the check's rtol = rtol x this")
+    horizon_factor: PositiveFloat = Field(2.0, description="the check's T = T x this")
+    threshold: PositiveFloat = Field(1e-3, description="rad: a point moved by more fails")
+    max_fraction: float = Field(0.01, ge=0, le=1, description="warn above this failed share")
 
 
 class Axis(_Strict):
@@ -216,6 +232,78 @@ class CycleSpec(_Strict):
     section_variable: str | None = None
 
 
+class PrcWindow(_Strict):
+    """A close-up of the PRC (Fig. 12(b)): ``points`` phases evenly spaced on [start, stop]."""
+
+    start: float
+    stop: float
+    points: int = Field(10_000, ge=16)
+
+    @field_validator("stop")
+    @classmethod
+    def _increasing(cls, stop, info):
+        import math
+
+        start = info.data.get("start")
+        if start is not None and not stop > start:
+            raise ValueError(f"stop ({stop}) must be greater than start ({start})")
+        if start is not None and stop - start > 2 * math.pi:
+            raise ValueError("the close-up spans more than one turn (stop - start > 2 pi)")
+        return stop
+
+
+class PrcSpec(_Strict):
+    """Finite phase response curve Z_e(θ) = Θ(x^γ(θ) + e) − θ (eq. PRC, Fig. 12)."""
+
+    direction: str | list[float] = Field(description="a variable name or a vector")
+    amplitude: PositiveFloat | list[PositiveFloat] = Field(
+        1.0, description="‖e‖ in the state's units (the paper: 1 mV along V); a list gives "
+                         "one curve per value")
+    points: int = Field(10_000, ge=16, description="phases θ_k = 2πk/points on the cycle")
+    closeup: PrcWindow | None = None
+    reference: Literal["theta", "computed"] = Field(
+        "theta", description="subtract θ (eq. PRC) or the computed Θ(x^γ(θ)) (twice the work)")
+    check_points: int = Field(64, ge=0, description="cycle points whose computed phase is "
+                                                    "compared with θ (consistency check)")
+    beta: float | None = Field(None, description="β for the 1 + β shown beside the box-counting "
+                                                 "dimension (default: psc_result, else the "
+                                                 "paper's value for the model)")
+    psc_result: str | None = Field(None, description="a psc result file (.psc.h5) to take β from")
+
+    @property
+    def amplitudes(self) -> list[float]:
+        return list(self.amplitude) if isinstance(self.amplitude, list) else [self.amplitude]
+
+    @field_validator("amplitude")
+    @classmethod
+    def _some(cls, amp):
+        if isinstance(amp, list) and not amp:
+            raise ValueError("give at least one amplitude")
+        return amp
+
+
+class NetworkSpec(_Strict):
+    """The network reliability experiment (Sec. V, Fig. 13, Appendix D) for one model."""
+
+    neurons: PositiveInt = 100
+    pulse_fractions: list[PositiveFloat] = Field(
+        default_factory=lambda: [0.01, 0.05, 0.1, 0.15, 0.2, 0.5],
+        min_length=1, description="pulse sizes ‖e‖ in units of the direction's range on the "
+                                  "cycle (V_range)")
+    noise: NonNegativeFloat = Field(1e-6, description="standard deviation of ξ_k in units of "
+                                                      "V_range")
+    direction: str | None = Field(None, description="the pulse's variable (default: the first)")
+    thresholds: list[PositiveFloat] = Field(default_factory=lambda: [1e-5, 1e-4, 1e-3],
+                                            min_length=1)
+    repetitions: PositiveInt = Field(1, description="independent draws (seeds) of the network")
+    phases: Literal["shared", "per_pulse"] = Field(
+        "shared", description="one draw of the neurons' phases for every pulse size, or one "
+                              "per pulse size")
+    label: str | None = Field(None, description="column heading (default: the model name)")
+    beta: float | None = Field(None, description="the model's β (default: the paper's value)")
+    sort: Literal["beta", "config"] = "beta"
+
+
 class PlotSpec(_Strict):
     isochrons: int = Field(5, ge=0, le=64)
     show_cycle: bool = True
@@ -249,9 +337,12 @@ class Config(_Strict):
     phase: PhaseSpec = PhaseSpec()
     grid: GridSpec | None = None
     psc: PscSpec | None = None
+    prc: PrcSpec | None = None
+    network: NetworkSpec | None = None
     ftle: FtleSpec | None = None
     trajectories: TrajectorySpec | None = None
     cycle: CycleSpec = CycleSpec()
+    check: CheckSpec = CheckSpec()
     plot: PlotSpec = PlotSpec()
     execution: ExecutionSpec = ExecutionSpec()
     profiles: dict[str, dict[str, Any]] = Field(default_factory=dict)
@@ -384,8 +475,14 @@ def _check_against_model(cfg: Config, path: str) -> None:
             cfg.phase.horizon):
         raise ConfigError("phase.horizon", "a map's horizon is a whole number of iterations",
                           path)
+    if cfg.phase.adaptive and (model.kind != "ode" or (cfg.phase.window or model.window)
+                               != "last_period"):
+        raise ConfigError("phase.adaptive", "the adaptive horizon needs an ODE model and "
+                          "window = \"last_period\"", path)
     if cfg.psc is not None:
         _check_psc(cfg, model, path)
+    if cfg.prc is not None or cfg.network is not None:
+        _check_prc_network(cfg, model, path)
     if cfg.ftle is not None and model.kind == "map" and cfg.ftle.horizon != int(
             cfg.ftle.horizon):
         raise ConfigError("ftle.horizon", "a map's horizon is a whole number of iterations",
@@ -446,6 +543,26 @@ def _check_psc(cfg: Config, model, path: str) -> None:
                               f"({allowed}), got {len(ps.direction)}", path)
         if not any(v != 0.0 for v in ps.direction):
             raise ConfigError("psc.direction", "the direction has zero length", path)
+
+
+def _check_prc_network(cfg: Config, model, path: str) -> None:
+    allowed = ", ".join(model.variables)
+    if cfg.prc is not None:
+        d = cfg.prc.direction
+        if isinstance(d, str):
+            if d not in model.variables:
+                raise ConfigError("prc.direction", f"unknown variable {d!r}; give one of "
+                                  f"{allowed} or a vector of {model.dim} numbers", path)
+        elif len(d) != model.dim:
+            raise ConfigError("prc.direction", f"a vector needs {model.dim} components "
+                              f"({allowed}), got {len(d)}", path)
+        elif not any(v != 0.0 for v in d):
+            raise ConfigError("prc.direction", "the direction has zero length", path)
+    if cfg.network is not None:
+        d = cfg.network.direction
+        if d is not None and d not in model.variables:
+            raise ConfigError("network.direction", f"unknown variable {d!r}; allowed: "
+                              f"{allowed}", path)
 
 
 def resolved_json(cfg: Config) -> str:

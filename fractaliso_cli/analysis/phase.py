@@ -33,6 +33,10 @@ class PhaseProblem:
     window: Literal["full", "last_period"]
     integrator: Integrator
     radius: float
+    adaptive: bool = False  # stop each trajectory once its per-period phase has settled
+    settle_tol: float = 1e-8  # rad, between successive per-period estimates
+    settle_periods: int = 2
+    min_horizon: float = 0.0
 
     @property
     def window_start(self) -> float:
@@ -49,6 +53,8 @@ class PhaseChunk:
     phase: np.ndarray  # (m,) radians in [0, 2π) or NaN
     status: np.ndarray  # (m,) int8
     nfev: np.ndarray  # (m,) int64
+    horizon: np.ndarray  # (m,) horizon used
+    converged: np.ndarray  # (m,) int8: 1 settled, 0 not settled by T_max, -1 fixed horizon
 
 
 def phase_from_average(average: np.ndarray, status: np.ndarray) -> np.ndarray:
@@ -62,6 +68,16 @@ def phase_from_average(average: np.ndarray, status: np.ndarray) -> np.ndarray:
 def compute_phases(problem: PhaseProblem, x0: np.ndarray) -> PhaseChunk:
     """Θ for each row of x0 (serial; the execution layer parallelises over chunks)."""
     params = np.asarray(problem.params, dtype=np.float64)
+    m = np.atleast_2d(x0).shape[0]
+    if problem.adaptive:
+        res = api.ode_adaptive_averages(problem.model, x0, params, omega=problem.omega0,
+                                        observable=problem.observable,
+                                        t_min=problem.min_horizon, t_max=problem.horizon,
+                                        tol=problem.settle_tol, settle=problem.settle_periods,
+                                        integrator=problem.integrator, radius=problem.radius)
+        return PhaseChunk(phase_from_average(res.average, res.status),
+                          res.status.astype(np.int8), res.nfev, res.horizon,
+                          res.converged.astype(np.int8))
     if problem.model.kind == "map":
         res = api.map_fourier_averages(problem.model, x0, params, omega=problem.omega0,
                                        observable=problem.observable,
@@ -73,7 +89,7 @@ def compute_phases(problem: PhaseProblem, x0: np.ndarray) -> PhaseChunk:
                                        t_window=problem.window_start,
                                        integrator=problem.integrator, radius=problem.radius)
     return PhaseChunk(phase_from_average(res.average, res.status), res.status.astype(np.int8),
-                      res.nfev)
+                      res.nfev, np.full(m, problem.horizon), np.full(m, -1, dtype=np.int8))
 
 
 def geodesic_distance(a, b):

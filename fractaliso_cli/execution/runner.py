@@ -10,13 +10,15 @@ import numpy as np
 from ..analysis.phase import PhaseChunk, PhaseProblem, compute_phases
 from .engine import RunStats, run_chunked
 
-PHASE_FIELDS = {"phase": (np.float64, np.nan), "status": (np.int8, 0), "nfev": (np.int64, 0)}
+PHASE_FIELDS = {"phase": (np.float64, np.nan), "status": (np.int8, 0), "nfev": (np.int64, 0),
+                "horizon": (np.float64, np.nan), "converged": (np.int8, -1)}
 
 
 def phase_arrays(problem: PhaseProblem, x0: np.ndarray) -> dict[str, np.ndarray]:
     """One chunk: Θ, status and RHS evaluations of the rows of x0 (picklable for Dask)."""
     res = compute_phases(problem, x0)
-    return {"phase": res.phase, "status": res.status, "nfev": res.nfev}
+    return {"phase": res.phase, "status": res.status, "nfev": res.nfev, "horizon": res.horizon,
+            "converged": res.converged}
 
 
 def run_phases(problem: PhaseProblem, x0: np.ndarray, *, workers: int = 0, chunk_size: int = 0,
@@ -29,4 +31,5 @@ def run_phases(problem: PhaseProblem, x0: np.ndarray, *, workers: int = 0, chunk
                              chunk_size=chunk_size, scheduler=scheduler, cluster=cluster,
                              checkpoint_for=checkpoint_for, resolved=resolved, fresh=fresh,
                              progress=progress, label=label)
-    return PhaseChunk(out["phase"], out["status"], out["nfev"]), stats
+    return PhaseChunk(out["phase"], out["status"], out["nfev"], out["horizon"],
+                      out["converged"]), stats

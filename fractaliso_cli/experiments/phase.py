@@ -13,6 +13,7 @@ from ..analysis.phase import PhaseProblem
 from ..config import Config, resolved_json
 from ..execution.engine import RunStats
 from ..execution.runner import run_phases
+from .check import ConvergenceCheck, convergence_check
 from .common import find_cycle, grid_points, phase_problem, resolve_model
 
 
@@ -27,8 +28,11 @@ class PhaseResult:
     phase: np.ndarray
     status: np.ndarray
     nfev: np.ndarray
+    horizon: np.ndarray  # horizon used per point (the adaptive horizon map)
+    converged: np.ndarray  # 1 settled, 0 not by T_max, -1 fixed horizon
     cycle: CycleResult | None
     stats: RunStats
+    check: ConvergenceCheck | None = None
 
     @property
     def summary(self) -> str:
@@ -60,5 +64,11 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                             checkpoint_for=checkpoint_for,
                             resolved=json.loads(resolved_json(cfg)), fresh=fresh,
                             progress=progress and ex.progress, label=cfg.name)
+    check = None
+    if cfg.check.sample:
+        check = convergence_check(problem, x0, res.phase, cfg.check, cfg.seed,
+                                  workers=ex.workers if workers is None else workers)
     return PhaseResult(problem, source, coords, dict(cfg.grid.fixed), res.phase.reshape(shape),
-                       res.status.reshape(shape), res.nfev.reshape(shape), cycle, stats)
+                       res.status.reshape(shape), res.nfev.reshape(shape),
+                       res.horizon.reshape(shape), res.converged.reshape(shape), cycle, stats,
+                       check)

@@ -19,6 +19,7 @@ from ..config import Config, ConfigError, resolved_json
 from ..execution.engine import RunStats
 from ..execution.runner import run_phases
 from ..models import Model
+from .check import ConvergenceCheck, convergence_check
 from .common import phase_problem, resolve_model
 
 
@@ -35,6 +36,7 @@ class PscResult:
     sensitivity: SensitivityResult
     reference_beta: float | None
     stats: RunStats
+    check: ConvergenceCheck | None = None
 
 
 def direction_vector(model: Model, direction) -> np.ndarray:
@@ -101,5 +103,9 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                                 fit_range=fit_range,
                                 region=LargestLinearRegion(ps.fit_tolerance),
                                 n_boot=ps.bootstrap, rng=np.random.default_rng(cfg.seed))
+    check = None
+    if cfg.check.sample:
+        check = convergence_check(problem, batch, res.phase, cfg.check, cfg.seed,
+                                  workers=ex.workers if workers is None else workers)
     return PscResult(problem, source, ps.segment.variable, coord, e, center, minus, plus, sens,
-                     ps.reference, stats)
+                     ps.reference, stats, check)

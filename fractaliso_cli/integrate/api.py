@@ -203,3 +203,36 @@ def ftle(model: Model, x0, params: np.ndarray, *, horizon: float,
                                       float(integ.first_step), float(integ.max_step), out,
                                       status, nfev, state)
     return FtleBatch(out, status, nfev, state)
+
+
+@dataclass
+class AdaptiveAverages(FourierAverages):
+    """FourierAverages of the last period, plus the horizon used and whether it settled."""
+
+    horizon: np.ndarray = None
+    converged: np.ndarray = None
+
+
+def ode_adaptive_averages(model: Model, x0, params: np.ndarray, *, omega: float,
+                          observable: int, t_min: float, t_max: float, tol: float,
+                          settle: int, integrator: Integrator,
+                          radius: float | None = None) -> AdaptiveAverages:
+    """Last-period averages, each trajectory stopped once its per-period phase has settled to
+    ``tol`` for ``settle`` successive periods (and t >= t_min), else at t_max."""
+    x0 = _as_batch(model, x0)
+    m = x0.shape[0]
+    acc = np.zeros((m, 2))
+    status = np.zeros(m, dtype=np.int64)
+    nfev = np.zeros(m, dtype=np.int64)
+    state = np.empty_like(x0)
+    horizon = np.zeros(m)
+    converged = np.zeros(m, dtype=np.int64)
+    period = 2.0 * np.pi / omega
+    kernels(model).ode_adaptive_batch(
+        x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
+        integrator.rtol, integrator.atol, float(period), float(t_min), float(t_max), float(tol),
+        int(settle), float(omega), int(observable), float(radius or model.domain_radius),
+        int(integrator.max_steps), float(integrator.first_step), float(integrator.max_step),
+        acc, status, nfev, state, horizon, converged)
+    average = (acc[:, 0] + 1j * acc[:, 1]) / period
+    return AdaptiveAverages(average, status, nfev, state, horizon, converged)

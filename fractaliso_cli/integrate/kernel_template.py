@@ -319,6 +319,69 @@ def ode_fourier_batch(x0s, p, meth, rtol, atol, t_end, t_window, omega, obs, rad
 
 
 @njit(cache=True, nogil=True)
+def _circle_distance(a, b):
+    d = abs(a - b) % (2.0 * math.pi)
+    return min(d, 2.0 * math.pi - d)
+
+
+@njit(cache=True, nogil=True)
+def ode_adaptive_batch(x0s, p, meth, rtol, atol, period, t_min, t_max, tol, settle, omega, obs,
+                       radius, max_steps, first_step, max_step, out_acc, out_status, out_nfev,
+                       out_state, out_horizon, out_converged):
+    """Last-period Fourier averages with an adaptive horizon (issue: stop when settled).
+
+    The per-period estimate Θ_k = ∠∫_{(k−1)T0}^{k T0} g e^{-iωt} dt converges exponentially
+    once the transient has died.  Each trajectory stops at the first k T0 >= t_min at which
+    ``settle`` successive estimates differ by less than ``tol`` rad, or at the last whole
+    period before t_max.  out_acc (m, 2) holds the last period's integral; out_horizon (m,)
+    the horizon used; out_converged (m,) 1 where the estimate settled.
+    """
+    m, n = x0s.shape
+    K = np.empty((N_STAGES_MAX + 1, n))
+    ytmp = np.empty(n)
+    ynew = np.empty(n)
+    gst = np.empty(N_STAGES_MAX)
+    st = np.zeros(4)
+    acc = np.zeros(2)
+    y = np.empty(n)
+    n_max = max(1, int(math.floor(t_max / period + 1e-9)))
+    for i in range(m):
+        for k in range(n):
+            y[k] = x0s[i, k]
+        st[:] = 0.0
+        status = ESCAPED if _escaped(y, radius) else OK
+        t = 0.0
+        previous = np.nan
+        calm = 0
+        converged = 0
+        if status == OK:
+            _start(y, 0.0, period, p, meth, rtol, atol, first_step, st, K, ytmp, ynew)
+        for j in range(1, n_max + 1):
+            if status != OK:
+                break
+            acc[:] = 0.0
+            status, t = _advance(y, t, j * period, p, meth, rtol, atol, max_step, max_steps,
+                                 radius, st, K, ytmp, ynew, gst, obs, True, omega, acc)
+            theta = math.atan2(acc[1], acc[0])
+            if previous == previous and _circle_distance(theta, previous) < tol:
+                calm += 1
+            else:
+                calm = 0
+            previous = theta
+            if calm >= settle and t >= t_min:
+                converged = 1
+                break
+        out_acc[i, 0] = acc[0]
+        out_acc[i, 1] = acc[1]
+        out_status[i] = status
+        out_nfev[i] = int(st[NFEV])
+        out_horizon[i] = t
+        out_converged[i] = converged
+        for k in range(n):
+            out_state[i, k] = y[k]
+
+
+@njit(cache=True, nogil=True)
 def ode_sample_batch(x0s, p, meth, rtol, atol, times, radius, max_steps, first_step, max_step,
                      out_states, out_status):
     """States at the increasing ``times`` (>= 0) of the trajectory from each row of x0s.

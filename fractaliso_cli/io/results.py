@@ -21,6 +21,16 @@ def _cycle_group(cycle: CycleResult, variables) -> tuple[dict, dict]:
     return members, attrs
 
 
+def _check_group(check) -> tuple[dict, dict]:
+    members = {"indices": check.indices, "reference_phase": check.reference,
+               "change": check.change}
+    attrs = {"rtol": check.rtol, "horizon": check.horizon, "threshold": check.threshold,
+             "fraction_failed": check.fraction_failed, "max_change": check.max_change,
+             "median_change": check.median_change, "max_fraction": check.max_fraction,
+             "passed": int(check.passed), "summary": check.summary()}
+    return members, attrs
+
+
 def base_attrs(command: str, config_text: str, config_json: str, profile: str | None,
                model_name: str) -> dict:
     return {"config": config_text, "config_resolved": config_json,
@@ -42,13 +52,17 @@ def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: 
         "fixed": ",".join(f"{k}={v!r}" for k, v in res.fixed.items()),
         "n_total": res.phase.size, "n_failed": res.n_failed, "summary": res.summary,
     })
+    attrs["adaptive"] = int(pb.adaptive)
     dims = tuple(res.coords)
     groups, gattrs = {}, {}
     if res.cycle is not None:
         groups["cycle"], gattrs["cycle"] = _cycle_group(res.cycle, pb.model.variables)
+    if res.check is not None:
+        groups["convergence_check"], gattrs["convergence_check"] = _check_group(res.check)
     return write_result(path, attrs=attrs, coords=res.coords,
                         data={"phase": (dims, res.phase), "status": (dims, res.status),
-                              "nfev": (dims, res.nfev)},
+                              "nfev": (dims, res.nfev), "horizon_used": (dims, res.horizon),
+                              "converged": (dims, res.converged)},
                         groups=groups, group_attrs=gattrs)
 
 
@@ -107,7 +121,11 @@ def write_psc(path: Path, res, *, config_text: str, config_json: str,
         "phase_plus": ((res.variable, "epsilon"), res.phase_plus),
         "infinitesimal_coefficient": (("epsilon_mid",), s.infinitesimal),
     }
-    return write_result(path, attrs=attrs, coords=coords, data=data)
+    groups, gattrs = {}, {}
+    if res.check is not None:
+        groups["convergence_check"], gattrs["convergence_check"] = _check_group(res.check)
+    return write_result(path, attrs=attrs, coords=coords, data=data, groups=groups,
+                        group_attrs=gattrs)
 
 
 def read_psc_curve(path: Path) -> dict:

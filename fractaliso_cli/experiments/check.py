@@ -1,0 +1,76 @@
+"""Convergence check: is a computed phase converged?  (issue: adaptive horizons and checks)
+
+A seeded random sample of the run's initial conditions is recomputed at a tighter tolerance
+(rtol × rtol_factor) and a longer horizon (T × horizon_factor, fixed, not adaptive); the check
+reports the share of points whose phase moved by more than ``threshold`` rad, with the largest
+and median change.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..analysis.phase import PhaseProblem, geodesic_distance
+from ..config import CheckSpec
+from ..execution.runner import run_phases
+from ..integrate.api import Integrator
+
+
+@dataclass
+class ConvergenceCheck:
+    indices: np.ndarray  # (k,) rows of the batch that were re-run
+    reference: np.ndarray  # (k,) phases at the check's settings
+    change: np.ndarray  # (k,) geodesic |ΔΘ|, NaN where either phase is NaN
+    rtol: float
+    horizon: float
+    threshold: float
+    fraction_failed: float
+    max_change: float
+    median_change: float
+    max_fraction: float
+
+    @property
+    def passed(self) -> bool:
+        return self.fraction_failed <= self.max_fraction
+
+    def summary(self) -> str:
+        verdict = "passed" if self.passed else "FAILED"
+        return (f"convergence check {verdict}: {100 * self.fraction_failed:.1f}% of "
+                f"{len(self.indices)} re-run points moved by more than {self.threshold:g} rad "
+                f"at rtol {self.rtol:g}, T = {self.horizon:g} (largest change "
+                f"{self.max_change:.2e}, median {self.median_change:.2e}; limit "
+                f"{100 * self.max_fraction:g}%)")
+
+
+def tightened(problem: PhaseProblem, spec: CheckSpec) -> PhaseProblem:
+    integ = problem.integrator
+    tighter = Integrator(integ.method, integ.rtol * spec.rtol_factor,
+                         min(integ.atol, integ.atol * spec.rtol_factor), integ.max_steps,
+                         integ.first_step, integ.max_step)
+    horizon = problem.horizon * spec.horizon_factor
+    if problem.model.kind == "map":
+        horizon = float(round(horizon))
+    return dataclasses.replace(problem, integrator=tighter, horizon=horizon, adaptive=False)
+
+
+def convergence_check(problem: PhaseProblem, x0: np.ndarray, phase: np.ndarray,
+                      spec: CheckSpec, seed: int, *, workers: int = 0) -> ConvergenceCheck:
+    """Re-run ``spec.sample`` rows of x0 (seeded) and compare with their computed ``phase``."""
+    rng = np.random.default_rng([seed, 0x636865636B])  # keyed: independent of other draws
+    k = min(spec.sample, len(x0))
+    idx = np.sort(rng.choice(len(x0), size=k, replace=False))
+    ref_problem = tightened(problem, spec)
+    ref, _ = run_phases(ref_problem, x0[idx], workers=workers, progress=False, label="check")
+    change = geodesic_distance(phase[idx], ref.phase)
+    both_nan = np.isnan(phase[idx]) & np.isnan(ref.phase)
+    change[both_nan] = 0.0  # outside the basin at both settings: agreed
+    finite = change[np.isfinite(change)]
+    failed = np.mean(~(change <= spec.threshold)) if k else 0.0
+    return ConvergenceCheck(idx, ref.phase, change, ref_problem.integrator.rtol,
+                            ref_problem.horizon, spec.threshold, float(failed),
+                            float(finite.max()) if finite.size else np.nan,
+                            float(np.median(finite)) if finite.size else np.nan,
+                            spec.max_fraction)
