@@ -19,8 +19,9 @@ app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_
 ConfigArg = Annotated[Path, typer.Argument(help="experiment config (.toml, .yaml or .yml)")]
 QuickOpt = Annotated[bool, typer.Option("--quick", help="use the config's reduced profile "
                                                           "[profiles.quick]")]
-ProfileOpt = Annotated[str | None, typer.Option("--profile", help="use the named profile "
-                                                                     "of the config")]
+ProfileOpt = Annotated[str | None, typer.Option(
+    "--profile", help="use the named profile of the config (e.g. paper); with --quick, the "
+                      "quick profile is merged over it")]
 OutOpt = Annotated[Path, typer.Option("--out", help="folder for the result files")]
 WorkersOpt = Annotated[int | None, typer.Option("--workers", min=1,
                                                    help="cores to use (default: all)")]
@@ -49,9 +50,10 @@ def _fail(message: str, code: int) -> None:
 def _load(config: Path, quick: bool, profile: str | None):
     from .config import ConfigError, load_config
 
-    if quick and profile and profile != "quick":
-        _fail(f"--quick and --profile {profile} are exclusive", 2)
-    chosen = "quick" if quick else profile
+    names = [p for p in (profile or "").split("+") if p]
+    if quick and "quick" not in names:
+        names.append("quick")  # --profile paper --quick: the paper's settings at CI size
+    chosen = "+".join(names) or None
     try:
         cfg, text = load_config(config, chosen)
     except ConfigError as exc:
@@ -325,6 +327,103 @@ def _report_check(check) -> None:
     if not check.passed:
         typer.echo("warning: phases are not converged at these settings; tighten rtol or "
                    "lengthen the horizon (or see --profile)", err=True)
+
+
+@app.command("prc")
+def prc_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = None,
+            out: OutOpt = Path("outputs"), workers: WorkersOpt = None,
+            scheduler: SchedulerOpt = None, fresh: FreshOpt = False,
+            progress: ProgressOpt = True) -> None:
+    """Finite phase response curve Z_e(theta) = Theta(x(theta) + e) - theta on the cycle (Fig.
+    12) and the box-counting dimension of its graph; write <name>.prc.h5 and <name>.prc.png
+    (checkpointed and resumable like phase)."""
+    cfg, text, chosen = _load(config, quick, profile)
+    if cfg.prc is None:
+        _fail(f"config error in {config}: field 'prc': the prc command needs a [prc] table "
+              "with direction (and amplitude, points, optionally [prc.closeup])", 2)
+    from .config import resolved_json
+    from .experiments import prc
+    from .io.prc_results import write_prc
+    from .plots.phase import save
+    from .plots.prc import plot_prc
+
+    h5_path = _out_path(out, cfg.name, ".prc.h5")
+    res = _run_checkpointed(config, h5_path, lambda: prc.run(
+        cfg, workers=workers, scheduler=scheduler, checkpoint_for=h5_path, fresh=fresh,
+        progress=progress, config_dir=config.parent))
+    h5 = write_prc(h5_path, res, config_text=text, config_json=resolved_json(cfg),
+                   profile=chosen)
+    _remove_checkpoint(h5_path)
+    png = _out_path(out, cfg.name, ".prc.png")
+    save(plot_prc(res, title=cfg.plot.title), png, dpi=cfg.plot.dpi)
+    typer.echo(res.stats.summary, err=True)
+    for w in res.warnings:
+        typer.echo(f"warning: {w}", err=True)
+    typer.echo(f"omega0 = {res.problem.omega0:.10g} ({res.omega0_source}); on-cycle check: "
+               f"max |Theta(x(theta)) - theta| = {res.check_error:.2e} rad over "
+               f"{len(res.check_theta)} points; Z relative to "
+               f"{'theta' if res.reference_kind == 'theta' else 'the computed Theta(x(theta))'}")
+    ref = (f"1 + beta = {1 + res.beta:.3f} (beta from {res.beta_source})"
+           if res.beta is not None else "no beta to compare (set prc.beta or prc.psc_result)")
+    for curve, name in ((res.full, "full cycle"), (res.closeup, "close-up")):
+        if curve is None:
+            continue
+        for k, a in enumerate(res.amplitudes):
+            b = curve.box[k]
+            dim = f"{b.dimension:.3f} +- {b.stderr:.3f}" if b is not None else "n/a"
+            typer.echo(f"{name} [{curve.window[0]:.4g}, {curve.window[1]:.4g}], |e| = {a:g}: "
+                       f"{int(curve.status[k].size - (curve.status[k] != 0).sum())}/"
+                       f"{curve.status[k].size} phases; box-counting dimension {dim}")
+    typer.echo(ref)
+    typer.echo(f"wrote {h5} and {png}")
+
+
+@app.command("network")
+def network_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = None,
+                out: OutOpt = Path("outputs"), workers: WorkersOpt = None,
+                scheduler: SchedulerOpt = None, fresh: FreshOpt = False,
+                progress: ProgressOpt = True) -> None:
+    """Network reliability under a common pulse with tiny noise (Fig. 13, Appendix D), for one
+    model ([network]) or several ([[members]]); write <name>.network.h5, .md, .csv and .png."""
+    import json
+
+    from .config import ConfigError, resolved_json
+    from .suite import load_network
+
+    names = [p for p in (profile or "").split("+") if p]
+    if quick and "quick" not in names:
+        names.append("quick")  # --profile paper --quick: the paper's settings at CI size
+    chosen = "+".join(names) or None
+    try:
+        spec, text = load_network(config, chosen)
+    except ConfigError as exc:
+        _fail(str(exc), 2)
+    from .experiments import network
+    from .io.prc_results import write_network, write_text
+    from .plots.network import plot_network
+    from .plots.phase import save
+
+    h5_path = _out_path(out, spec.name, ".network.h5")
+    res = _run_checkpointed(config, h5_path, lambda: network.run(
+        spec, workers=workers, scheduler=scheduler, checkpoint_for=h5_path, fresh=fresh,
+        progress=progress))
+    config_json = json.dumps({"members": [json.loads(resolved_json(c)) for c in spec.members]},
+                             sort_keys=True)
+    h5 = write_network(h5_path, res, config_text=text, config_json=config_json, profile=chosen)
+    _remove_checkpoint(h5_path)
+    md_text = network.markdown_tables(res)
+    md = write_text(_out_path(out, spec.name, ".network.md"), md_text)
+    csv = write_text(_out_path(out, spec.name, ".network.csv"),
+                     "\n".join(network.csv_rows(res)) + "\n")
+    png = _out_path(out, spec.name, ".network.png")
+    save(plot_network(res, title=spec.plot.title), png, dpi=spec.plot.dpi)
+    typer.echo(res.stats.summary, err=True)
+    failed = sum(m.n_failed for m in res.members)
+    if failed:
+        typer.echo(f"warning: {failed} neurons have no phase error (a trajectory escaped or "
+                   "failed); they are left out of the statistics", err=True)
+    typer.echo(md_text)
+    typer.echo(f"wrote {h5}, {md}, {csv} and {png}")
 
 
 def _run_checkpointed(config: Path, h5_path: Path, run):

@@ -409,15 +409,16 @@ def read_config_text(path: str | Path) -> tuple[str, dict]:
 
 
 def validate_config(raw: dict, profile: str | None = None, path: str = "") -> Config:
-    """Validate a parsed config, with profile ``profile`` merged over it."""
+    """Validate a parsed config with ``profile`` merged over it; "paper+quick" merges the
+    profiles paper and then quick."""
     data = raw
-    if profile is not None:
-        profiles = raw.get("profiles") or {}
-        if profile not in profiles:
+    profiles = raw.get("profiles") or {}
+    for name in (profile.split("+") if profile else []):
+        if name not in profiles:
             known = ", ".join(sorted(profiles)) or "none"
-            raise ConfigError("profiles", f"no profile '{profile}' (this config has: {known})",
+            raise ConfigError("profiles", f"no profile '{name}' (this config has: {known})",
                               path)
-        data = _deep_merge(raw, profiles[profile])
+        data = _deep_merge(data, profiles[name])
     try:
         cfg = Config.model_validate(data)
     except ValidationError as err:

@@ -3,7 +3,9 @@
 A seeded random sample of the run's initial conditions is recomputed at a tighter tolerance
 (rtol × rtol_factor) and a longer horizon (T × horizon_factor, fixed, not adaptive); the check
 reports the share of points whose phase moved by more than ``threshold`` rad, with the largest
-and median change.
+and median change.  A common shift of every phase is removed first: with an inexact ω0 the
+Fourier-average phase turns by δω·T as the horizon grows (errata: up to 0.13 rad for the
+paper's ML square-wave ω0), which moves no isochron and no sensitivity coefficient.
 """
 
 from __future__ import annotations
@@ -23,7 +25,8 @@ from ..integrate.api import Integrator
 class ConvergenceCheck:
     indices: np.ndarray  # (k,) rows of the batch that were re-run
     reference: np.ndarray  # (k,) phases at the check's settings
-    change: np.ndarray  # (k,) geodesic |ΔΘ|, NaN where either phase is NaN
+    change: np.ndarray  # (k,) geodesic |ΔΘ − shift|, NaN where either phase is NaN
+    shift: float  # common shift removed (rad), from an inexact ω0
     rtol: float
     horizon: float
     threshold: float
@@ -41,8 +44,8 @@ class ConvergenceCheck:
         return (f"convergence check {verdict}: {100 * self.fraction_failed:.1f}% of "
                 f"{len(self.indices)} re-run points moved by more than {self.threshold:g} rad "
                 f"at rtol {self.rtol:g}, T = {self.horizon:g} (largest change "
-                f"{self.max_change:.2e}, median {self.median_change:.2e}; limit "
-                f"{100 * self.max_fraction:g}%)")
+                f"{self.max_change:.2e}, median {self.median_change:.2e}, after removing a "
+                f"common shift of {self.shift:+.2e} rad; limit {100 * self.max_fraction:g}%)")
 
 
 def tightened(problem: PhaseProblem, spec: CheckSpec) -> PhaseProblem:
@@ -64,12 +67,15 @@ def convergence_check(problem: PhaseProblem, x0: np.ndarray, phase: np.ndarray,
     idx = np.sort(rng.choice(len(x0), size=k, replace=False))
     ref_problem = tightened(problem, spec)
     ref, _ = run_phases(ref_problem, x0[idx], workers=workers, progress=False, label="check")
-    change = geodesic_distance(phase[idx], ref.phase)
+    diff = np.angle(np.exp(1j * (ref.phase - phase[idx])))
+    ok = np.isfinite(diff)
+    shift = float(np.angle(np.mean(np.exp(1j * diff[ok])))) if ok.any() else 0.0
+    change = geodesic_distance(diff, shift)
     both_nan = np.isnan(phase[idx]) & np.isnan(ref.phase)
     change[both_nan] = 0.0  # outside the basin at both settings: agreed
     finite = change[np.isfinite(change)]
     failed = np.mean(~(change <= spec.threshold)) if k else 0.0
-    return ConvergenceCheck(idx, ref.phase, change, ref_problem.integrator.rtol,
+    return ConvergenceCheck(idx, ref.phase, change, shift, ref_problem.integrator.rtol,
                             ref_problem.horizon, spec.threshold, float(failed),
                             float(finite.max()) if finite.size else np.nan,
                             float(np.median(finite)) if finite.size else np.nan,

@@ -25,6 +25,7 @@ def _check_group(check) -> tuple[dict, dict]:
     members = {"indices": check.indices, "reference_phase": check.reference,
                "change": check.change}
     attrs = {"rtol": check.rtol, "horizon": check.horizon, "threshold": check.threshold,
+             "common_shift": check.shift,
              "fraction_failed": check.fraction_failed, "max_change": check.max_change,
              "median_change": check.median_change, "max_fraction": check.max_fraction,
              "passed": int(check.passed), "summary": check.summary()}
