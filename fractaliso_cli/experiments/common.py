@@ -6,16 +6,23 @@ import math
 
 import numpy as np
 
-from ..analysis.cycle import CycleResult, map_circle, ode_cycle
+from ..analysis.cycle import CycleNotFound, CycleResult, map_circle, ode_cycle
 from ..analysis.phase import PhaseProblem
 from ..config import Config
-from ..integrate.api import Integrator
+from ..integrate.api import STATUS_NAMES, Integrator, sample_trajectories
 from ..models import Model, get_model
 
 TWO_PI = 2.0 * math.pi
 
 
 def resolve_model(cfg: Config) -> tuple[Model, np.ndarray]:
+    """The config's model and parameter vector: a built-in one by name (parameters override
+    its defaults), or the user-defined model of a [model] table with ``kind``."""
+    if cfg.model.kind is not None:
+        from ..models.user import user_model
+
+        model = user_model(cfg.model)
+        return model, model.parameter_vector()
     model = get_model(cfg.model.name)
     return model, model.parameter_vector(cfg.model.parameters)
 
@@ -37,6 +44,8 @@ def find_cycle(cfg: Config, model: Model, params: np.ndarray) -> CycleResult:
     cy = cfg.cycle
     if cy.start is not None:
         start = np.array(cy.start, dtype=np.float64)
+    elif getattr(model, "start", None) is not None:  # a user-defined model's start
+        start = np.array(model.start, dtype=np.float64)
     elif model.reference is not None:
         start = np.array(model.reference.point, dtype=np.float64)
     else:
@@ -50,11 +59,41 @@ def find_cycle(cfg: Config, model: Model, params: np.ndarray) -> CycleResult:
         return map_circle(model, params, start, observable=observable,
                           angle_variable=model.index(angle), n_points=cy.n_points)
     section = model.index(cy.section_variable) if cy.section_variable else 0
-    return ode_cycle(model, params, start, period_guess=TWO_PI / model.omega0_paper,
+    if math.isfinite(model.omega0_paper):
+        period_guess = TWO_PI / model.omega0_paper
+    else:  # a user-defined model without omega0
+        period_guess = rough_period(model, params, start, section,
+                                    Integrator(cy.method, cy.rtol, cy.atol))
+    return ode_cycle(model, params, start, period_guess=period_guess,
                      observable=observable,
                      integrator=Integrator(cy.method, cy.rtol, cy.atol),
                      transient_periods=cy.transient_periods, returns=cy.returns,
                      n_points=cy.n_points, section_variable=section)
+
+
+def rough_period(model: Model, params: np.ndarray, start: np.ndarray, variable: int,
+                 integrator: Integrator, samples: int = 20_000) -> float:
+    """A period guess for a model without omega0 (the cycle search refines it): the mean
+    spacing of upward crossings of the middle of x[variable]'s range over the second half of
+    [0, model.horizon] from ``start``."""
+    times = np.linspace(0.0, float(model.horizon), samples)
+    states, status = sample_trajectories(model, np.asarray(start, dtype=np.float64)[None, :],
+                                         params, times, integrator=integrator)
+    if status[0] != 0:
+        raise CycleNotFound(f"the trajectory from {list(start)} failed "
+                            f"({STATUS_NAMES[int(status[0])]}) while estimating the period")
+    half = samples // 2
+    x = states[0, half:, variable]
+    level = 0.5 * (x.min() + x.max())
+    up = np.flatnonzero((x[:-1] < level) & (x[1:] >= level))
+    if len(up) < 3:
+        raise CycleNotFound(
+            f"{model.variables[variable]} crosses the middle of its range {len(up)} times over "
+            f"the second half of the horizon T = {model.horizon:g}: no oscillation to estimate "
+            "the period from; give model.omega0 (a rough value will do) or a longer "
+            "model.horizon")
+    t = times[half:]
+    return float((t[up[-1]] - t[up[0]]) / (len(up) - 1))
 
 
 def phase_problem(cfg: Config, model: Model, params: np.ndarray,
@@ -62,6 +101,9 @@ def phase_problem(cfg: Config, model: Model, params: np.ndarray,
     """The phase problem of cfg and where its ω0 came from ('paper', 'computed', 'config')."""
     ph = cfg.phase
     if ph.omega0 == "paper":
+        if not math.isfinite(model.omega0_paper):
+            raise ValueError(f"model '{model.name}' has no omega0: use phase.omega0 = "
+                             "\"computed\" or a number")
         omega0, source = model.omega0_paper, "paper"
     elif ph.omega0 == "computed":
         cycle = cycle or find_cycle(cfg, model, params)
@@ -77,6 +119,10 @@ def phase_problem(cfg: Config, model: Model, params: np.ndarray,
         window=ph.window or model.window,
         integrator=phase_integrator(cfg, model),
         radius=float(ph.domain_radius or model.domain_radius),
+        adaptive=ph.adaptive,
+        settle_tol=ph.settle_tol,
+        settle_periods=ph.settle_periods,
+        min_horizon=ph.min_horizon,
     )
     return problem, source
 

@@ -51,6 +51,7 @@ class Model:
     reference : accurate cycle values, or None.
     domain_radius : a trajectory with any |x_i| above this has escaped (NaN phase).
     title : human-readable name; summary : equations and paper section.
+    cache_key : folded into the kernel module's hash (user-defined models: their content hash).
     """
 
     name: str
@@ -71,6 +72,7 @@ class Model:
     domain_radius: float = 1e8
     title: str = ""
     summary: str = ""
+    cache_key: str = ""
 
     @property
     def dim(self) -> int:
