@@ -9,5 +9,5 @@ def test_ci_runs_the_readme_test_command():
     readme = (ROOT / "README.md").read_text()
     ci_lines = [ln for ln in (ROOT / ".ci" / "run").read_text().splitlines()
                 if ln and not ln.startswith(("#", "set ", "cd "))]
-    assert len(ci_lines) == 1
-    assert ci_lines[0] in readme
+    assert ci_lines[0] in readme  # the test command, verbatim
+    assert ci_lines[1].startswith("fractaliso reproduce --quick")

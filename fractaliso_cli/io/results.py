@@ -153,7 +153,8 @@ def write_ftle(path: Path, res, *, config_text: str, config_json: str,
                profile: str | None) -> Path:
     """Dataset ``ftle`` on the grid coordinates (as in phase); attributes horizon, threshold."""
     attrs = base_attrs("ftle", config_text, config_json, profile, res.model.name)
-    attrs.update({"horizon": res.horizon, "method": res.integrator.method,
+    attrs.update({"horizon": res.horizon,
+                  "method": res.integrator.method if res.model.kind == "ode" else "map",
                   "rtol": res.integrator.rtol, "atol": res.integrator.atol,
                   "variables": ",".join(res.model.variables),
                   "fixed": ",".join(f"{k}={v!r}" for k, v in res.fixed.items()),

@@ -1,0 +1,107 @@
+"""The paper's quantities and figures, each tied to a shipped config and a command.
+
+Reference values are copied here with their provenance: the paper's (Mauroy & Mezić, tables and
+captions) and independent ones computed for this project (DOP853 at rtol 1e-11 with Poincaré
+sections; the team's errata sheet).  Nothing here is read from outside the project.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+SECTIONS = {
+    "II": "II. Phase functions and isochrons (Figs. 1, 2, 5, 6)",
+    "III": "III. Phase sensitivity and finite-time Lyapunov exponents (Figs. 3, 4, 7)",
+    "IV": "IV. Phase sensitivity coefficient and fractal dimension (Figs. 8, 9, 10)",
+    "V": "V. Bursting neurons (Figs. 11, 12)",
+    "D": "Appendix D. Network reliability (Fig. 13, Tables III-IV)",
+}
+
+
+@dataclass(frozen=True)
+class Job:
+    """One run of a command on a shipped config; ``suffix`` names its result file."""
+
+    id: str
+    section: str
+    command: str
+    config: str
+    profile: str | None = None
+    caption: str = ""
+    # psc rows: the paper's β and how far ours may be from it (beyond 2 standard errors)
+    beta_paper: float | None = None
+    beta_tol: float = 0.05
+    explained: str = ""  # why a difference from the paper is expected, if it is
+
+    @property
+    def suffix(self) -> str:
+        return {"cycle": ".cycle.h5", "phase": ".h5", "psc": ".psc.h5", "ftle": ".ftle.h5",
+                "trajectories": ".traj.h5"}[self.command]
+
+
+# Lorenz pair of Fig. 3 (y = 100, z = 319, T = 50, g = x, the paper's ω0): scipy DOP853 at
+# rtol 1e-11, robust to tolerance and horizon (errata sheet, "Numerical facts").
+FIG3_PHASES = {"x(0) = -48.7810": 1.014282, "x(0) = -48.7810 - 2e-4": 4.204059}
+# Fig. 9 caption: α by the two estimators, D = N − α = 2.65.
+LORENZ_ALPHA = (0.34573, 0.34623)
+LORENZ_D = 2.65
+
+_BURSTING = [
+    ("ml_parabolic", "ML (P)", 0.01, ""),
+    ("plant", "Plant (P)", 0.00, ""),
+    ("hindmarsh_rose", "HR (SW)", 0.01, ""),
+    ("ml_square_wave", "ML (SW)", 0.15, ""),
+    ("ml_elliptic", "ML (E)", 0.31, "heavy tails: a few of 10^4 points carry most of <f> at "
+                                    "small epsilon, so beta is barely an estimate (issue 10)"),
+    ("fitzhugh_rinzel", "FR (E)", 0.62, "the paper's T = 4000 does not converge the phases; "
+                                        "beta grows with the horizon (0.59 at T = 4000, 0.74 at "
+                                        "12000, 0.81 at 24000: issue 10)"),
+]
+
+JOBS: list[Job] = [
+    # II: cycles and phase portraits
+    *[Job(f"cycle:{c}", "II", "cycle", f"configs/{c}.toml") for c in
+      ("vdp", "lorenz", "mezic_map", "fig1b_map")],
+    *[Job(f"cycle:{m}", "II", "cycle", f"configs/psc_{m}.toml") for m, *_ in _BURSTING],
+    Job("phase:fig1a", "II", "phase", "configs/vdp.toml",
+        caption="Fig. 1(a): Van der Pol, asymptotic phase and 5 isochrons"),
+    Job("phase:fig1b", "II", "phase", "configs/fig1b_map.toml",
+        caption="Fig. 1(b): the map of Mezić & Banaszuk, phase and 2 isochrons"),
+    Job("phase:fig2a", "II", "phase", "configs/lorenz_y50.toml",
+        caption="Fig. 2(a): Lorenz, cross-section y = 50"),
+    Job("phase:fig2b", "II", "phase", "configs/lorenz_x25.toml",
+        caption="Fig. 2(b): Lorenz, cross-section x = 25"),
+    Job("phase:fig2c", "II", "phase", "configs/lorenz_z319.toml",
+        caption="Fig. 2(c): Lorenz, cross-section z = 319"),
+    Job("phase:fig2d", "II", "phase", "configs/lorenz_closeup.toml",
+        caption="Fig. 2(d): Lorenz, close-up of the fractal phaseless set"),
+    Job("phase:fig5a", "II", "phase", "configs/mezic_map.toml",
+        caption="Fig. 5(a): the map of eq. (discrete_map)"),
+    Job("phase:fig5b", "II", "phase", "configs/mezic_map_closeup.toml",
+        caption="Fig. 5(b): close-up, self-similar patterns"),
+    Job("phase:fig6", "II", "phase", "configs/mezic_map_line.toml",
+        caption="Fig. 6: the map along x = 2 (resolution 6.67e-8)"),
+    # III
+    Job("trajectories:fig3", "III", "trajectories", "configs/lorenz_split.toml",
+        caption="Fig. 3: two Lorenz trajectories 2e-4 apart, different asymptotic phases"),
+    Job("ftle:fig4", "III", "ftle", "configs/lorenz_z319.toml",
+        caption="Fig. 4: Lorenz z = 319, largest FTLE over T = 10, black above 0.25"),
+    Job("ftle:fig7", "III", "ftle", "configs/mezic_map.toml",
+        caption="Fig. 7: the map, largest FTLE over T = 35, black above 0.1"),
+    # IV
+    Job("psc:vdp", "IV", "psc", "configs/vdp.toml", caption="Fig. 8: Van der Pol, beta = 0",
+        beta_paper=0.0, beta_tol=0.03),
+    Job("psc:lorenz", "IV", "psc", "configs/lorenz.toml",
+        caption="Figs. 8-9: Lorenz, beta = 0.65, D = 2.65", beta_paper=0.65, beta_tol=0.05),
+    *[Job(f"psc:mezic_x{x}", "IV", "psc", f"configs/psc_mezic_map_x{x}.toml",
+          caption=f"Fig. 10: the map on x = {x}", beta_paper=0.0, beta_tol=0.05)
+      for x in (2, 10, 100, 1000)],
+    Job("psc:fig1b_map", "IV", "psc", "configs/psc_fig1b_map.toml",
+        caption="Fig. 10: the map of Fig. 1(b)", beta_paper=0.0, beta_tol=0.05),
+    # V: both the converged default and the paper's settings
+    *[Job(f"psc:{m}", "V", "psc", f"configs/psc_{m}.toml", caption=f"Fig. 11: {label}",
+          beta_paper=b, beta_tol=0.1, explained=why) for m, label, b, why in _BURSTING],
+    *[Job(f"psc:{m}:paper", "V", "psc", f"configs/psc_{m}.toml", profile="paper",
+          beta_paper=b, beta_tol=0.1, explained=why if m == "ml_elliptic" else "")
+      for m, label, b, why in _BURSTING],
+]

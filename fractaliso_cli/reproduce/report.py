@@ -1,0 +1,137 @@
+"""Report rows, their verdicts, and the Markdown / HTML / JSON renderings.
+
+A row compares one quantity with a target (the paper's value, an independent reference, or in
+``--quick`` mode a stored expectation) within a tolerance: |value − target| <=
+tol_abs + tol_rel |target| + n_sigma · stderr.  Rows marked ``explained`` differ from the paper
+for a documented reason (e.g. the paper's horizon does not converge the phases): they are
+reported, with the reason, but do not fail the run.
+"""
+
+from __future__ import annotations
+
+import base64
+import html
+import json
+import math
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+N_SIGMA = 2.0
+
+
+@dataclass
+class Row:
+    id: str
+    section: str
+    quantity: str
+    value: float | None
+    stderr: float | None = None
+    paper: float | None = None
+    reference: float | None = None
+    target: float | None = None
+    tol_abs: float = 0.0
+    tol_rel: float = 0.0
+    settings: str = ""
+    note: str = ""
+    explained: bool = False
+    verdict: str = field(default="", init=False)
+
+    def judge(self) -> str:
+        if self.value is None or (isinstance(self.value, float) and math.isnan(self.value)):
+            self.verdict = "missing"
+        elif self.target is None:
+            self.verdict = "info"
+        else:
+            allowed = self.tol_abs + self.tol_rel * abs(self.target)
+            if self.stderr is not None and math.isfinite(self.stderr):
+                allowed += N_SIGMA * self.stderr
+            ok = abs(self.value - self.target) <= allowed
+            self.verdict = "ok" if ok else ("explained" if self.explained else "off")
+        return self.verdict
+
+    @property
+    def failed(self) -> bool:
+        return self.verdict in ("off", "missing")
+
+
+@dataclass
+class Figure:
+    section: str
+    caption: str
+    path: str
+
+
+def judge_all(rows: list[Row]) -> list[Row]:
+    for r in rows:
+        r.judge()
+    return rows
+
+
+def _fmt(v, digits=6) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float) and math.isnan(v):
+        return "NaN"
+    return f"{v:.{digits}g}"
+
+
+def to_markdown(rows: list[Row], figures: list[Figure], *, title: str, preamble: str) -> str:
+    out = [f"# {title}", "", preamble, ""]
+    sections = list(dict.fromkeys([r.section for r in rows] + [f.section for f in figures]))
+    for sec in sections:
+        out += [f"## {sec}", "",
+                "| quantity | paper | reference | fractaliso | ± | target | verdict | settings |"
+                " note |", "|---|---|---|---|---|---|---|---|---|"]
+        for r in (r for r in rows if r.section == sec):
+            out.append(f"| {r.quantity} | {_fmt(r.paper)} | {_fmt(r.reference, 10)} | "
+                       f"{_fmt(r.value, 10)} | {_fmt(r.stderr, 2)} | {_fmt(r.target, 10)} | "
+                       f"**{r.verdict}** | {r.settings} | {r.note} |")
+        figs = [f for f in figures if f.section == sec]
+        if figs:
+            out.append("")
+            for f in figs:
+                out += [f"**{f.caption}**", "", f"![{f.caption}]({f.path})", ""]
+        out.append("")
+    failed = [r.id for r in rows if r.failed]
+    out += ["## Summary", "", f"{len(rows)} rows: {sum(r.verdict == 'ok' for r in rows)} ok, "
+            f"{sum(r.verdict == 'explained' for r in rows)} explained, "
+            f"{sum(r.verdict == 'info' for r in rows)} info, {len(failed)} failed"
+            + (f" ({', '.join(failed)})" if failed else "") + "."]
+    return "\n".join(out) + "\n"
+
+
+def to_html(markdown_rows: list[Row], figures: list[Figure], *, title: str, preamble: str,
+            root: Path) -> str:
+    """A self-contained page (figures embedded as base64), viewable offline."""
+    parts = [f"<!doctype html><meta charset='utf-8'><title>{html.escape(title)}</title>",
+             "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}"
+             "table{border-collapse:collapse}td,th{border:1px solid #bbb;padding:2px 6px;"
+             "font-size:13px}.ok{color:#080}.off,.missing{color:#c00;font-weight:bold}"
+             ".explained{color:#a60}img{max-width:100%}</style>",
+             f"<h1>{html.escape(title)}</h1><p>{html.escape(preamble)}</p>"]
+    sections = list(dict.fromkeys([r.section for r in markdown_rows] +
+                                  [f.section for f in figures]))
+    for sec in sections:
+        parts.append(f"<h2>{html.escape(sec)}</h2><table><tr><th>quantity</th><th>paper</th>"
+                     "<th>reference</th><th>fractaliso</th><th>±</th><th>target</th>"
+                     "<th>verdict</th><th>settings</th><th>note</th></tr>")
+        for r in (r for r in markdown_rows if r.section == sec):
+            cells = [r.quantity, _fmt(r.paper), _fmt(r.reference, 10), _fmt(r.value, 10),
+                     _fmt(r.stderr, 2), _fmt(r.target, 10)]
+            parts.append("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in cells)
+                         + f"<td class='{r.verdict}'>{r.verdict}</td><td>"
+                         f"{html.escape(r.settings)}</td><td>{html.escape(r.note)}</td></tr>")
+        parts.append("</table>")
+        for f in (f for f in figures if f.section == sec):
+            p = root / f.path
+            if p.exists():
+                data = base64.b64encode(p.read_bytes()).decode()
+                parts.append(f"<figure><img src='data:image/png;base64,{data}'><figcaption>"
+                             f"{html.escape(f.caption)}</figcaption></figure>")
+    return "\n".join(parts)
+
+
+def to_json(rows: list[Row], figures: list[Figure], **meta) -> str:
+    return json.dumps({**meta, "rows": [asdict(r) for r in rows],
+                       "figures": [asdict(f) for f in figures],
+                       "failed": [r.id for r in rows if r.failed]}, indent=1, default=float)

@@ -1,0 +1,207 @@
+"""Run the catalog's jobs through the CLI, reuse results already in --out, extract the rows."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import h5py
+
+from ..config import load_config
+from ..models import get_model
+from .catalog import FIG3_PHASES, JOBS, LORENZ_ALPHA, LORENZ_D, SECTIONS, Job
+from .report import Figure, Row
+
+EXPECTATIONS = Path(__file__).with_name("quick_expected.json")
+NO_PROGRESS = {"phase", "psc", "ftle"}
+
+
+@dataclass
+class JobRun:
+    job: Job
+    result: Path
+    reused: bool
+    seconds: float
+    ok: bool
+    log: Path
+
+
+def _profile(job: Job, quick: bool) -> str | None:
+    names = [p for p in (job.profile, "quick" if quick else None) if p]
+    return "+".join(names) or None
+
+
+def _result_path(job: Job, out: Path, quick: bool) -> Path:
+    cfg, _ = load_config(job.config, _profile(job, quick))
+    return out / f"{cfg.name}{job.suffix}"
+
+
+def _reusable(path: Path, config_text: str, profile: str | None) -> bool:
+    if not path.exists():
+        return False
+    try:
+        with h5py.File(path, "r") as f:
+            return (f.attrs.get("config") == config_text
+                    and f.attrs.get("profile") == (profile or "default"))
+    except OSError:
+        return False
+
+
+def run_job(job: Job, out: Path, quick: bool, root: Path) -> JobRun:
+    profile = _profile(job, quick)
+    result = _result_path(job, out, quick)
+    log = out / "logs" / f"{job.id.replace(':', '_')}.log"
+    log.parent.mkdir(parents=True, exist_ok=True)
+    text = (root / job.config).read_text()
+    figure_missing = bool(job.caption) and not result.with_suffix(".png").exists()
+    if _reusable(result, text, profile) and not figure_missing:
+        return JobRun(job, result, True, 0.0, True, log)
+    cmd = [sys.executable, "-m", "fractaliso_cli", job.command, job.config, "--out", str(out)]
+    if job.profile:
+        cmd += ["--profile", job.profile]
+    if quick:
+        cmd.append("--quick")
+    if job.command in NO_PROGRESS:
+        cmd.append("--no-progress")
+    t0 = time.perf_counter()
+    with open(log, "w") as fh:
+        proc = subprocess.run(cmd, cwd=root, stdout=fh, stderr=subprocess.STDOUT,
+                              env={**os.environ, "PYTHONUNBUFFERED": "1"})
+    return JobRun(job, result, False, time.perf_counter() - t0, proc.returncode == 0, log)
+
+
+def _attrs(path: Path) -> dict:
+    with h5py.File(path, "r") as f:
+        return dict(f.attrs)
+
+
+def _settings(a: dict) -> str:
+    parts = [f"T = {float(a['horizon']):g}" if "horizon" in a else "",
+             f"rtol {float(a['rtol']):g}" if "rtol" in a and a.get("method") != "map" else "",
+             "adaptive" if int(a.get("adaptive", 0)) else "",
+             f"ω0 {a['omega0_source']}" if "omega0_source" in a else "",
+             f"profile {a['profile']}" if a.get("profile", "default") != "default" else ""]
+    return ", ".join(p for p in parts if p)
+
+
+def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
+    job = run.job
+    sec = SECTIONS[job.section]
+    if not run.ok or not run.result.exists():
+        return [Row(job.id, sec, f"{job.id} (run failed: see {run.log})", None)], []
+    a = _attrs(run.result)
+    figures = []
+    png = run.result.with_suffix(".png")
+    if job.caption and png.exists():
+        figures.append(Figure(sec, job.caption, png.name))
+    if job.command == "cycle":
+        model = get_model(str(a["model"]))
+        ref = model.reference.omega0 if model.reference else None
+        if model.kind == "map":
+            nu = 1.0 / float(a["period"])
+            return [Row(job.id, sec, f"ν0 {model.title}", nu,
+                        paper=model.omega0_paper / (2 * math.pi),
+                        reference=ref / (2 * math.pi) if ref else None,
+                        target=ref / (2 * math.pi) if ref else None, tol_abs=1e-9,
+                        note="9 digits; the paper's 0.24482525 is off in the 8th"
+                        if model.name == "mezic_map" else "")], figures
+        return [Row(job.id, sec, f"ω0 {model.title}", float(a["omega0"]),
+                    paper=model.omega0_paper, reference=ref, target=ref, tol_rel=5e-8,
+                    note="7 significant digits against the accurate value"
+                    + ("; the printed parameters do not give the paper's ω0 (+0.41%)"
+                       if model.name == "ml_square_wave" else ""))], figures
+    if job.command == "phase":
+        n, bad = int(a["n_total"]), int(a["n_failed"])
+        return [Row(job.id, sec, f"{job.caption.split(':')[0]}: phases in the basin",
+                    float(n - bad), settings=_settings(a),
+                    note=f"{n} initial conditions")], figures
+    if job.command == "trajectories":
+        with h5py.File(run.result, "r") as f:
+            phase = f["phase"][()]
+        labels = str(a["labels"]).split(",")
+        return [Row(f"{job.id}:{k}", sec, f"Fig. 3 Θ, {label}", float(phase[k]),
+                    reference=FIG3_PHASES.get(label), target=FIG3_PHASES.get(label),
+                    tol_abs=2e-3, settings=_settings(a),
+                    note="scipy DOP853 rtol 1e-11 reference")
+                for k, label in enumerate(labels)], figures
+    if job.command == "ftle":
+        with h5py.File(run.result, "r") as f:
+            ftle = f["ftle"][()]
+        thr = float(a.get("threshold", math.nan))
+        import numpy as np
+
+        frac = float(np.nanmean(ftle > thr))
+        return [Row(job.id, sec, f"{job.caption.split(':')[0]}: share of the grid with FTLE "
+                    f"> {thr:g}", frac, settings=_settings(a))], figures
+    if job.command == "psc":
+        beta, se = float(a["beta"]), float(a["alpha_stderr"])
+        label = job.caption.split(": ", 1)[-1] if job.caption else job.id
+        if job.profile:
+            label = f"{label} (paper settings)"
+        rows = [Row(job.id, sec, f"β {label}", beta, stderr=se, paper=job.beta_paper,
+                    target=job.beta_paper, tol_abs=job.beta_tol, settings=_settings(a),
+                    explained=bool(job.explained), note=job.explained
+                    or str(a.get("fit_warnings", "")))]
+        if job.id == "psc:lorenz":
+            alpha2 = float(a["alpha_mdelta"][0])
+            se2 = float(a["alpha_mdelta_stderr"][0])
+            rows += [
+                Row("psc:lorenz:alpha1", sec, "α Lorenz, first estimator", 1 - beta, stderr=se,
+                    paper=LORENZ_ALPHA[0], target=LORENZ_ALPHA[0], tol_abs=0.05,
+                    settings=_settings(a)),
+                Row("psc:lorenz:alpha2", sec, "α Lorenz, second estimator (δθ = 0.5)", alpha2,
+                    stderr=se2, paper=LORENZ_ALPHA[1], target=LORENZ_ALPHA[1], tol_abs=0.05,
+                    settings=_settings(a)),
+                Row("psc:lorenz:D", sec, "D Lorenz = N − α", 3 - (1 - beta), stderr=se,
+                    paper=LORENZ_D, target=LORENZ_D, tol_abs=0.05, settings=_settings(a)),
+            ]
+        return rows, figures
+    return [], figures
+
+
+def apply_expectations(rows: list[Row], expected: dict) -> None:
+    """--quick: judge against stored expectations instead of the paper (reduced sizes cannot
+    reproduce the paper's numbers, but must not regress)."""
+    for r in rows:
+        if r.reference is not None:
+            continue  # an independent reference does not depend on the run's size
+        e = expected.get(r.id)
+        if e is None:
+            r.target = None
+            continue
+        r.target, r.tol_abs, r.tol_rel, r.explained = e["value"], e["tol_abs"], 0.0, False
+        r.stderr = None
+
+
+def record_expectations(rows: list[Row], path: Path = EXPECTATIONS) -> None:
+    out = {}
+    for r in rows:
+        if r.value is None or (isinstance(r.value, float) and math.isnan(r.value)):
+            continue
+        if r.id.startswith("psc:"):
+            tol = max(0.05, 3 * (r.stderr or 0.0))
+        elif r.id.startswith("cycle:"):
+            tol = 1e-7 * abs(r.value)
+        elif r.id.startswith("trajectories:"):
+            tol = 2e-3
+        elif r.id.startswith("ftle:"):
+            tol = 0.05
+        else:
+            tol = max(1.0, 0.01 * abs(r.value))
+        out[r.id] = {"value": r.value, "tol_abs": tol}
+    path.write_text(json.dumps(out, indent=1, sort_keys=True) + "\n")
+
+
+def select(only: list[str] | None) -> list[Job]:
+    if not only:
+        return list(JOBS)
+    unknown = [s for s in only if s not in SECTIONS]
+    if unknown:
+        raise ValueError(f"unknown section {unknown[0]!r}; choose from {', '.join(SECTIONS)}")
+    return [j for j in JOBS if j.section in only]
