@@ -103,18 +103,19 @@ class CheckSpec(_Strict):
     max_fraction: float = Field(0.01, ge=0, le=1, description="warn above this failed share")
 
 
+def _stop_after_start(cls, stop, info):
+    start = info.data.get("start")
+    if start is not None and not stop > start:
+        raise ValueError(f"stop ({stop}) must be greater than start ({start})")
+    return stop
+
+
 class Axis(_Strict):
     start: float
     stop: float
     num: PositiveInt
 
-    @field_validator("stop")
-    @classmethod
-    def _increasing(cls, stop, info):
-        start = info.data.get("start")
-        if start is not None and not stop > start:
-            raise ValueError(f"stop ({stop}) must be greater than start ({start})")
-        return stop
+    _increasing = field_validator("stop")(classmethod(_stop_after_start))
 
 
 class GridSpec(_Strict):
@@ -141,13 +142,7 @@ class SegmentSpec(_Strict):
     num: int = Field(ge=2, description="n_pt, the number of sample points")
     fixed: dict[str, float] = Field(default_factory=dict)
 
-    @field_validator("stop")
-    @classmethod
-    def _increasing(cls, stop, info):
-        start = info.data.get("start")
-        if start is not None and not stop > start:
-            raise ValueError(f"stop ({stop}) must be greater than start ({start})")
-        return stop
+    _increasing = field_validator("stop")(classmethod(_stop_after_start))
 
 
 class EpsilonRange(_Strict):

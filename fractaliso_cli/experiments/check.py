@@ -69,7 +69,9 @@ def convergence_check(problem: PhaseProblem, x0: np.ndarray, phase: np.ndarray,
     ref, _ = run_phases(ref_problem, x0[idx], workers=workers, progress=False, label="check")
     diff = np.angle(np.exp(1j * (ref.phase - phase[idx])))
     ok = np.isfinite(diff)
-    shift = float(np.angle(np.mean(np.exp(1j * diff[ok])))) if ok.any() else 0.0
+    # The median, not the circular mean: a few O(1) changes near the phaseless set must not
+    # pull the common shift (which is small: δω·T) away from the bulk.
+    shift = float(np.median(diff[ok])) if ok.any() else 0.0
     change = geodesic_distance(diff, shift)
     both_nan = np.isnan(phase[idx]) & np.isnan(ref.phase)
     change[both_nan] = 0.0  # outside the basin at both settings: agreed

@@ -1,0 +1,197 @@
+"""`fractaliso prc`: finite phase response curves Z_e(θ) (eq. PRC, Fig. 12).
+
+For θ_k = 2πk/n on the cycle (and optionally a close-up window), Θ(x^γ(θ_k) + e) is computed
+for every amplitude ‖e‖ in one batch through the execution layer (chunked, parallel,
+checkpointed, resumable), then Z_e(θ_k) = Θ(x^γ(θ_k) + e) − θ_k wrapped to (−π, π].  The
+cycle points come from the cycle search (tight tolerances) and share the phase problem's
+reference (the observable g and the cycle's ω0): with omega0 = "computed", Θ(x^γ(θ)) = θ up
+to the integration error, which a few check points measure.  With omega0 = "paper" the
+printed ω0 is off by up to 4e-3 (relative) and Θ drifts by δω·T, a constant shift of the
+whole curve: the command warns.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.cycle import CycleResult
+from ..analysis.phase import PhaseProblem, geodesic_distance
+from ..analysis.prc import BoxCount, cycle_states, finite_prc, graph_box_dimension
+from ..config import Config, ConfigError, resolved_json
+from ..execution.engine import RunStats
+from ..execution.runner import run_phases
+from ..integrate.api import Integrator
+from .check import ConvergenceCheck, convergence_check
+from .common import find_cycle, phase_problem, resolve_model
+from .paper_values import BETA
+from .psc import direction_vector
+
+TWO_PI = 2.0 * math.pi
+
+
+@dataclass
+class PrcCurve:
+    """Z on one set of phases: ``theta`` (n,), ``phase`` and ``z`` (n_amplitudes, n),
+    ``status`` (n_amplitudes, n), ``reference`` the subtracted phase (θ or Θ(x^γ(θ)))."""
+
+    theta: np.ndarray
+    states: np.ndarray
+    phase: np.ndarray
+    z: np.ndarray
+    status: np.ndarray
+    reference: np.ndarray
+    window: tuple[float, float]
+    box: list[BoxCount | None]
+
+
+@dataclass
+class PrcResult:
+    problem: PhaseProblem
+    omega0_source: str
+    cycle: CycleResult
+    direction: np.ndarray  # (dim,) unit vector
+    direction_label: str
+    amplitudes: np.ndarray
+    reference_kind: str
+    full: PrcCurve
+    closeup: PrcCurve | None
+    check_theta: np.ndarray
+    check_phase: np.ndarray
+    check_error: float  # max |Θ(x^γ(θ)) − θ| over the check points (geodesic)
+    beta: float | None
+    beta_source: str
+    warnings: list[str]
+    stats: RunStats
+    converged: np.ndarray | None = None  # (batch,) 1 settled, 0 not, -1 fixed horizon
+    horizon_used: np.ndarray | None = None
+    check: ConvergenceCheck | None = None
+
+
+def _box(theta, z, window) -> BoxCount | None:
+    try:
+        return graph_box_dimension(theta, z, x_range=window)
+    except ValueError:
+        return None
+
+
+def resolve_beta(cfg: Config, model_name: str, base: Path | None = None) -> tuple[float | None,
+                                                                                   str]:
+    """β for the 1 + β comparison: the config's; else a psc result file's when it exists
+    (relative paths: from the working directory, then from the config's folder); else the
+    paper's value for the model."""
+    pr = cfg.prc
+    if pr.beta is not None:
+        return float(pr.beta), "config"
+    missing = ""
+    if pr.psc_result:
+        from ..io.results import read_psc_curve
+
+        path = Path(pr.psc_result)
+        if not path.is_absolute() and not path.exists() and base is not None:
+            path = base / path
+        if path.exists():
+            try:
+                return float(read_psc_curve(path)["beta"]), f"psc result {path}"
+            except (OSError, KeyError) as exc:
+                raise ConfigError("prc.psc_result", f"{path} is not a readable psc result "
+                                  f"file ({exc})") from None
+        missing = f"; {pr.psc_result} not found"
+    if model_name in BETA:
+        return BETA[model_name], f"paper (Fig. 11){missing}"
+    return None, f"none{missing}"
+
+
+def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
+        checkpoint_for: Path | None = None, fresh: bool = False, progress: bool = True,
+        config_dir: Path | None = None) -> PrcResult:
+    pr = cfg.prc
+    if pr is None:
+        raise ValueError("the prc command needs a [prc] table")
+    model, params = resolve_model(cfg)
+    beta, beta_source = resolve_beta(cfg, model.name, config_dir)
+    cycle = find_cycle(cfg, model, params)
+    problem, source = phase_problem(cfg, model, params, cycle)
+    notes = []
+    if abs(problem.omega0 - cycle.omega0) > 1e-12 * cycle.omega0:
+        notes.append(f"phase.omega0 is {source} ({problem.omega0:.10g}), not the cycle's "
+                     f"({cycle.omega0:.10g}): Θ drifts by (δω0) T = "
+                     f"{(problem.omega0 - cycle.omega0) * problem.horizon:+.3g} rad, which "
+                     "shifts the whole PRC; set phase.omega0 = \"computed\"")
+    cy = cfg.cycle
+    tight = Integrator(cy.method, cy.rtol, cy.atol)
+    e_unit = direction_vector(model, pr.direction)
+    label = pr.direction if isinstance(pr.direction, str) else "e"
+    amps = np.asarray(pr.amplitudes, dtype=float)
+
+    theta_full, states_full = cycle_states(model, params, cycle,
+                                           TWO_PI * np.arange(pr.points) / pr.points, tight)
+    sets = [(theta_full, states_full, (0.0, TWO_PI))]
+    if pr.closeup is not None:
+        w = pr.closeup
+        th, st = cycle_states(model, params, cycle, np.linspace(w.start, w.stop, w.points),
+                              tight)
+        sets.append((th, st, (w.start, w.stop)))
+    n_check = min(pr.check_points, pr.points)
+    check_idx = np.unique(np.linspace(0, pr.points - 1, n_check).astype(int)) if n_check else \
+        np.zeros(0, dtype=int)
+
+    blocks = []
+    for _, st, _ in sets:
+        for a in amps:
+            blocks.append(st + a * e_unit[None, :])
+    if pr.reference == "computed":
+        blocks.extend(st for _, st, _ in sets)
+    else:
+        blocks.append(states_full[check_idx])
+    batch = np.vstack(blocks)
+    ex = cfg.execution
+    res, stats = run_phases(problem, batch, workers=ex.workers if workers is None else workers,
+                            chunk_size=ex.chunk_size, scheduler=scheduler or ex.scheduler,
+                            cluster=ex.cluster.model_dump() if ex.cluster else None,
+                            checkpoint_for=checkpoint_for,
+                            resolved=json.loads(resolved_json(cfg)), fresh=fresh,
+                            progress=progress and ex.progress, label=cfg.name)
+    pos = 0
+    pieces = []
+    for th, _, _ in sets:
+        n = len(th)
+        ph = res.phase[pos:pos + n * len(amps)].reshape(len(amps), n)
+        stt = res.status[pos:pos + n * len(amps)].reshape(len(amps), n)
+        pos += n * len(amps)
+        pieces.append((ph, stt))
+    if pr.reference == "computed":
+        refs = []
+        for th, _, _ in sets:
+            refs.append(res.phase[pos:pos + len(th)])
+            pos += len(th)
+        check_phase = refs[0][check_idx]
+    else:
+        refs = [th for th, _, _ in sets]
+        check_phase = res.phase[pos:pos + len(check_idx)]
+    check_theta = theta_full[check_idx]
+    dist = geodesic_distance(check_phase, check_theta)
+    check_error = float(np.nanmax(dist)) if np.any(np.isfinite(dist)) else float("nan")
+    if np.any(np.isnan(check_phase)):
+        notes.append(f"{int(np.isnan(check_phase).sum())} of {len(check_phase)} check points "
+                     "on the cycle have no phase (integration failed)")
+    curves = []
+    for (th, st, window), (ph, stt), ref in zip(sets, pieces, refs):
+        z = finite_prc(ph, ref[None, :])
+        curves.append(PrcCurve(th, st, ph, z, stt, np.asarray(ref), window,
+                               [_box(th, z[k], window) for k in range(len(amps))]))
+    if not np.any(np.isfinite(curves[0].z)):
+        raise ConfigError("prc.amplitude", "every perturbed point x^γ(θ) + e is outside the "
+                          "basin of the cycle (all phases NaN): use a smaller amplitude")
+    check = None
+    if cfg.check.sample:
+        check = convergence_check(problem, batch, res.phase, cfg.check, cfg.seed,
+                                  workers=ex.workers if workers is None else workers)
+    return PrcResult(problem, source, cycle, e_unit, label, amps, pr.reference, curves[0],
+                     curves[1] if len(curves) > 1 else None, check_theta, check_phase,
+                     check_error, beta, beta_source, notes, stats, res.converged, res.horizon,
+                     check)

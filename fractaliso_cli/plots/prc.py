@@ -1,0 +1,92 @@
+"""Finite PRC figures like the paper's Fig. 12: Z_e(θ) over the cycle with the cycle's
+direction variable beneath it (the quiescent segment shows as the flat stretch), a close-up,
+and the box counts of the graph against 1 + β."""
+
+from __future__ import annotations
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+
+
+def _scatter(ax, theta, z, amps, label):
+    for k, a in enumerate(amps):
+        ax.plot(theta, z[k], ",", ms=1, alpha=0.9 if len(amps) == 1 else 0.7,
+                label=f"‖e‖ = {a:g}" if len(amps) > 1 else None, rasterized=True)
+    ax.set_ylabel(r"$Z_e(\theta)$ [rad]")
+    finite = np.asarray(z)[np.isfinite(z)]
+    if finite.size:
+        lo, hi = finite.min(), finite.max()
+        pad = 0.06 * max(hi - lo, 1e-3)
+        ax.set_ylim(max(lo - pad, -np.pi * 1.05), min(hi + pad, np.pi * 1.05))
+    if len(amps) > 1:
+        ax.legend(fontsize=7, markerscale=20, loc="upper right")
+
+
+def plot_prc(res, *, title: str | None = None):
+    full, close = res.full, res.closeup
+    pb = res.problem
+    amps = res.amplitudes
+    ncols = 3 if close is not None else 2
+    fig = plt.figure(figsize=(5.0 * ncols, 5.4))
+    gs = fig.add_gridspec(2, ncols, height_ratios=[3.0, 1.0], hspace=0.08, wspace=0.28)
+
+    ax = fig.add_subplot(gs[0, 0])
+    _scatter(ax, full.theta, full.z, amps, res.direction_label)
+    ax.set_xlim(0, 2 * np.pi)
+    ax.tick_params(labelbottom=False)
+    box = full.box[0]
+    dim = f"box dimension {box.dimension:.3f}" if box is not None else "box dimension —"
+    ax.set_title(f"(a) finite PRC, ‖e‖ = {amps[0]:g} along {res.direction_label}; {dim}",
+                 fontsize=9)
+    if close is not None:
+        ax.axvspan(*close.window, color="tab:orange", alpha=0.15, lw=0)
+    ax2 = fig.add_subplot(gs[1, 0], sharex=ax)
+    j = int(np.argmax(np.abs(res.direction)))
+    ax2.plot(full.theta, full.states[:, j], color="0.3", lw=0.8)
+    ax2.set_ylabel(f"{pb.model.variables[j]} on the cycle", fontsize=8)
+    ax2.set_xlabel(r"$\theta$ [rad]")
+
+    col = 1
+    if close is not None:
+        ax = fig.add_subplot(gs[0, 1])
+        _scatter(ax, close.theta, close.z, amps, res.direction_label)
+        ax.set_xlim(*close.window)
+        ax.tick_params(labelbottom=False)
+        cb = close.box[0]
+        ax.set_title(f"(b) close-up θ ∈ [{close.window[0]:g}, {close.window[1]:g}]"
+                     + (f"; box dimension {cb.dimension:.3f}" if cb is not None else ""),
+                     fontsize=9)
+        ax2 = fig.add_subplot(gs[1, 1], sharex=ax)
+        ax2.plot(close.theta, close.states[:, j], color="0.3", lw=0.8)
+        ax2.set_xlabel(r"$\theta$ [rad]")
+        col = 2
+
+    ax = fig.add_subplot(gs[:, col])
+    for label, curve, marker in (("full cycle", full, "o"), ("close-up", close, "s")):
+        if curve is None or curve.box[0] is None:
+            continue
+        b = curve.box[0]
+        line, = ax.loglog(b.columns, b.counts, marker, ms=3.5, label=f"{label}: slope "
+                          f"{b.dimension:.3f} ± {b.stderr:.3f}")
+        lo, hi = b.fit
+        c = b.columns[lo:hi + 1].astype(float)
+        coef = np.polyfit(np.log(c), np.log(b.counts[lo:hi + 1]), 1)
+        ax.loglog(c, np.exp(coef[1]) * c ** coef[0], "-", lw=0.8, color=line.get_color())
+    if res.beta is not None and full.box[0] is not None:
+        b = full.box[0]
+        c = b.columns.astype(float)
+        ax.loglog(c, b.counts[-1] * (c / c[-1]) ** (1 + res.beta), "--", color="0.4", lw=0.8,
+                  label=f"slope 1 + β = {1 + res.beta:.2f} (β: "
+                        f"{res.beta_source.split(';')[0]})")
+    ax.set_xlabel("box columns m (box side 1/m of each axis)")
+    ax.set_ylabel("boxes N(m)")
+    ax.set_title("(c) box counting of the PRC graph", fontsize=9)
+    ax.legend(fontsize=7, loc="upper left")
+
+    fig.suptitle(title or f"{pb.model.title}: finite phase response curve "
+                 f"({len(full.theta)} phases; ω0 {res.omega0_source}; on-cycle check "
+                 f"max |Θ − θ| = {res.check_error:.1e})", fontsize=10)
+    return fig
