@@ -52,7 +52,7 @@ def main() -> None:
     ap.add_argument("--workloads", default="vdp,lorenz,fr,mle")
     ap.add_argument("--settle-tol", type=float, default=1e-8)
     args = ap.parse_args()
-    print(f"{'workload':<9}{'setting':<22}{'max |dTheta|':>13}{'p99 |dTheta|':>13}"
+    print(f"{'workload':<9}{'setting':<36}{'max |dTheta|':>13}{'p99 |dTheta|':>13}"
           f"{'RHS evals':>13}{'wall s':>9}")
     for key in args.workloads.split(","):
         name, seg, rtol, horizons, t_max, t_ref = WORKLOADS[key]
@@ -71,9 +71,12 @@ def main() -> None:
         rows = []
         ad = dataclasses.replace(base, horizon=t_max, adaptive=True,
                                  settle_tol=args.settle_tol)
+        run_phases(ad, x0[:2], workers=1, progress=False)  # compile the adaptive kernel
         res, wall = timed(ad, x0)
         err = geodesic_distance(res.phase, ref.phase)
-        rows.append((f"adaptive (<= {t_max:g})", err, res.nfev.sum(), wall))
+        settled = int(np.count_nonzero(res.converged == 1))
+        rows.append((f"adaptive (<= {t_max:g}), {settled}/{len(x0)} settled", err,
+                     res.nfev.sum(), wall))
         target = np.nanpercentile(err, 99)
         best = None
         for T in horizons:
@@ -83,7 +86,7 @@ def main() -> None:
             if best is None and np.nanpercentile(e, 99) <= max(target, 1e-12) * 1.5:
                 best = rows[-1]
         for label, e, nfev, w in rows:
-            print(f"{key:<9}{label:<22}{np.nanmax(e):>13.2e}{np.nanpercentile(e, 99):>13.2e}"
+            print(f"{key:<9}{label:<36}{np.nanmax(e):>13.2e}{np.nanpercentile(e, 99):>13.2e}"
                   f"{nfev:>13,}{w:>9.2f}")
         if best is not None:
             print(f"{key:<9}adaptive vs {best[0]}: RHS evals x{rows[0][2] / best[2]:.2f}, "

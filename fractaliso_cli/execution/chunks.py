@@ -40,8 +40,8 @@ def resolve_workers(workers: int) -> int:
     return workers if workers > 0 else available_cores()
 
 
-def auto_chunk_size(n_items: int, workers: int) -> int:
-    size = -(-n_items // (workers * CHUNKS_PER_WORKER))
+def auto_chunk_size(n_items: int, workers: int, per_worker: int = CHUNKS_PER_WORKER) -> int:
+    size = -(-n_items // (workers * per_worker))
     return max(MIN_AUTO_CHUNK, min(MAX_AUTO_CHUNK, size))
 
 

@@ -17,8 +17,19 @@ from pathlib import Path
 import numpy as np
 
 from .checkpoint import Checkpoint
-from .chunks import Chunk, auto_chunk_size, make_chunks, resolve_workers, run_local
+from .chunks import (
+    CHUNKS_PER_WORKER,
+    Chunk,
+    auto_chunk_size,
+    make_chunks,
+    resolve_workers,
+    run_local,
+)
 from .progress import Progress
+
+# A Dask task costs milliseconds of scheduling and transfer, a local chunk microseconds: fewer,
+# larger chunks per worker on a cluster (still several, so a lost worker costs little).
+DASK_CHUNKS_PER_WORKER = 4
 
 
 @dataclass
@@ -88,7 +99,8 @@ def run_chunked(compute: Callable[[np.ndarray], dict], x0: np.ndarray,
     n = x0.shape[0]
     distributed = bool(scheduler or cluster)
     workers = resolve_workers(workers)
-    size = chunk_size or auto_chunk_size(n, workers if not distributed else 4 * workers)
+    size = chunk_size or auto_chunk_size(n, workers, per_worker=DASK_CHUNKS_PER_WORKER
+                                         if distributed else CHUNKS_PER_WORKER)
     ckpt = None
     if checkpoint_for is not None:
         ckpt = Checkpoint.open(Path(checkpoint_for), resolved or {}, n_items=n,
