@@ -166,6 +166,10 @@ def phase_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = 
                      show_cycle=cfg.plot.show_cycle, cmap=cfg.plot.cmap, markers=cfg.plot.markers)
     png = _out_path(out, cfg.name, ".png")
     save(fig, png, dpi=cfg.plot.dpi)
+    if res.problem.adaptive:
+        from .plots.phase import plot_horizon_map
+
+        save(plot_horizon_map(res), _out_path(out, cfg.name, ".horizon.png"), dpi=cfg.plot.dpi)
     n = res.phase.size
     typer.echo(res.summary, err=True)
     _report_check(res.check)
@@ -175,7 +179,8 @@ def phase_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = 
         settled = int(np.count_nonzero(res.converged == 1))
         typer.echo(f"adaptive horizon: {settled}/{n} phases settled to "
                    f"{res.problem.settle_tol:g} rad; horizon used median "
-                   f"{np.nanmedian(res.horizon):.6g}, max {np.nanmax(res.horizon):.6g}")
+                   f"{np.nanmedian(res.horizon):.6g}, max {np.nanmax(res.horizon):.6g} "
+                   f"(map: {cfg.name}.horizon.png)")
     typer.echo(f"omega0 = {res.problem.omega0:.10g} ({res.omega0_source}); "
                f"{n - res.n_failed}/{n} phases, {res.n_failed} outside the basin or failed")
     typer.echo(f"wrote {h5} and {png}")

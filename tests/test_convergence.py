@@ -91,6 +91,7 @@ num = 8
     assert "adaptive horizon: 8/8 phases settled" in r.output
     import h5py
 
+    assert (tmp_path / "t_adapt.horizon.png").exists()
     with h5py.File(tmp_path / "t_adapt.h5") as f:
         assert f["converged"][()].tolist() == [1] * 8
         assert np.all(f["horizon_used"][()] < 200.0)

@@ -79,3 +79,29 @@ def plot_phase(res: PhaseResult, *, title: str | None = None, isochrons: int = 5
 def save(fig, path, dpi: int = 150) -> None:
     fig.savefig(path, dpi=dpi)
     plt.close(fig)
+
+
+def plot_horizon_map(res, *, title: str | None = None):
+    """Where the adaptive horizon stopped each trajectory: a picture of where trajectories
+    linger near the phaseless set (points that never settled are outlined in black)."""
+    names = list(res.coords)
+    fig, ax = plt.subplots(figsize=(6.4, 5.2) if len(names) == 2 else (8.0, 3.6))
+    if len(names) == 2:
+        xs, ys = res.coords[names[0]], res.coords[names[1]]
+        img = ax.pcolormesh(xs, ys, res.horizon.T, cmap="viridis", shading="nearest",
+                            rasterized=True)
+        fig.colorbar(img, ax=ax, label="horizon used")
+        unsettled = (res.converged == 0).astype(float)
+        if unsettled.any():
+            ax.contour(xs, ys, unsettled.T, levels=[0.5], colors="black", linewidths=0.6)
+        ax.set_xlabel(names[0])
+        ax.set_ylabel(names[1])
+    else:
+        xs = res.coords[names[0]]
+        ax.plot(xs, res.horizon, ".", ms=2, color="black")
+        ax.set_xlabel(names[0])
+        ax.set_ylabel("horizon used")
+    ax.set_title(title or f"{res.problem.model.title}: adaptive horizon "
+                 f"(settle to {res.problem.settle_tol:g} rad)", fontsize=10)
+    fig.tight_layout()
+    return fig
