@@ -36,7 +36,8 @@ class Job:
     @property
     def suffix(self) -> str:
         return {"cycle": ".cycle.h5", "phase": ".h5", "psc": ".psc.h5", "ftle": ".ftle.h5",
-                "trajectories": ".traj.h5"}[self.command]
+                "trajectories": ".traj.h5", "prc": ".prc.h5",
+                "network": ".network.h5"}[self.command]
 
 
 # Lorenz pair of Fig. 3 (y = 100, z = 319, T = 50, g = x, the paper's ω0): scipy DOP853 at
@@ -104,4 +105,13 @@ JOBS: list[Job] = [
     *[Job(f"psc:{m}:paper", "V", "psc", f"configs/psc_{m}.toml", profile="paper",
           beta_paper=b, beta_tol=0.1, explained=why if m == "ml_elliptic" else "")
       for m, label, b, why in _BURSTING],
+    Job("prc:fig12", "V", "prc", "configs/prc_ml_elliptic.toml",
+        caption="Fig. 12: finite PRC of ML (E), 1 mV along V; its graph has dimension 1 + β"),
+    # Appendix D: one draw of 100 neurons per model, as in the paper
+    Job("network:fig13", "D", "network", "configs/network_bursting.toml",
+        caption="Fig. 13: phase errors of six networks of bursting neurons"),
 ]
+
+# The network rows compare orders of magnitude: one draw of 100 neurons is noisy (issue 8:
+# over 5 draws the mean error of one model spans a factor 2 to 25).
+NETWORK_DECADES = 1.0

@@ -15,11 +15,19 @@ import h5py
 
 from ..config import load_config
 from ..models import get_model
-from .catalog import FIG3_PHASES, JOBS, LORENZ_ALPHA, LORENZ_D, SECTIONS, Job
+from .catalog import (
+    FIG3_PHASES,
+    JOBS,
+    LORENZ_ALPHA,
+    LORENZ_D,
+    NETWORK_DECADES,
+    SECTIONS,
+    Job,
+)
 from .report import Figure, Row
 
 EXPECTATIONS = Path(__file__).with_name("quick_expected.json")
-NO_PROGRESS = {"phase", "psc", "ftle"}
+NO_PROGRESS = {"phase", "psc", "ftle", "prc", "network"}
 
 
 @dataclass
@@ -38,6 +46,11 @@ def _profile(job: Job, quick: bool) -> str | None:
 
 
 def _result_path(job: Job, out: Path, quick: bool) -> Path:
+    if job.command == "network":
+        from ..suite import load_network
+
+        run, _ = load_network(job.config, _profile(job, quick))
+        return out / f"{run.name}{job.suffix}"
     cfg, _ = load_config(job.config, _profile(job, quick))
     return out / f"{cfg.name}{job.suffix}"
 
@@ -162,6 +175,34 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
                     paper=LORENZ_D, target=LORENZ_D, tol_abs=0.05, settings=_settings(a)),
             ]
         return rows, figures
+    if job.command == "prc":
+        dim = float(a["box_dimension"][0])
+        return [Row(job.id, sec, "Fig. 12: box-counting dimension of the PRC graph, ML (E)",
+                    dim, stderr=float(a["box_dimension_stderr"][0]), paper=1.31,
+                    target=float(a["one_plus_beta"]), tol_abs=0.1, settings=_settings(a),
+                    note=f"target 1 + β with β from {a['beta_source']}; the paper: 1 + 0.31")
+                ], figures
+    if job.command == "network":
+        import numpy as np
+
+        labels = json.loads(a["labels"])
+        with h5py.File(run.result, "r") as f:
+            ours_mean, ours_max = f["overall_mean"][()][:, 0], f["overall_max"][()][:, 0]
+            paper_mean, paper_max = f["paper_overall_mean"][()], f["paper_overall_max"][()]
+        rows = []
+        for k, label in enumerate(labels):
+            for what, ours, paper in (("mean", ours_mean, paper_mean),
+                                      ("max", ours_max, paper_max)):
+                ok = ours[k] > 0 and np.isfinite(paper[k])
+                rows.append(Row(f"{job.id}:{what}:{label}", sec,
+                                f"log10 {what} phase error, {label}",
+                                float(np.log10(ours[k])) if ours[k] > 0 else None,
+                                paper=float(np.log10(paper[k])) if ok else None,
+                                target=float(np.log10(paper[k])) if ok else None,
+                                tol_abs=NETWORK_DECADES,
+                                note="one draw of 100 neurons; paper value "
+                                     f"{paper[k]:.2e}, ours {ours[k]:.2e}"))
+        return rows, figures
     return [], figures
 
 
@@ -180,7 +221,8 @@ def apply_expectations(rows: list[Row], expected: dict) -> None:
 
 
 def record_expectations(rows: list[Row], path: Path = EXPECTATIONS) -> None:
-    out = {}
+    """Store these rows' values as expectations, keeping those of rows not run now."""
+    out = json.loads(path.read_text()) if path.exists() else {}
     for r in rows:
         if r.value is None or (isinstance(r.value, float) and math.isnan(r.value)):
             continue
@@ -190,8 +232,10 @@ def record_expectations(rows: list[Row], path: Path = EXPECTATIONS) -> None:
             tol = 1e-7 * abs(r.value)
         elif r.id.startswith("trajectories:"):
             tol = 2e-3
-        elif r.id.startswith("ftle:"):
-            tol = 0.05
+        elif r.id.startswith(("ftle:", "prc:")):
+            tol = 0.05 if r.id.startswith("ftle:") else 0.1
+        elif r.id.startswith("network:"):
+            tol = NETWORK_DECADES
         else:
             tol = max(1.0, 0.01 * abs(r.value))
         out[r.id] = {"value": r.value, "tol_abs": tol}
