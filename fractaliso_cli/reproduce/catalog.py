@@ -95,7 +95,10 @@ JOBS: list[Job] = [
     Job("psc:lorenz", "IV", "psc", "configs/lorenz.toml",
         caption="Figs. 8-9: Lorenz, beta = 0.65, D = 2.65", beta_paper=0.65, beta_tol=0.05),
     *[Job(f"psc:mezic_x{x}", "IV", "psc", f"configs/psc_mezic_map_x{x}.toml",
-          caption=f"Fig. 10: the map on x = {x}", beta_paper=0.0, beta_tol=0.05)
+          caption=f"Fig. 10: the map on x = {x}", beta_paper=0.0, beta_tol=0.05,
+          explained="the small-epsilon slope is near but below 1 (full size: beta 0.03-0.2); "
+                    "with g = y, discontinuous on the circle, <f> at epsilon < 1e-8 mixes an "
+                    "O(epsilon/T) term with rare jumps; not investigated further")
       for x in (2, 10, 100, 1000)],
     Job("psc:fig1b_map", "IV", "psc", "configs/psc_fig1b_map.toml",
         caption="Fig. 10: the map of Fig. 1(b)", beta_paper=0.0, beta_tol=0.05),
