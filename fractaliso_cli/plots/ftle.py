@@ -38,7 +38,10 @@ def plot_ftle(res, *, phase: dict | None = None, orbit: np.ndarray | None = None
     else:
         xs, ys = res.coords[names[0]], res.coords[names[1]]
         ax = axes[0]
-        img = _field(ax, xs, ys, res.ftle, cmap="magma")
+        # A few trajectories near the saddles have very large FTLEs: scale to the 99th
+        # percentile so that the structure of the field stays visible.
+        img = _field(ax, xs, ys, res.ftle, cmap="magma",
+                     vmax=float(np.nanpercentile(res.ftle, 99)))
         fig.colorbar(img, ax=ax, label="largest FTLE")
         ax.set_title(f"largest FTLE, T = {res.horizon:g} {unit}", fontsize=10)
         k = 1
