@@ -350,6 +350,9 @@ def reproduce_cmd(
         record_expectations: Annotated[bool, typer.Option(
             "--record-expectations", hidden=True,
             help="store this --quick run's values as the expectations CI checks")] = False,
+        report_only: Annotated[bool, typer.Option(
+            "--report-only", help="run nothing: report from the results already in --out "
+                                  "(absent ones are rows marked missing)")] = False,
 ) -> None:
     """Run every shipped paper config and write report.md, report.html and report.json
     (paper vs fractaliso); exit 1 if a row is outside its tolerance.  Results already in
@@ -373,8 +376,9 @@ def reproduce_cmd(
     t0 = time.perf_counter()
     rows, figures, timing = [], [], {}
     for k, job in enumerate(jobs, 1):
-        run = runner.run_job(job, out, quick, root)
-        state = "reused" if run.reused else ("ok" if run.ok else f"FAILED (log: {run.log})")
+        run = runner.run_job(job, out, quick, root, dry=report_only)
+        state = ("reused" if run.reused else "not computed" if run.skipped else
+                 "ok" if run.ok else f"FAILED (log: {run.log})")
         typer.echo(f"[{k}/{len(jobs)}] {job.id}: {state} {run.seconds:.1f} s", err=True)
         timing[job.section] = timing.get(job.section, 0.0) + run.seconds
         r, f = runner.rows_for(run)

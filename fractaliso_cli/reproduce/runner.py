@@ -38,6 +38,7 @@ class JobRun:
     seconds: float
     ok: bool
     log: Path
+    skipped: bool = False  # --report-only and no reusable result
 
 
 def _profile(job: Job, quick: bool) -> str | None:
@@ -66,7 +67,8 @@ def _reusable(path: Path, config_text: str, profile: str | None) -> bool:
         return False
 
 
-def run_job(job: Job, out: Path, quick: bool, root: Path) -> JobRun:
+def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False) -> JobRun:
+    """Run one job unless its result is already in ``out`` (``dry``: never run)."""
     profile = _profile(job, quick)
     result = _result_path(job, out, quick)
     log = out / "logs" / f"{job.id.replace(':', '_')}.log"
@@ -75,6 +77,8 @@ def run_job(job: Job, out: Path, quick: bool, root: Path) -> JobRun:
     figure_missing = bool(job.caption) and not result.with_suffix(".png").exists()
     if _reusable(result, text, profile) and not figure_missing:
         return JobRun(job, result, True, 0.0, True, log)
+    if dry:
+        return JobRun(job, result, False, 0.0, False, log, skipped=True)
     cmd = [sys.executable, "-m", "fractaliso_cli", job.command, job.config, "--out", str(out)]
     if job.profile:
         cmd += ["--profile", job.profile]
@@ -106,6 +110,9 @@ def _settings(a: dict) -> str:
 def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
     job = run.job
     sec = SECTIONS[job.section]
+    if run.skipped:
+        return [Row(job.id, sec, f"{job.id} (not computed: no result for this config in the "
+                    "output folder)", None)], []
     if not run.ok or not run.result.exists():
         return [Row(job.id, sec, f"{job.id} (run failed: see {run.log})", None)], []
     a = _attrs(run.result)
