@@ -65,24 +65,32 @@ def local_slopes(eps: np.ndarray, values: np.ndarray) -> np.ndarray:
     return np.diff(lv) / np.diff(np.log(eps))
 
 
-FLOOR_SLOPE = 0.25  # local slopes below this at the small-ε end, rising above...
-FLOOR_RISE = 0.6  # ...this further on, mark an integration-noise floor, not scaling
+FLOOR_RATIO = 4.0  # ⟨f⟩ within this factor over >= 3 ε at the small-ε end, rising with...
+FLOOR_RISE = 0.6  # ...a local slope above this further on, marks an integration-noise floor
 FLOOR_MARGIN = 3.0  # points with ⟨f⟩ below this multiple of the floor are left out of fits
 
 
 def noise_floor(eps: np.ndarray, values: np.ndarray) -> float:
     """The level of a plateau of ⟨f⟩ at small ε caused by integration error, or 0.
 
-    Phase errors of the integrator make ⟨f⟩ level off at small ε (local slope near 0) and
-    then rise with slope near 1.  Fractal scaling bends the other way (the local slope
-    decreases towards α as ε → 0, or stays constant), so a flat start followed by a rise is
-    read as noise: the floor is the median of the plateau.
+    Phase errors of the integrator make ⟨f⟩ level off at small ε (it wanders within a small
+    factor, whatever ε) and then rise with slope near 1.  Fractal scaling bends the other way
+    (the local slope decreases towards α as ε → 0, or stays constant), so a plateau followed
+    by a steeper rise is read as noise: the floor is the median of the plateau.
     """
-    slopes = local_slopes(eps, values)
     k = 0
-    while k < len(slopes) and np.isfinite(slopes[k]) and slopes[k] < FLOOR_SLOPE:
-        k += 1
-    if k == 0 or k >= len(slopes) or not np.any(slopes[k:] > FLOOR_RISE):
+    lo = hi = values[0]
+    for j in range(1, len(values)):
+        v = values[j]
+        if not (np.isfinite(v) and v > 0):
+            break
+        lo2, hi2 = min(lo, v), max(hi, v)
+        if hi2 > FLOOR_RATIO * lo2:
+            break
+        lo, hi, k = lo2, hi2, j
+    if k < 2 or k >= len(values) - 1:
+        return 0.0
+    if not np.any(local_slopes(eps[k:], values[k:]) > FLOOR_RISE):
         return 0.0
     return float(np.median(values[:k + 1]))
 
