@@ -47,13 +47,18 @@ def _fail(message: str, code: int) -> None:
     raise typer.Exit(code)
 
 
-def _load(config: Path, quick: bool, profile: str | None):
-    from .config import ConfigError, load_config
-
+def _profile_name(quick: bool, profile: str | None) -> str | None:
+    """The profiles to merge, e.g. "paper+quick" for --profile paper --quick."""
     names = [p for p in (profile or "").split("+") if p]
     if quick and "quick" not in names:
         names.append("quick")  # --profile paper --quick: the paper's settings at CI size
-    chosen = "+".join(names) or None
+    return "+".join(names) or None
+
+
+def _load(config: Path, quick: bool, profile: str | None):
+    from .config import ConfigError, load_config
+
+    chosen = _profile_name(quick, profile)
     try:
         cfg, text = load_config(config, chosen)
     except ConfigError as exc:
@@ -155,13 +160,12 @@ def phase_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = 
     from .io.results import write_phase
     from .plots.phase import plot_phase, save
 
-    h5_path = _out_path(out, cfg.name, ".h5")
-    res = _run_checkpointed(config, h5_path, lambda: phase.run(
-        cfg, workers=workers, scheduler=scheduler, checkpoint_for=h5_path, fresh=fresh,
-        progress=progress))
-    h5 = write_phase(h5_path, res, config_text=text, config_json=resolved_json(cfg),
-                     profile=chosen)
-    _remove_checkpoint(h5_path)
+    res, h5 = _checkpointed_result(
+        config, out, cfg.name, ".h5",
+        lambda path: phase.run(cfg, workers=workers, scheduler=scheduler, checkpoint_for=path,
+                               fresh=fresh, progress=progress),
+        lambda path, res: write_phase(path, res, config_text=text,
+                                      config_json=resolved_json(cfg), profile=chosen))
     fig = plot_phase(res, title=cfg.plot.title, isochrons=cfg.plot.isochrons,
                      show_cycle=cfg.plot.show_cycle, cmap=cfg.plot.cmap, markers=cfg.plot.markers)
     png = _out_path(out, cfg.name, ".png")
@@ -203,13 +207,12 @@ def psc_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = No
     from .plots.phase import save
     from .plots.psc import plot_psc
 
-    h5_path = _out_path(out, cfg.name, ".psc.h5")
-    res = _run_checkpointed(config, h5_path, lambda: psc.run(
-        cfg, workers=workers, scheduler=scheduler, checkpoint_for=h5_path, fresh=fresh,
-        progress=progress))
-    h5 = write_psc(h5_path, res, config_text=text, config_json=resolved_json(cfg),
-                   profile=chosen)
-    _remove_checkpoint(h5_path)
+    res, h5 = _checkpointed_result(
+        config, out, cfg.name, ".psc.h5",
+        lambda path: psc.run(cfg, workers=workers, scheduler=scheduler, checkpoint_for=path,
+                             fresh=fresh, progress=progress),
+        lambda path, res: write_psc(path, res, config_text=text,
+                                    config_json=resolved_json(cfg), profile=chosen))
     png = _out_path(out, cfg.name, ".psc.png")
     save(plot_psc(res), png, dpi=cfg.plot.dpi)
     s = res.sensitivity
@@ -274,13 +277,12 @@ def ftle_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = N
     from .plots.ftle import plot_ftle
     from .plots.phase import save
 
-    h5_path = _out_path(out, cfg.name, ".ftle.h5")
-    res = _run_checkpointed(config, h5_path, lambda: ftle.run(
-        cfg, workers=workers, scheduler=scheduler, checkpoint_for=h5_path, fresh=fresh,
-        progress=progress))
-    h5 = write_ftle(h5_path, res, config_text=text, config_json=resolved_json(cfg),
-                    profile=chosen)
-    _remove_checkpoint(h5_path)
+    res, h5 = _checkpointed_result(
+        config, out, cfg.name, ".ftle.h5",
+        lambda path: ftle.run(cfg, workers=workers, scheduler=scheduler, checkpoint_for=path,
+                              fresh=fresh, progress=progress),
+        lambda path, res: write_ftle(path, res, config_text=text,
+                                     config_json=resolved_json(cfg), profile=chosen))
     phase = None
     if compare is not None:
         try:
@@ -444,13 +446,12 @@ def prc_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = No
     from .plots.phase import save
     from .plots.prc import plot_prc
 
-    h5_path = _out_path(out, cfg.name, ".prc.h5")
-    res = _run_checkpointed(config, h5_path, lambda: prc.run(
-        cfg, workers=workers, scheduler=scheduler, checkpoint_for=h5_path, fresh=fresh,
-        progress=progress, config_dir=config.parent))
-    h5 = write_prc(h5_path, res, config_text=text, config_json=resolved_json(cfg),
-                   profile=chosen)
-    _remove_checkpoint(h5_path)
+    res, h5 = _checkpointed_result(
+        config, out, cfg.name, ".prc.h5",
+        lambda path: prc.run(cfg, workers=workers, scheduler=scheduler, checkpoint_for=path,
+                             fresh=fresh, progress=progress, config_dir=config.parent),
+        lambda path, res: write_prc(path, res, config_text=text,
+                                    config_json=resolved_json(cfg), profile=chosen))
     png = _out_path(out, cfg.name, ".prc.png")
     save(plot_prc(res, title=cfg.plot.title), png, dpi=cfg.plot.dpi)
     typer.echo(res.stats.summary, err=True)
@@ -495,10 +496,7 @@ def network_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt 
     from .config import ConfigError, resolved_json
     from .suite import load_network
 
-    names = [p for p in (profile or "").split("+") if p]
-    if quick and "quick" not in names:
-        names.append("quick")  # --profile paper --quick: the paper's settings at CI size
-    chosen = "+".join(names) or None
+    chosen = _profile_name(quick, profile)
     try:
         spec, text = load_network(config, chosen)
     except ConfigError as exc:
@@ -508,14 +506,14 @@ def network_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt 
     from .plots.network import plot_network
     from .plots.phase import save
 
-    h5_path = _out_path(out, spec.name, ".network.h5")
-    res = _run_checkpointed(config, h5_path, lambda: network.run(
-        spec, workers=workers, scheduler=scheduler, checkpoint_for=h5_path, fresh=fresh,
-        progress=progress))
     config_json = json.dumps({"members": [json.loads(resolved_json(c)) for c in spec.members]},
                              sort_keys=True)
-    h5 = write_network(h5_path, res, config_text=text, config_json=config_json, profile=chosen)
-    _remove_checkpoint(h5_path)
+    res, h5 = _checkpointed_result(
+        config, out, spec.name, ".network.h5",
+        lambda path: network.run(spec, workers=workers, scheduler=scheduler,
+                                 checkpoint_for=path, fresh=fresh, progress=progress),
+        lambda path, res: write_network(path, res, config_text=text, config_json=config_json,
+                                        profile=chosen))
     md_text = network.markdown_tables(res)
     md = write_text(_out_path(out, spec.name, ".network.md"), md_text)
     csv = write_text(_out_path(out, spec.name, ".network.csv"),
@@ -535,14 +533,20 @@ def network_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt 
     typer.echo(f"wrote {h5}, {md}, {csv} and {png}")
 
 
-def _run_checkpointed(config: Path, h5_path: Path, run):
-    """Run ``run()``, turning interruptions and checkpoint mismatches into clean exits."""
+def _checkpointed_result(config: Path, out: Path, name: str, suffix: str, run, write):
+    """The shared path of every command that integrates many trajectories.
+
+    ``run(path)`` computes with its finished chunks checkpointed beside the result ``path``;
+    interruptions and checkpoint mismatches become clean exits.  ``write(path, res)`` writes
+    the result, which then holds the chunks, so the checkpoint is dropped.  Returns (res, h5).
+    """
     from .analysis.cycle import CycleNotFound
     from .config import ConfigError
-    from .execution.checkpoint import CheckpointMismatch, checkpoint_folder
+    from .execution.checkpoint import CheckpointMismatch, checkpoint_folder, remove_checkpoint
 
+    h5_path = _out_path(out, name, suffix)
     try:
-        return run()
+        res = run(h5_path)
     except CycleNotFound as exc:
         _fail(f"no cycle found: {exc}", 1)
     except CheckpointMismatch as exc:
@@ -555,12 +559,9 @@ def _run_checkpointed(config: Path, h5_path: Path, run):
         typer.echo(f"\nfractaliso: interrupted; {saved} finished chunks are kept in {folder}; "
                    "run the same command again to resume", err=True)
         raise typer.Exit(143 if isinstance(exc, Terminated) else 130) from None
-
-
-def _remove_checkpoint(h5_path: Path) -> None:
-    from .execution.checkpoint import remove_checkpoint
-
-    remove_checkpoint(h5_path)  # folded into the result
+    h5 = write(h5_path, res)
+    remove_checkpoint(h5_path)
+    return res, h5
 
 
 def main() -> None:
