@@ -238,6 +238,14 @@ def _step(y, t, t_stop, p, meth, rtol, atol, max_step, st, K, ytmp, ynew, gst, o
 
 
 @njit(cache=True, nogil=True)
+def _workspace(size):
+    """Scratch of one integration of a ``size``-vector: stages K, two stage states, the
+    observable at each stage, and the solver state (H, REJECTED, NFEV, NSTEPS)."""
+    return (np.empty((N_STAGES_MAX + 1, size)), np.empty(size), np.empty(size),
+            np.empty(N_STAGES_MAX), np.zeros(4))
+
+
+@njit(cache=True, nogil=True)
 def _accept(y, ynew, K, meth):
     s = _stages(meth)
     for k in range(y.shape[0]):
@@ -288,11 +296,7 @@ def ode_fourier_batch(x0s, p, meth, rtol, atol, t_end, t_window, omega, obs, rad
     out_state : (m, n) written: the state at t_end (or where the trajectory stopped).
     """
     m, n = x0s.shape
-    K = np.empty((N_STAGES_MAX + 1, n))
-    ytmp = np.empty(n)
-    ynew = np.empty(n)
-    gst = np.empty(N_STAGES_MAX)
-    st = np.zeros(4)
+    K, ytmp, ynew, gst, st = _workspace(n)
     acc = np.zeros(2)
     y = np.empty(n)
     for i in range(m):
@@ -337,11 +341,7 @@ def ode_adaptive_batch(x0s, p, meth, rtol, atol, period, t_min, t_max, tol, sett
     the horizon used; out_converged (m,) 1 where the estimate settled.
     """
     m, n = x0s.shape
-    K = np.empty((N_STAGES_MAX + 1, n))
-    ytmp = np.empty(n)
-    ynew = np.empty(n)
-    gst = np.empty(N_STAGES_MAX)
-    st = np.zeros(4)
+    K, ytmp, ynew, gst, st = _workspace(n)
     acc = np.zeros(2)
     y = np.empty(n)
     n_max = max(1, int(math.floor(t_max / period + 1e-9)))
@@ -390,11 +390,7 @@ def ode_sample_batch(x0s, p, meth, rtol, atol, times, radius, max_steps, first_s
     """
     m, n = x0s.shape
     nt = times.shape[0]
-    K = np.empty((N_STAGES_MAX + 1, n))
-    ytmp = np.empty(n)
-    ynew = np.empty(n)
-    gst = np.empty(N_STAGES_MAX)
-    st = np.zeros(4)
+    K, ytmp, ynew, gst, st = _workspace(n)
     acc = np.zeros(2)
     y = np.empty(n)
     for i in range(m):
@@ -424,13 +420,9 @@ def ode_section_crossings(x0, p, meth, rtol, atol, t_end, var, level, radius, ma
     Fills out_t (k,) and out_states (k, n) up to their length; returns (count, status).
     """
     n = x0.shape[0]
-    K = np.empty((N_STAGES_MAX + 1, n))
+    K, ytmp, ynew, gst, st = _workspace(n)
     Kc = np.empty((N_STAGES_MAX + 1, n))
-    ytmp = np.empty(n)
-    ynew = np.empty(n)
     yc = np.empty(n)
-    gst = np.empty(N_STAGES_MAX)
-    st = np.zeros(4)
     y = x0.copy()
     cap = out_t.shape[0]
     count = 0
@@ -516,12 +508,8 @@ def ode_ftle_batch(x0s, p, meth, rtol, atol, t_end, radius, max_steps, first_ste
     """
     m, n = x0s.shape
     size = n + n * n
-    K = np.empty((N_STAGES_MAX + 1, size))
-    ytmp = np.empty(size)
-    ynew = np.empty(size)
+    K, ytmp, ynew, gst, st = _workspace(size)
     u = np.empty(size)
-    gst = np.empty(N_STAGES_MAX)
-    st = np.zeros(4)
     Mv = np.empty((n, n))
     for i in range(m):
         u[:] = 0.0
