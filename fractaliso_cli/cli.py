@@ -201,6 +201,9 @@ def psc_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = No
     if cfg.psc is None:
         _fail(f"config error in {config}: field 'psc': the psc command needs a [psc] table "
               "with [psc.segment] (variable, start, stop, num, fixed) and direction", 2)
+    if cfg.psc.segment is None:
+        _fail(f"config error in {config}: field 'psc.segment': the psc command needs one set "
+              "A; this config gives its sets A in [study]: run `fractaliso study` on it", 2)
     from .config import resolved_json
     from .experiments import psc
     from .io.results import write_psc
@@ -227,8 +230,99 @@ def psc_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = No
         typer.echo(f"alpha = {fm.slope:.5f} +- {fm.stderr:.4f} (second estimator, "
                    f"delta_theta = {d:g})")
     typer.echo(f"{s.n_valid}/{s.n_total} sample points in the basin")
-    for w in s.fit.warnings:
+    if s.tails is not None:
+        typer.echo(f"alpha error from 4 interleaved subsets of A: "
+                   f"{s.tails.alpha_subset_stderr:.4f} (bootstrap: {s.fit.stderr:.4f})")
+    if res.placement is not None:
+        placed = res.placement.proposals[cfg.psc.placement.rank - 1]
+        typer.echo(f"set A placed automatically: {placed.describe()}")
+        _write_placement(res.placement, out, cfg, text, chosen, cfg.psc.placement.rank)
+    for w in s.fit.warnings + (s.tails.warnings if s.tails else []):
         typer.echo(f"warning: {w}; the estimate may not be trustworthy", err=True)
+    typer.echo(f"wrote {h5} and {png}")
+
+
+def _write_placement(found, out: Path, cfg, text: str, chosen: str | None, rank: int) -> Path:
+    from .config import resolved_json
+    from .io.study_results import write_placement
+    from .plots.phase import save
+    from .plots.study import plot_placement
+
+    h5 = write_placement(_out_path(out, cfg.name, ".place.h5"), found, config_text=text,
+                         config_json=resolved_json(cfg), profile=chosen)
+    save(plot_placement(found, chosen=rank), _out_path(out, cfg.name, ".place.png"),
+         dpi=cfg.plot.dpi)
+    return h5
+
+
+@app.command("place")
+def place_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = None,
+              out: OutOpt = Path("outputs"), workers: WorkersOpt = None,
+              scheduler: SchedulerOpt = None, fresh: FreshOpt = False,
+              progress: ProgressOpt = True) -> None:
+    """Propose sets A for psc: compute the coarse phase field of [psc.placement], find its
+    high-phase-variation set and rank segments through it; write <name>.place.h5/.png."""
+    cfg, text, chosen = _load(config, quick, profile)
+    if cfg.psc is None or cfg.psc.placement is None:
+        _fail(f"config error in {config}: field 'psc.placement': the place command needs a "
+              "[psc.placement] table with a 2-D [psc.placement.grid] (axes, fixed)", 2)
+    from .experiments import placement
+
+    found, h5 = _checkpointed_result(
+        config, out, cfg.name, ".place.h5",
+        lambda path: placement.run(cfg, workers=workers, scheduler=scheduler,
+                                   checkpoint_for=path, fresh=fresh, progress=progress),
+        lambda path, found: _write_placement(found, out, cfg, text, chosen,
+                                             cfg.psc.placement.rank))
+    typer.echo(found.stats.summary, err=True)
+    for k, p in enumerate(found.proposals, 1):
+        typer.echo(f"{k}. {p.describe()}")
+    typer.echo(f"wrote {h5} and {h5.with_suffix('.png')}")
+
+
+@app.command("study")
+def study_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = None,
+              out: OutOpt = Path("outputs"), workers: WorkersOpt = None,
+              scheduler: SchedulerOpt = None, fresh: FreshOpt = False,
+              progress: ProgressOpt = True) -> None:
+    """beta at several settings ([study]: horizon, sample_size or segments) with a verdict;
+    write <name>.study.h5 and .png.  Finished levels are kept and reused: a longer horizon
+    continues the stored trajectories, a larger nested n_pt adds only the new points."""
+    cfg, text, chosen = _load(config, quick, profile)
+    if cfg.study is None:
+        _fail(f"config error in {config}: field 'study': the study command needs a [study] "
+              "table with kind = \"horizon\", \"sample_size\" or \"segments\"", 2)
+    from .config import resolved_json
+    from .experiments import study
+    from .io.study_results import write_study
+    from .plots.phase import save
+    from .plots.study import plot_study
+
+    res, h5 = _checkpointed_result(
+        config, out, cfg.name, ".study.h5",
+        lambda path: study.run(cfg, result_path=path, workers=workers, scheduler=scheduler,
+                               fresh=fresh, progress=progress),
+        lambda path, res: write_study(path, res, config_text=text,
+                                      config_json=resolved_json(cfg), profile=chosen))
+    png = _out_path(out, cfg.name, ".study.png")
+    save(plot_study(res), png, dpi=cfg.plot.dpi)
+    ref = f"   (paper: beta = {res.reference_beta:.2f})" if res.reference_beta is not None else ""
+    typer.echo(f"{cfg.name}: {res.kind} study{ref}")
+    for lv in res.levels:
+        sens = lv.sensitivity
+        sub = sens.tails.alpha_subset_stderr if sens.tails else float("nan")
+        cost = f"{lv.wall_s:.1f} s" if lv.wall_s else "0 s"
+        typer.echo(f"  {lv.label:<18} beta = {sens.beta:.4f} +- {sens.fit.stderr:.4f} "
+                   f"(subsets {sub:.4f})  n_valid {sens.n_valid}  [{lv.how}, {cost}]")
+        for w in sens.fit.warnings + (sens.tails.warnings if sens.tails else []):
+            typer.echo(f"    warning: {w}", err=True)
+    typer.echo(res.verdict.text)
+    if res.spread:
+        typer.echo(f"spread of beta over the sets A: {res.spread['spread']:.4f} "
+                   f"(std {res.spread['std']:.4f})")
+    if res.placement is not None:
+        _write_placement(res.placement, out, cfg, text, chosen, 1)
+    typer.echo(f"study wall time {res.wall_s:.1f} s")
     typer.echo(f"wrote {h5} and {png}")
 
 
@@ -555,7 +649,8 @@ def _checkpointed_result(config: Path, out: Path, name: str, suffix: str, run, w
         _fail(f"config error in {config}: {str(exc).split(': ', 1)[1]}", 2)
     except (KeyboardInterrupt, Terminated) as exc:
         folder = checkpoint_folder(h5_path)
-        saved = len(list(folder.glob("*.npz"))) if folder.exists() else 0
+        saved = len([p for p in folder.glob("*.npz") if p.stem.isdigit()]) \
+            if folder.exists() else 0
         typer.echo(f"\nfractaliso: interrupted; {saved} finished chunks are kept in {folder}; "
                    "run the same command again to resume", err=True)
         raise typer.Exit(143 if isinstance(exc, Terminated) else 130) from None

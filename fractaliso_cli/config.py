@@ -153,10 +153,29 @@ class EpsilonRange(_Strict):
     num: int = Field(ge=4)
 
 
+class PlacementSpec(_Strict):
+    """Automatic placement of the set A: a coarse 2-D phase field on ``grid``, its
+    high-phase-variation set (neighbouring phases more than ``delta_theta`` apart), and the
+    segments of ``length`` (a fraction of the varied axis) along either grid axis that run
+    closest to that set, ranked by the fraction of their points within ``radius`` cells of it."""
+
+    grid: GridSpec
+    num: int = Field(2500, ge=2, description="n_pt of the chosen segment")
+    length: float = Field(0.5, gt=0.0, le=1.0, description="segment length / axis range")
+    delta_theta: PositiveFloat = 0.5
+    radius: int = Field(1, ge=0, description="cells; distance counted as 'near' the set")
+    variable: str | None = Field(None, description="only segments along this axis")
+    rank: int = Field(1, ge=1, description="use the rank-th proposal (1 = the best)")
+    candidates: int = Field(5, ge=1, description="how many proposals to report")
+
+
 class PscSpec(_Strict):
     """Phase sensitivity coefficient (Sec. IV, Appendix C)."""
 
-    segment: SegmentSpec
+    segment: SegmentSpec | Literal["auto"] | None = Field(
+        None, description="the set A; \"auto\" places it ([psc.placement]); a segments study "
+                          "gives its own")
+    placement: PlacementSpec | None = None
     direction: str | list[float] = Field(description="a variable name or a vector")
     epsilon: list[PositiveFloat] | EpsilonRange = EpsilonRange(start=1e-9, stop=1e-1, num=17)
     delta_theta: list[PositiveFloat] = Field(default_factory=lambda: [0.5])
@@ -192,6 +211,22 @@ class PscSpec(_Strict):
         if isinstance(self.epsilon, list):
             return sorted(self.epsilon)
         return list(np.geomspace(self.epsilon.start, self.epsilon.stop, self.epsilon.num))
+
+
+class StudySpec(_Strict):
+    """β at several settings (issue 10): ``horizon`` (T continued from stored end states),
+    ``rtol`` (integration tolerance), ``sample_size`` (nested n_pt on the segment), or
+    ``segments`` (several sets A: the paper's claim that β does not depend on A)."""
+
+    kind: Literal["horizon", "rtol", "sample_size", "segments"]
+    horizons: list[PositiveFloat] = Field(default_factory=list)
+    rtols: list[PositiveFloat] = Field(default_factory=list)
+    sizes: list[int] = Field(default_factory=list)
+    segments: list[SegmentSpec] = Field(default_factory=list)
+    auto_segments: int = Field(0, ge=0, description="add this many placed segments "
+                                                    "(needs [psc.placement])")
+    sigma: PositiveFloat = Field(2.0, description="agreement within this many standard errors")
+
 
 
 class FtleSpec(_Strict):
@@ -332,6 +367,7 @@ class Config(_Strict):
     phase: PhaseSpec = PhaseSpec()
     grid: GridSpec | None = None
     psc: PscSpec | None = None
+    study: StudySpec | None = None
     prc: PrcSpec | None = None
     network: NetworkSpec | None = None
     ftle: FtleSpec | None = None
@@ -496,18 +532,9 @@ def _check_against_model(cfg: Config, path: str) -> None:
             raise ConfigError("trajectories.variable", f"unknown variable {tr.variable!r}; "
                               f"allowed: {allowed}", path)
     if cfg.grid is not None:
-        for table in ("axes", "fixed"):
-            for var in getattr(cfg.grid, table):
-                if var not in model.variables:
-                    raise ConfigError(f"grid.{table}.{var}", f"unknown variable {var!r}; "
-                                      f"allowed: {allowed}", path)
-        both = set(cfg.grid.axes) & set(cfg.grid.fixed)
-        if both:
-            raise ConfigError("grid.fixed", f"{sorted(both)[0]!r} is also a varied axis", path)
-        missing = [v for v in model.variables if v not in cfg.grid.axes and v not in cfg.grid.fixed]
-        if missing:
-            raise ConfigError("grid.fixed", f"give a value for {', '.join(missing)} (every "
-                              "variable is either a varied axis or fixed)", path)
+        _check_grid(cfg.grid, model, "grid", path)
+    if cfg.study is not None:
+        _check_study(cfg, model, path)
     if cfg.model.kind is not None:
         try:
             check_user_config(cfg, model)
@@ -515,20 +542,59 @@ def _check_against_model(cfg: Config, path: str) -> None:
             raise ConfigError(exc.field, exc.message, path) from None
 
 
-def _check_psc(cfg: Config, model, path: str) -> None:
-    ps = cfg.psc
+def _check_segment(seg: SegmentSpec, model, field: str, path: str) -> None:
     allowed = ", ".join(model.variables)
-    seg = ps.segment
     if seg.variable not in model.variables:
-        raise ConfigError("psc.segment.variable", f"unknown variable {seg.variable!r}; allowed: "
+        raise ConfigError(f"{field}.variable", f"unknown variable {seg.variable!r}; allowed: "
                           f"{allowed}", path)
     for var in seg.fixed:
         if var not in model.variables:
-            raise ConfigError(f"psc.segment.fixed.{var}", f"unknown variable {var!r}; allowed: "
+            raise ConfigError(f"{field}.fixed.{var}", f"unknown variable {var!r}; allowed: "
                               f"{allowed}", path)
     missing = [v for v in model.variables if v != seg.variable and v not in seg.fixed]
     if missing:
-        raise ConfigError("psc.segment.fixed", f"give a value for {', '.join(missing)}", path)
+        raise ConfigError(f"{field}.fixed", f"give a value for {', '.join(missing)}", path)
+
+
+def _check_grid(grid: GridSpec, model, field: str, path: str) -> None:
+    allowed = ", ".join(model.variables)
+    for table in ("axes", "fixed"):
+        for var in getattr(grid, table):
+            if var not in model.variables:
+                raise ConfigError(f"{field}.{table}.{var}", f"unknown variable {var!r}; "
+                                  f"allowed: {allowed}", path)
+    both = set(grid.axes) & set(grid.fixed)
+    if both:
+        raise ConfigError(f"{field}.fixed", f"{sorted(both)[0]!r} is also a varied axis", path)
+    missing = [v for v in model.variables if v not in grid.axes and v not in grid.fixed]
+    if missing:
+        raise ConfigError(f"{field}.fixed", f"give a value for {', '.join(missing)} (every "
+                          "variable is either a varied axis or fixed)", path)
+
+
+def _check_psc(cfg: Config, model, path: str) -> None:
+    ps = cfg.psc
+    allowed = ", ".join(model.variables)
+    if ps.segment is None:
+        if cfg.study is None or cfg.study.kind != "segments":
+            raise ConfigError("psc.segment", "required: give [psc.segment] (variable, start, "
+                              "stop, num, fixed) or segment = \"auto\" with [psc.placement]",
+                              path)
+    elif ps.segment == "auto":
+        if ps.placement is None:
+            raise ConfigError("psc.placement", "segment = \"auto\" needs a [psc.placement] "
+                              "table with a coarse 2-D [psc.placement.grid]", path)
+    else:
+        _check_segment(ps.segment, model, "psc.segment", path)
+    if ps.placement is not None:
+        pl = ps.placement
+        _check_grid(pl.grid, model, "psc.placement.grid", path)
+        if len(pl.grid.axes) != 2:
+            raise ConfigError("psc.placement.grid.axes", "placement needs a 2-D grid (two "
+                              "varied axes)", path)
+        if pl.variable is not None and pl.variable not in pl.grid.axes:
+            raise ConfigError("psc.placement.variable", f"must be one of the grid's axes: "
+                              f"{', '.join(pl.grid.axes)}", path)
     if isinstance(ps.direction, str):
         if ps.direction not in model.variables:
             raise ConfigError("psc.direction", f"unknown variable {ps.direction!r}; give one of "
@@ -539,6 +605,47 @@ def _check_psc(cfg: Config, model, path: str) -> None:
                               f"({allowed}), got {len(ps.direction)}", path)
         if not any(v != 0.0 for v in ps.direction):
             raise ConfigError("psc.direction", "the direction has zero length", path)
+
+
+def _check_study(cfg: Config, model, path: str) -> None:
+    from .analysis.study import nested_sizes_valid
+
+    st = cfg.study
+    if cfg.psc is None:
+        raise ConfigError("study", "a study runs psc at several settings: add a [psc] table",
+                          path)
+    if st.kind == "horizon":
+        h = st.horizons
+        if len(h) < 2 or any(b <= a for a, b in zip(h, h[1:])):
+            raise ConfigError("study.horizons", "give at least two increasing horizons, e.g. "
+                              "[4000, 8000, 12000, 24000]", path)
+        if model.kind == "map" and any(v != int(v) for v in h):
+            raise ConfigError("study.horizons", "a map's horizons are whole numbers of "
+                              "iterations", path)
+    elif st.kind == "rtol":
+        r = st.rtols
+        if len(r) < 2 or any(b >= a for a, b in zip(r, r[1:])):
+            raise ConfigError("study.rtols", "give at least two decreasing tolerances, e.g. "
+                              "[1e-6, 1e-8, 1e-10]", path)
+        if model.kind == "map":
+            raise ConfigError("study.kind", "a map has no integration tolerance: use "
+                              "\"horizon\", \"sample_size\" or \"segments\"", path)
+    elif st.kind == "sample_size":
+        why = nested_sizes_valid(st.sizes)
+        if why:
+            raise ConfigError("study.sizes", f"{why} (e.g. [1250, 2500, 5000, 10000])", path)
+        if cfg.psc.segment == "auto":
+            raise ConfigError("psc.segment", "a sample-size study needs a given segment, not "
+                              "\"auto\"", path)
+    else:
+        if len(st.segments) + st.auto_segments < 2:
+            raise ConfigError("study.segments", "give at least two segments, or auto_segments "
+                              "with [psc.placement]", path)
+        if st.auto_segments and cfg.psc.placement is None:
+            raise ConfigError("study.auto_segments", "automatic segments need a "
+                              "[psc.placement] table", path)
+        for k, seg in enumerate(st.segments):
+            _check_segment(seg, model, f"study.segments.{k}", path)
 
 
 def _check_prc_network(cfg: Config, model, path: str) -> None:

@@ -90,6 +90,11 @@ def _datasets(path):
                 {k: f.attrs[k] for k in ("config", "config_resolved", "omega0")})
 
 
+def _finished(folder):
+    """Whole chunk files (a kill during a save can leave a hidden temporary beside them)."""
+    return [p for p in folder.glob("*.npz") if p.stem.isdigit()]
+
+
 def test_killed_run_resumes_and_equals_uninterrupted(tmp_path):
     cfg = _write(tmp_path, horizon=500.0, num=48)  # 12 chunks of about 0.1 s each
     out = tmp_path / "killed"
@@ -99,13 +104,13 @@ def test_killed_run_resumes_and_equals_uninterrupted(tmp_path):
                             env={**os.environ, "PYTHONUNBUFFERED": "1"})
     folder = checkpoint_folder(out / "ckpt.h5")
     deadline = time.time() + 120
-    while time.time() < deadline and len(list(folder.glob("*.npz"))) < 3 \
+    while time.time() < deadline and len(_finished(folder)) < 3 \
             and proc.poll() is None:
         time.sleep(0.05)
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=120)
     assert proc.returncode == 143, err
-    saved = len(list(folder.glob("*.npz")))
+    saved = len(_finished(folder))
     assert 3 <= saved < 12, err
     assert "run the same command again to resume" in err
     assert not (out / "ckpt.h5").exists()

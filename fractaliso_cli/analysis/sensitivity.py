@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .phase import geodesic_distance
+from .tails import TailDiagnostics, tail_diagnostics
 
 MIN_FIT_POINTS = 3  # fewer ε values than this in the scaling range cannot give a slope
 SHORT_RANGE_DECADES = 1.5  # a scaling range shorter than this is flagged as untrustworthy
@@ -156,7 +157,7 @@ def fit_power_law(eps: np.ndarray, values: np.ndarray, *, lo: int | None = None,
     values = np.asarray(values, dtype=float)
     if lo is None or hi is None:
         above = np.flatnonzero(np.nan_to_num(values) > FLOOR_MARGIN * floor) if floor else [0]
-        start = int(above[0]) if len(above) else len(eps) - 1
+        start = min(int(above[0]) if len(above) else len(eps), len(eps) - 2)
         lo, hi = (region or LargestLinearRegion()).find(eps, values, start)
     sel = slice(lo, hi + 1)
     x = np.log(eps[sel])
@@ -210,6 +211,7 @@ class SensitivityResult:
     eps_mid: np.ndarray  # (m - 1,)
     n_valid: int
     n_total: int
+    tails: TailDiagnostics | None = None  # how many points ⟨f⟩ rests on, per ε
 
     @property
     def alpha(self) -> float:
@@ -267,5 +269,7 @@ def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray
             fm.stderr = float(np.nanstd(boots, ddof=1))
         fits_m.append(fm)
     slopes = local_slopes(eps, mf)
+    tails = tail_diagnostics(f, eps, dts, fit.lo, fit.hi) if f.shape[0] else None
     return SensitivityResult(eps, f, mf, dts, frac, fit, floor, fits_m, 1.0 - slopes,
-                             np.sqrt(eps[1:] * eps[:-1]), int(valid_rows.sum()), len(center))
+                             np.sqrt(eps[1:] * eps[:-1]), int(valid_rows.sum()), len(center),
+                             tails)

@@ -92,6 +92,8 @@ class Checkpoint:
                 raise CheckpointMismatch(field, old, new, folder)
             if manifest["n_items"] != n_items:
                 raise CheckpointMismatch("n_items", manifest["n_items"], n_items, folder)
+            for stale in folder.glob(".*.tmp.npz"):  # a save cut short by a kill
+                stale.unlink(missing_ok=True)
             return cls(folder, manifest)
         folder.mkdir(parents=True, exist_ok=True)
         manifest = {"fingerprint": fingerprint(resolved), "config": resolved,
@@ -113,3 +115,49 @@ class Checkpoint:
         with np.load(self.folder / f"{index}.npz") as data:
             return {k: data[k] for k in data.files}
 
+
+
+class LevelStore:
+    """The finished levels of a study, kept beside its result in
+    ``.<result>.levels/<fingerprint>/`` so that a study re-run with more settings (a longer
+    horizon, a larger n_pt, another set A) reuses them and continues from their stored end
+    states.  The fingerprint covers the config outside the study's list of settings, so a quick
+    and a full profile, or an edited config, each get their own store.  Unlike chunk checkpoints
+    the store is kept after the result is written; ``fresh`` discards every store of the
+    result."""
+
+    def __init__(self, folder: Path):
+        self.folder = folder
+
+    @classmethod
+    def open(cls, result_path: Path, resolved: dict, *, fresh: bool = False) -> LevelStore:
+        root = Path(result_path).with_name(f".{Path(result_path).name}.levels")
+        if fresh and root.exists():
+            shutil.rmtree(root)
+        fp = fingerprint(resolved)
+        folder = root / fp[:16]
+        manifest_path = folder / MANIFEST
+        if not manifest_path.exists():
+            folder.mkdir(parents=True, exist_ok=True)
+            tmp = folder / f".{MANIFEST}.{os.getpid()}.tmp"
+            tmp.write_text(json.dumps({"fingerprint": fp, "config": resolved}, indent=1,
+                                      sort_keys=True))
+            os.replace(tmp, manifest_path)
+        return cls(folder)
+
+    def level_path(self, key: str) -> Path:
+        """A result-like path whose chunk checkpoint holds the level while it is computed."""
+        return self.folder / f"{key}.h5"
+
+    def load(self, key: str) -> dict[str, np.ndarray] | None:
+        path = self.folder / f"{key}.npz"
+        if not path.exists():
+            return None
+        with np.load(path) as data:
+            return {k: data[k] for k in data.files}
+
+    def save(self, key: str, arrays: dict[str, np.ndarray]) -> None:
+        tmp = self.folder / f".{key}.{os.getpid()}.tmp.npz"
+        np.savez(tmp, **arrays)
+        os.replace(tmp, self.folder / f"{key}.npz")
+        remove_checkpoint(self.level_path(key))

@@ -84,14 +84,15 @@ def _run_dask(todo: list[Chunk], x0: np.ndarray, compute, on_done, client, key_p
 
 
 def run_chunked(compute: Callable[[np.ndarray], dict], x0: np.ndarray,
-                fields: dict[str, tuple[np.dtype, object]], *, workers: int = 0,
+                fields: dict[str, tuple], *, workers: int = 0,
                 chunk_size: int = 0, scheduler: str | None = None, cluster: dict | None = None,
                 checkpoint_for: Path | None = None, resolved: dict | None = None,
                 fresh: bool = False, progress: bool = True,
                 label: str = "run") -> tuple[dict[str, np.ndarray], RunStats]:
     """Compute every chunk of ``x0``; see the module docstring.
 
-    ``fields``: name → (dtype, fill value) of each output.  With ``checkpoint_for`` (the result
+    ``fields``: name → (dtype, fill value[, width...]) of each output: per row a scalar, or an
+    array of shape (width, ...).  With ``checkpoint_for`` (the result
     file's path) and ``resolved`` (the config as a dict), finished chunks are saved beside the
     result and a re-run computes only the missing ones.
     """
@@ -107,7 +108,7 @@ def run_chunked(compute: Callable[[np.ndarray], dict], x0: np.ndarray,
                                chunk_size=size, fresh=fresh)
         size = ckpt.chunk_size
     chunks = make_chunks(n, size)
-    out = {name: np.full(n, fill, dtype=dtype) for name, (dtype, fill) in fields.items()}
+    out = {name: np.full((n, *spec[2:]), spec[1], dtype=spec[0]) for name, spec in fields.items()}
     done = ckpt.done() if ckpt else set()
     resumed = 0
     for chunk in chunks:

@@ -7,7 +7,8 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.phase import PhaseChunk, PhaseProblem, compute_phases
+from ..analysis.phase import PhaseChunk, PhaseProblem, compute_phases, phase_from_average
+from ..integrate.api import FourierContinuation, ode_fourier_continue
 from .engine import RunStats, run_chunked
 
 PHASE_FIELDS = {"phase": (np.float64, np.nan), "status": (np.int8, 0), "nfev": (np.int64, 0),
@@ -33,3 +34,43 @@ def run_phases(problem: PhaseProblem, x0: np.ndarray, *, workers: int = 0, chunk
                              progress=progress, label=label)
     return PhaseChunk(out["phase"], out["status"], out["nfev"], out["horizon"],
                       out["converged"]), stats
+
+
+def continuation_fields(dim: int) -> dict:
+    return {"phase": (np.float64, np.nan), "status": (np.int64, 0), "nfev": (np.int64, 0),
+            "t": (np.float64, np.nan), "h": (np.float64, 0.0), "acc": (np.float64, 0.0, 2),
+            "state": (np.float64, np.nan, dim)}
+
+
+def pack(cont: FourierContinuation) -> np.ndarray:
+    """One row per trajectory: state, t, h, acc (2), status, nfev (as float64)."""
+    return np.column_stack([cont.state, cont.t, cont.h, cont.acc, cont.status, cont.nfev])
+
+
+def unpack(rows: np.ndarray, dim: int) -> FourierContinuation:
+    return FourierContinuation(
+        rows[:, dim].copy(), np.ascontiguousarray(rows[:, :dim]), rows[:, dim + 1].copy(),
+        np.ascontiguousarray(rows[:, dim + 2:dim + 4]), rows[:, dim + 4].astype(np.int64),
+        rows[:, dim + 5].astype(np.int64))
+
+
+def continued_arrays(problem: PhaseProblem, t_end: float, t_window: float,
+                     rows: np.ndarray) -> dict[str, np.ndarray]:
+    """One chunk of a continuation: the packed trajectories carried on to t_end (picklable)."""
+    model = problem.model
+    nxt = ode_fourier_continue(model, unpack(rows, model.dim),
+                               np.asarray(problem.params, dtype=np.float64),
+                               omega=problem.omega0, observable=problem.observable,
+                               t_end=t_end, t_window=t_window, integrator=problem.integrator,
+                               radius=problem.radius)
+    average = (nxt.acc[:, 0] + 1j * nxt.acc[:, 1]) / (t_end - t_window)
+    return {"phase": phase_from_average(average, nxt.status), "status": nxt.status,
+            "nfev": nxt.nfev, "t": nxt.t, "h": nxt.h, "acc": nxt.acc, "state": nxt.state}
+
+
+def run_continued(problem: PhaseProblem, start: FourierContinuation, t_end: float,
+                  t_window: float, **run_options) -> tuple[dict[str, np.ndarray], RunStats]:
+    """Θ at horizon t_end for trajectories continued from ``start`` (ODEs), chunk by chunk
+    like :func:`run_phases`; the arrays include the new end states for a further call."""
+    return run_chunked(partial(continued_arrays, problem, float(t_end), float(t_window)),
+                       pack(start), continuation_fields(problem.model.dim), **run_options)

@@ -127,9 +127,10 @@ def phase_problem(cfg: Config, model: Model, params: np.ndarray,
     return problem, source
 
 
-def grid_points(cfg: Config, model: Model) -> tuple[dict[str, np.ndarray], np.ndarray]:
-    """Coordinates of each varied axis and the (N, dim) initial conditions, C order."""
-    grid = cfg.grid
+def grid_points(cfg: Config, model: Model, grid=None) -> tuple[dict[str, np.ndarray], np.ndarray]:
+    """Coordinates of each varied axis of ``grid`` (default: cfg.grid) and the (N, dim)
+    initial conditions, C order."""
+    grid = grid or cfg.grid
     coords = {v: np.linspace(a.start, a.stop, a.num) for v, a in grid.axes.items()}
     mesh = np.meshgrid(*coords.values(), indexing="ij")
     x0 = np.empty((mesh[0].size, model.dim))

@@ -15,10 +15,11 @@ import numpy as np
 
 from ..analysis.phase import PhaseProblem
 from ..analysis.sensitivity import LargestLinearRegion, SensitivityResult, estimate_sensitivity
-from ..config import Config, ConfigError, resolved_json
+from ..config import Config, ConfigError, SegmentSpec, resolved_json
 from ..execution.engine import RunStats
 from ..execution.runner import run_phases
 from ..models import Model
+from . import placement
 from .check import ConvergenceCheck, convergence_check
 from .common import phase_problem, resolve_model
 
@@ -37,6 +38,8 @@ class PscResult:
     reference_beta: float | None
     stats: RunStats
     check: ConvergenceCheck | None = None
+    segment: SegmentSpec | None = None  # the set A used (the placed one for "auto")
+    placement: placement.PlacementResult | None = None
 
 
 def direction_vector(model: Model, direction) -> np.ndarray:
@@ -52,11 +55,13 @@ def direction_vector(model: Model, direction) -> np.ndarray:
     return e / norm
 
 
-def sample_points(cfg: Config, model: Model) -> tuple[np.ndarray, np.ndarray]:
-    """The n_pt equally spaced points of the segment A: (coordinates (n,), states (n, dim))."""
-    seg = cfg.psc.segment
-    coord = np.linspace(seg.start, seg.stop, seg.num)
-    x = np.empty((seg.num, model.dim))
+def segment_points(seg: SegmentSpec, model: Model,
+                   coord: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """Points of the segment A: (coordinates (n,), states (n, dim)); by default its n_pt
+    equally spaced points from start to stop."""
+    if coord is None:
+        coord = np.linspace(seg.start, seg.stop, seg.num)
+    x = np.empty((len(coord), model.dim))
     x[:, model.index(seg.variable)] = coord
     for var, value in seg.fixed.items():
         x[:, model.index(var)] = value
@@ -72,6 +77,33 @@ def neighbour_batch(x: np.ndarray, e: np.ndarray, eps: np.ndarray) -> np.ndarray
     return np.vstack([x, minus, plus])
 
 
+def split_phases(phase: np.ndarray, n: int, m: int):
+    """Undo :func:`neighbour_batch`: (center (n,), minus (n, m), plus (n, m))."""
+    return phase[:n], phase[n:n + n * m].reshape(n, m), phase[n + n * m:].reshape(n, m)
+
+
+def estimate(cfg: Config, center, minus, plus, eps) -> SensitivityResult:
+    """Both estimators with the config's fit settings and seed."""
+    ps = cfg.psc
+    fit_range = None if ps.fit_range == "auto" else tuple(ps.fit_range)
+    return estimate_sensitivity(center, minus, plus, eps, delta_theta=ps.delta_theta,
+                                fit_range=fit_range, region=LargestLinearRegion(ps.fit_tolerance),
+                                n_boot=ps.bootstrap, rng=np.random.default_rng(cfg.seed))
+
+
+def require_basin(center: np.ndarray, field: str = "psc.segment") -> None:
+    if not np.any(np.isfinite(center)):
+        raise ConfigError(field, "every sample point is outside the basin of the cycle "
+                          "(all phases NaN): move the set A")
+
+
+def placement_path(result_path: Path | None) -> Path | None:
+    """Where the placement field of a result is checkpointed and written: <name>.place.h5."""
+    if result_path is None:
+        return None
+    return result_path.with_name(result_path.name.split(".")[0] + ".place.h5")
+
+
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
         checkpoint_for: Path | None = None, fresh: bool = False,
         progress: bool = True) -> PscResult:
@@ -80,7 +112,14 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
         raise ValueError("the psc command needs a [psc] table")
     model, params = resolve_model(cfg)
     problem, source = phase_problem(cfg, model, params)
-    coord, x = sample_points(cfg, model)
+    found = None
+    segment = ps.segment
+    if segment == "auto":
+        found = placement.run(cfg, workers=workers, scheduler=scheduler,
+                              checkpoint_for=placement_path(checkpoint_for), fresh=fresh,
+                              progress=progress)
+        segment = placement.segment_of(found.proposals[ps.placement.rank - 1], cfg)
+    coord, x = segment_points(segment, model)
     e = direction_vector(model, ps.direction)
     eps = np.asarray(ps.epsilons, dtype=float)
     batch = neighbour_batch(x, e, eps)
@@ -91,21 +130,12 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                             checkpoint_for=checkpoint_for,
                             resolved=json.loads(resolved_json(cfg)), fresh=fresh,
                             progress=progress and ex.progress, label=cfg.name)
-    n, m = len(coord), len(eps)
-    center = res.phase[:n]
-    minus = res.phase[n:n + n * m].reshape(n, m)
-    plus = res.phase[n + n * m:].reshape(n, m)
-    if not np.any(np.isfinite(center)):
-        raise ConfigError("psc.segment", "every sample point is outside the basin of the cycle "
-                          "(all phases NaN): move the set A")
-    fit_range = None if ps.fit_range == "auto" else tuple(ps.fit_range)
-    sens = estimate_sensitivity(center, minus, plus, eps, delta_theta=ps.delta_theta,
-                                fit_range=fit_range,
-                                region=LargestLinearRegion(ps.fit_tolerance),
-                                n_boot=ps.bootstrap, rng=np.random.default_rng(cfg.seed))
+    center, minus, plus = split_phases(res.phase, len(coord), len(eps))
+    require_basin(center)
+    sens = estimate(cfg, center, minus, plus, eps)
     check = None
     if cfg.check.sample:
         check = convergence_check(problem, batch, res.phase, cfg.check, cfg.seed,
                                   workers=ex.workers if workers is None else workers)
-    return PscResult(problem, source, ps.segment.variable, coord, e, center, minus, plus, sens,
-                     ps.reference, stats, check)
+    return PscResult(problem, source, segment.variable, coord, e, center, minus, plus, sens,
+                     ps.reference, stats, check, segment, found)

@@ -99,6 +99,64 @@ def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, 
     return FourierAverages(average, status, nfev, state)
 
 
+@dataclass
+class FourierContinuation:
+    """Where a batch of Fourier integrals stopped, so that it can be continued: the time
+    ``t`` (m,), ``state`` (m, n), step proposal ``h`` (m,), the un-normalised quadrature
+    ``acc`` (m, 2) = ∫ g e^{-iωt} dt over the window so far, ``status`` and ``nfev`` (m,)."""
+
+    t: np.ndarray
+    state: np.ndarray
+    h: np.ndarray
+    acc: np.ndarray
+    status: np.ndarray
+    nfev: np.ndarray
+
+    @classmethod
+    def start(cls, x0) -> FourierContinuation:
+        """Trajectories not yet begun: t = 0 at x0, nothing accumulated."""
+        x0 = np.ascontiguousarray(np.atleast_2d(np.asarray(x0, dtype=np.float64)))
+        m = x0.shape[0]
+        return cls(np.zeros(m), x0.copy(), np.zeros(m), np.zeros((m, 2)),
+                   np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64))
+
+
+def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.ndarray, *,
+                         omega: float, observable: int, t_end: float, t_window: float,
+                         integrator: Integrator,
+                         radius: float | None = None) -> FourierContinuation:
+    """Continue every trajectory of ``prev`` that is still OK to t_end, adding the Fourier
+    quadrature over [max(t, t_window), t_end] to what it holds.
+
+    For one window [t_window, t_end] the average is acc / (t_end - t_window), the same (to the
+    integrator's tolerance) as :func:`ode_fourier_averages` from the start.  A window that
+    begins before ``prev.t`` with nothing accumulated since cannot be continued: the caller
+    restarts those rows from t = 0.
+    """
+    ok = prev.status == 0
+    out = FourierContinuation(prev.t.copy(), prev.state.copy(), prev.h.copy(), prev.acc.copy(),
+                              prev.status.copy(), prev.nfev.copy())
+    if not np.any(ok):
+        return out
+    m = int(ok.sum())
+    acc = np.zeros((m, 2))
+    status = np.zeros(m, dtype=np.int64)
+    nfev = np.zeros(m, dtype=np.int64)
+    state = np.empty((m, model.dim))
+    h = np.zeros(m)
+    kernels(model).ode_fourier_resume_batch(
+        np.ascontiguousarray(prev.state[ok]), np.ascontiguousarray(prev.t[ok]),
+        np.ascontiguousarray(prev.h[ok]), np.ascontiguousarray(prev.acc[ok]),
+        np.ascontiguousarray(params, dtype=np.float64), integrator.method_id, integrator.rtol,
+        integrator.atol, float(t_end), float(t_window), float(omega), int(observable),
+        float(radius or model.domain_radius), int(integrator.max_steps),
+        float(integrator.max_step), acc, status, nfev, state, h)
+    out.t[ok] = np.where(status == 0, t_end, np.nan)
+    out.state[ok], out.h[ok], out.acc[ok], out.status[ok] = state, h, acc, status
+    out.nfev[ok] += nfev
+    return out
+
+
 def map_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, observable: int,
                          n_iter: int, n_window: int = 0,
                          radius: float | None = None) -> FourierAverages:

@@ -323,6 +323,45 @@ def ode_fourier_batch(x0s, p, meth, rtol, atol, t_end, t_window, omega, obs, rad
 
 
 @njit(cache=True, nogil=True)
+def ode_fourier_resume_batch(x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t_window, omega,
+                             obs, radius, max_steps, max_step, out_acc, out_status, out_nfev,
+                             out_state, out_h):
+    """ode_fourier_batch continued: row i starts at time t0s[i] from state x0s[i] with step
+    proposal h0s[i] (0: choose one) and the quadrature acc0s[i] already accumulated, and is
+    integrated to t_end, adding ∫ g exp(-i omega t) dt over [max(t0, t_window), t_end].
+
+    out_h : (m,) written: the step proposal at t_end, so that a later call can continue again.
+    """
+    m, n = x0s.shape
+    K, ytmp, ynew, gst, st = _workspace(n)
+    acc = np.zeros(2)
+    y = np.empty(n)
+    for i in range(m):
+        for k in range(n):
+            y[k] = x0s[i, k]
+        st[:] = 0.0
+        acc[0] = acc0s[i, 0]
+        acc[1] = acc0s[i, 1]
+        t = t0s[i]
+        status = ESCAPED if _escaped(y, radius) else OK
+        if status == OK and t < t_end:
+            _start(y, t, t_end, p, meth, rtol, atol, h0s[i], st, K, ytmp, ynew)
+            if t < t_window:
+                status, t = _advance(y, t, t_window, p, meth, rtol, atol, max_step, max_steps,
+                                     radius, st, K, ytmp, ynew, gst, obs, False, omega, acc)
+            if status == OK:
+                status, t = _advance(y, t, t_end, p, meth, rtol, atol, max_step, max_steps,
+                                     radius, st, K, ytmp, ynew, gst, obs, True, omega, acc)
+        out_acc[i, 0] = acc[0]
+        out_acc[i, 1] = acc[1]
+        out_status[i] = status
+        out_nfev[i] = int(st[NFEV])
+        out_h[i] = st[H] if st[H] > 0.0 else h0s[i]
+        for k in range(n):
+            out_state[i, k] = y[k]
+
+
+@njit(cache=True, nogil=True)
 def _circle_distance(a, b):
     d = abs(a - b) % (2.0 * math.pi)
     return min(d, 2.0 * math.pi - d)

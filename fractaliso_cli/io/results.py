@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 import numpy as np
@@ -122,11 +123,36 @@ def write_psc(path: Path, res, *, config_text: str, config_json: str,
         "phase_plus": ((res.variable, "epsilon"), res.phase_plus),
         "infinitesimal_coefficient": (("epsilon_mid",), s.infinitesimal),
     }
+    attrs.update(tail_attrs(s))
+    data.update(tail_data(s))
+    if res.segment is not None:
+        attrs["segment"] = json.dumps(res.segment.model_dump(mode="json"), sort_keys=True)
+        attrs["segment_placed"] = int(res.placement is not None)
     groups, gattrs = {}, {}
     if res.check is not None:
         groups["convergence_check"], gattrs["convergence_check"] = _check_group(res.check)
     return write_result(path, attrs=attrs, coords=coords, data=data, groups=groups,
                         group_attrs=gattrs)
+
+
+def tail_attrs(s) -> dict:
+    """Heavy-tail diagnostics of a SensitivityResult as attributes (issue 10)."""
+    t = s.tails
+    if t is None:
+        return {}
+    return {"alpha_subsets": t.alpha_subsets, "alpha_subset_stderr": t.alpha_subset_stderr,
+            "tail_warnings": "; ".join(t.warnings)}
+
+
+def tail_data(s) -> dict:
+    t = s.tails
+    if t is None:
+        return {}
+    return {"top1pct_share": (("epsilon",), t.top1pct_share),
+            "top10_share": (("epsilon",), t.top10_share),
+            "n_effective": (("epsilon",), t.n_effective),
+            "n_above": (("delta_theta", "epsilon"), t.n_above),
+            "n_needed": (("epsilon",), t.n_needed)}
 
 
 def read_psc_curve(path: Path) -> dict:

@@ -32,12 +32,14 @@ class Job:
     beta_paper: float | None = None
     beta_tol: float = 0.05
     explained: str = ""  # why a difference from the paper is expected, if it is
+    # study rows: the setting (T, n_pt, or set A's index) at which the paper's β applies
+    paper_setting: float | None = None
 
     @property
     def suffix(self) -> str:
         return {"cycle": ".cycle.h5", "phase": ".h5", "psc": ".psc.h5", "ftle": ".ftle.h5",
                 "trajectories": ".traj.h5", "prc": ".prc.h5",
-                "network": ".network.h5"}[self.command]
+                "network": ".network.h5", "study": ".study.h5"}[self.command]
 
 
 # Lorenz pair of Fig. 3 (y = 100, z = 319, T = 50, g = x, the paper's ω0): scipy DOP853 at
@@ -110,6 +112,22 @@ JOBS: list[Job] = [
       for m, label, b, why in _BURSTING],
     Job("prc:fig12", "V", "prc", "configs/prc_ml_elliptic.toml",
         caption="Fig. 12: finite PRC of ML (E), 1 mV along V; its graph has dimension 1 + β"),
+    # Issue 10: is beta settled in T and n_pt, and independent of the set A?
+    Job("study:lorenz_segments", "IV", "study", "configs/study_lorenz_segments.toml",
+        caption="Lorenz: beta on four sets A (the paper's, a shifted one, two placed "
+                "automatically); Sec. IV claims beta does not depend on A",
+        beta_paper=0.65, beta_tol=0.05, paper_setting=1.0),
+    Job("study:fitzhugh_rinzel_horizon", "V", "study",
+        "configs/study_fitzhugh_rinzel_horizon.toml",
+        caption="FR (E): beta against the horizon T (the paper's 0.62 is at T = 4000)",
+        beta_paper=0.62, beta_tol=0.1, paper_setting=4000.0),
+    Job("study:fitzhugh_rinzel_segments", "V", "study",
+        "configs/study_fitzhugh_rinzel_segments.toml",
+        caption="FR (E): beta on three sets A at T = 12000"),
+    Job("study:ml_elliptic_size", "V", "study", "configs/study_ml_elliptic_size.toml",
+        caption="ML (E): beta against n_pt, with the heavy-tail diagnostics",
+        beta_paper=0.31, beta_tol=0.1, paper_setting=10000.0,
+        explained="heavy tails: at small epsilon a few sample points carry most of <f>"),
     # Appendix D: one draw of 100 neurons per model, as in the paper
     Job("network:fig13", "D", "network", "configs/network_bursting.toml",
         caption="Fig. 13: phase errors of six networks of bursting neurons"),

@@ -27,7 +27,7 @@ from .catalog import (
 from .report import Figure, Row
 
 EXPECTATIONS = Path(__file__).with_name("quick_expected.json")
-NO_PROGRESS = {"phase", "psc", "ftle", "prc", "network"}
+NO_PROGRESS = {"phase", "psc", "ftle", "prc", "network", "study"}
 
 
 @dataclass
@@ -182,6 +182,8 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
                     paper=LORENZ_D, target=LORENZ_D, tol_abs=0.05, settings=_settings(a)),
             ]
         return rows, figures
+    if job.command == "study":
+        return _study_rows(job, run, a, sec), figures
     if job.command == "prc":
         dim = float(a["box_dimension"][0])
         return [Row(job.id, sec, "Fig. 12: box-counting dimension of the PRC graph, ML (E)",
@@ -213,6 +215,30 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
     return [], figures
 
 
+def _study_rows(job: Job, run: JobRun, a: dict, sec: str) -> list[Row]:
+    """One row per level of a study (the paper's value beside the level it applies to) and
+    one for the verdict."""
+    with h5py.File(run.result, "r") as f:
+        setting, beta = f["setting"][()], f["beta"][()]
+        err, sub = f["beta_stderr"][()], f["beta_subset_stderr"][()]
+    labels = json.loads(a["labels"])
+    title = job.caption.split(":")[0]
+    rows = []
+    for k, label in enumerate(labels):
+        at_paper = job.paper_setting is not None and float(setting[k]) == job.paper_setting
+        rows.append(Row(f"{job.id}:{k}", sec, f"β {title}, {label}", float(beta[k]),
+                        stderr=float(err[k]), paper=job.beta_paper if at_paper else None,
+                        target=job.beta_paper if at_paper else None,
+                        tol_abs=job.beta_tol, settings=_settings(a),
+                        explained=bool(job.explained),
+                        note=f"error from 4 subsets of A: {sub[k]:.3f}"
+                             + (f"; {job.explained}" if at_paper and job.explained else "")))
+    rows.append(Row(f"{job.id}:verdict", sec, f"{title}: verdict ({a['verdict']})",
+                    float(beta[-1]), stderr=float(err[-1]), settings=_settings(a),
+                    note=str(a["verdict_text"])))
+    return rows
+
+
 def apply_expectations(rows: list[Row], expected: dict) -> None:
     """--quick: judge against stored expectations instead of the paper (reduced sizes cannot
     reproduce the paper's numbers, but must not regress)."""
@@ -233,7 +259,7 @@ def record_expectations(rows: list[Row], path: Path = EXPECTATIONS) -> None:
     for r in rows:
         if r.value is None or (isinstance(r.value, float) and math.isnan(r.value)):
             continue
-        if r.id.startswith("psc:"):
+        if r.id.startswith(("psc:", "study:")):
             tol = max(0.05, 3 * (r.stderr or 0.0))
         elif r.id.startswith("cycle:"):
             tol = 1e-7 * abs(r.value)

@@ -1,0 +1,132 @@
+"""Is β settled? Verdicts for convergence and invariance studies, and nested sample grids.
+
+A β printed at one horizon T and one sample size n_pt can be a finite-T or finite-n number
+(FitzHugh–Rinzel's β rises from 0.59 at the paper's T = 4000 to 0.8 at T = 24000).  A study
+computes β at several settings; the verdict is "converged" only when the last two agree within
+``sigma`` combined standard errors, else "still drifting", with the direction and size of the
+last change.  An invariance study (several sets A, Sec. IV's claim that β does not depend on A)
+is "consistent" when every β lies within ``sigma`` errors of their weighted mean.  Pure numpy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+AGREEMENT_SIGMA = 2.0
+WEAK_ERROR = 0.1  # combined error of β above which agreement says nothing
+
+
+@dataclass(frozen=True)
+class Verdict:
+    status: str  # "converged", "still drifting", "consistent", "inconsistent", "undetermined"
+    # ("undetermined": too few values, or errors too large for agreement to mean anything)
+    text: str
+
+
+def _combined(a: float, b: float) -> float:
+    return math.sqrt(a * a + b * b)
+
+
+def drift_verdict(settings, betas, errors, *, name: str = "T",
+                  sigma: float = AGREEMENT_SIGMA) -> Verdict:
+    """Converged when the last two β agree within ``sigma`` combined errors."""
+    b = np.asarray(betas, dtype=float)
+    e = np.asarray(errors, dtype=float)
+    if len(b) < 2 or not np.all(np.isfinite(b[-2:])):
+        return Verdict("undetermined", "fewer than two finite values of beta: no verdict")
+    err = _combined(*np.nan_to_num(e[-2:], nan=0.0))
+    delta = b[-1] - b[-2]
+    z = abs(delta) / err if err > 0 else math.inf
+    pair = f"{name} = {settings[-2]:g} -> {settings[-1]:g}"
+    if z <= sigma and err > WEAK_ERROR:
+        return Verdict("undetermined", f"undetermined: beta changes by {delta:+.3f} over "
+                                       f"{pair}, but the combined error {err:.2f} is too large "
+                                       "to tell; use more sample points")
+    if z <= sigma:
+        return Verdict("converged", f"converged: beta changes by {delta:+.3f} over {pair}, "
+                                    f"within {sigma:g} standard errors ({z:.1f})")
+    trend = "rising" if delta > 0 else "falling"
+    span = f"{b[0]:.3f} at {name} = {settings[0]:g} to {b[-1]:.3f} at {settings[-1]:g}"
+    return Verdict("still drifting", f"still drifting ({trend}): beta changes by {delta:+.3f} "
+                                     f"over {pair}, {z:.1f} standard errors; {span}")
+
+
+def invariance_verdict(betas, errors, *, sigma: float = AGREEMENT_SIGMA) -> tuple[Verdict, dict]:
+    """β on several sets A: their weighted mean, spread, and whether they agree."""
+    b = np.asarray(betas, dtype=float)
+    e = np.asarray(errors, dtype=float)
+    ok = np.isfinite(b) & np.isfinite(e) & (e > 0)
+    stats = {"mean": float(np.nanmean(b)) if np.any(np.isfinite(b)) else math.nan,
+             "std": float(np.nanstd(b, ddof=1)) if np.isfinite(b).sum() > 1 else math.nan,
+             "spread": float(np.nanmax(b) - np.nanmin(b)) if np.any(np.isfinite(b))
+             else math.nan}
+    if ok.sum() < 2:
+        return Verdict("undetermined", "fewer than two finite values of beta: no verdict"), stats
+    w = 1.0 / e[ok] ** 2
+    mean = float(np.sum(w * b[ok]) / np.sum(w))
+    z = np.abs(b[ok] - mean) / e[ok]
+    stats["weighted_mean"] = mean
+    stats["max_sigma"] = float(z.max())
+    if z.max() <= sigma:
+        return Verdict("consistent", f"consistent: the {ok.sum()} values of beta lie within "
+                                     f"{z.max():.1f} standard errors of their weighted mean "
+                                     f"{mean:.3f} (spread {stats['spread']:.3f})"), stats
+    return Verdict("inconsistent", f"inconsistent: beta spreads over {stats['spread']:.3f}; "
+                                   f"the farthest value is {z.max():.1f} standard errors from the "
+                                   f"weighted mean {mean:.3f}"), stats
+
+
+def nested_sizes_valid(sizes) -> str | None:
+    """None if every size is a multiple of the one before (so the grids nest), else why not."""
+    sizes = list(sizes)
+    if len(sizes) < 2:
+        return "give at least two sample sizes"
+    for a, b in zip(sizes, sizes[1:]):
+        if b <= a or b % a:
+            return f"{b} is not a larger multiple of {a}: the grids would not nest"
+    return None
+
+
+def nested_grid(start: float, stop: float, n: int) -> np.ndarray:
+    """The n points start + (stop − start) i / n, i = 0..n−1, equally spaced on [start, stop):
+    the grid of size k·n contains the grid of size n, so a larger study reuses the points."""
+    return start + (stop - start) * np.arange(n) / n
+
+
+def new_indices(sizes) -> list[np.ndarray]:
+    """For each level, the indices into the finest grid of the points it adds."""
+    finest = sizes[-1]
+    seen = np.zeros(finest, dtype=bool)
+    out = []
+    for n in sizes:
+        idx = np.arange(0, finest, finest // n)
+        fresh = idx[~seen[idx]]
+        seen[idx] = True
+        out.append(fresh)
+    return out
+
+
+def nested_size_study(phases_of, sizes, estimate) -> list[tuple[int, object, int]]:
+    """β at each nested sample size.
+
+    ``phases_of(idx)`` returns (center (k,), minus (k, m), plus (k, m)) for the points of the
+    finest grid with indices ``idx``; it is called once per level with only the new points.
+    ``estimate(center, minus, plus)`` returns a SensitivityResult.  Returns, per level, (n_pt,
+    result, number of points integrated for it).
+    """
+    finest = sizes[-1]
+    center = minus = plus = None
+    out = []
+    for n, idx in zip(sizes, new_indices(sizes)):
+        c, lo, hi = phases_of(idx)
+        if center is None:
+            center = np.full(finest, np.nan)
+            minus = np.full((finest, lo.shape[1]), np.nan)
+            plus = np.full((finest, lo.shape[1]), np.nan)
+        center[idx], minus[idx], plus[idx] = c, lo, hi
+        rows = np.arange(0, finest, finest // n)
+        out.append((n, estimate(center[rows], minus[rows], plus[rows]), len(idx)))
+    return out

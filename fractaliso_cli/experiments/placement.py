@@ -1,0 +1,63 @@
+"""Automatic placement of the set A (issue 10): a coarse phase field, then ranked segments.
+
+``psc`` with ``segment = "auto"`` and the ``segments`` study with ``auto_segments`` call this
+before sampling; the ``place`` command shows the proposals without running psc.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.phase import PhaseProblem
+from ..analysis.placement import SegmentProposal, propose_segments
+from ..config import Config, ConfigError, SegmentSpec, resolved_json
+from ..execution.engine import RunStats
+from ..execution.runner import run_phases
+from .common import grid_points, phase_problem, resolve_model
+
+
+@dataclass
+class PlacementResult:
+    problem: PhaseProblem
+    coords: dict[str, np.ndarray]
+    theta: np.ndarray  # (n0, n1) the coarse phase field
+    mask: np.ndarray  # (n0, n1) its high-variation set
+    proposals: list[SegmentProposal]
+    stats: RunStats
+
+
+def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
+        checkpoint_for: Path | None = None, fresh: bool = False,
+        progress: bool = True) -> PlacementResult:
+    pl = cfg.psc.placement
+    model, params = resolve_model(cfg)
+    problem, _ = phase_problem(cfg, model, params)
+    coords, x0 = grid_points(cfg, model, pl.grid)
+    ex = cfg.execution
+    res, stats = run_phases(problem, x0, workers=ex.workers if workers is None else workers,
+                            chunk_size=ex.chunk_size, scheduler=scheduler or ex.scheduler,
+                            cluster=ex.cluster.model_dump() if ex.cluster else None,
+                            checkpoint_for=checkpoint_for,
+                            resolved={"placement": json.loads(resolved_json(cfg))},
+                            fresh=fresh, progress=progress and ex.progress,
+                            label=f"{cfg.name} placement")
+    theta = res.phase.reshape([len(c) for c in coords.values()])
+    proposals, mask = propose_segments(coords, theta, length=pl.length,
+                                       delta_theta=pl.delta_theta, radius=pl.radius,
+                                       variable=pl.variable, count=max(pl.candidates, pl.rank))
+    if not proposals or proposals[0].density == 0.0:
+        raise ConfigError("psc.placement.grid", "the coarse phase field has no high-variation "
+                          "set (no neighbouring phases differ by more than delta_theta): refine "
+                          "the grid, move it, or lower psc.placement.delta_theta")
+    return PlacementResult(problem, coords, theta, mask, proposals, stats)
+
+
+def segment_of(proposal: SegmentProposal, cfg: Config) -> SegmentSpec:
+    """The SegmentSpec of a proposal: the placement grid's fixed values plus the proposal's."""
+    pl = cfg.psc.placement
+    return SegmentSpec(variable=proposal.variable, start=proposal.start, stop=proposal.stop,
+                       num=pl.num, fixed={**pl.grid.fixed, **proposal.fixed})

@@ -1,0 +1,286 @@
+"""`fractaliso study`: β at several settings, with a verdict (issue 10).
+
+- ``horizon``: β at increasing T.  Each level continues the stored trajectories of the one
+  before from their end states (time, state, step size and the Fourier quadrature so far), so
+  the whole study costs one integration to the largest T.  For the last-period window the new
+  window starts after the old horizon, so nothing else is needed; a level whose window would
+  start before the previous horizon is integrated from t = 0 instead.  Maps restart each level.
+- ``rtol``: β at decreasing integration tolerances (each level from t = 0).
+- ``sample_size``: β at nested n_pt (grids start + (stop − start) i / n, each size a multiple
+  of the one before), so a larger level integrates only the points it adds.
+- ``segments``: β on several sets A, given or placed automatically, for the paper's claim that
+  β does not depend on A (Sec. IV).
+
+Finished levels are kept in ``.<name>.study.h5.levels/``: re-running with more settings
+reuses them, an interrupted level resumes from its finished chunks.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import time
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from ..analysis.phase import PhaseProblem
+from ..analysis.sensitivity import SensitivityResult
+from ..analysis.study import (
+    Verdict,
+    drift_verdict,
+    invariance_verdict,
+    nested_grid,
+    nested_size_study,
+)
+from ..config import Config, SegmentSpec, resolved_json
+from ..execution.checkpoint import LevelStore
+from ..execution.runner import run_continued, run_phases, unpack
+from ..integrate.api import FourierContinuation
+from . import placement
+from .common import phase_problem, resolve_model
+from .psc import (
+    direction_vector,
+    estimate,
+    neighbour_batch,
+    require_basin,
+    segment_points,
+    split_phases,
+)
+
+TWO_PI = 2.0 * np.pi
+
+
+@dataclass
+class StudyLevel:
+    label: str  # "T = 4000", "n_pt = 2500", "A2: x in [...] at y = ..."
+    setting: float  # T, n_pt, or the segment's index
+    sensitivity: SensitivityResult
+    wall_s: float  # spent computing this level now (0 when reused)
+    nfev: int  # RHS evaluations this level added
+    how: str  # "from t = 0", "continued from T = 4000", "reused", "new points only", ...
+    segment: SegmentSpec | None = None
+
+
+@dataclass
+class StudyResult:
+    kind: str
+    problem: PhaseProblem
+    omega0_source: str
+    levels: list[StudyLevel]
+    verdict: Verdict
+    spread: dict
+    reference_beta: float | None
+    wall_s: float
+    placement: placement.PlacementResult | None = None
+
+    @property
+    def settings(self) -> np.ndarray:
+        return np.array([lv.setting for lv in self.levels], dtype=float)
+
+    @property
+    def betas(self) -> np.ndarray:
+        return np.array([lv.sensitivity.beta for lv in self.levels])
+
+    @property
+    def errors(self) -> np.ndarray:
+        return np.array([lv.sensitivity.fit.stderr for lv in self.levels])
+
+
+def _store_identity(cfg: Config) -> dict:
+    """The config minus the study's list of settings: levels stay valid when it grows."""
+    resolved = json.loads(resolved_json(cfg))
+    for key in ("horizons", "rtols", "sizes", "segments", "auto_segments", "sigma"):
+        resolved["study"].pop(key, None)
+    if cfg.study.kind == "segments":  # each level records its own set A
+        resolved["psc"].pop("segment", None)
+    return resolved
+
+
+def _run_options(cfg: Config, workers, scheduler, progress, label) -> dict:
+    ex = cfg.execution
+    return dict(workers=ex.workers if workers is None else workers, chunk_size=ex.chunk_size,
+                scheduler=scheduler or ex.scheduler,
+                cluster=ex.cluster.model_dump() if ex.cluster else None,
+                progress=progress and ex.progress, label=label)
+
+
+def _level_phases(store: LevelStore, key: str, problem: PhaseProblem, batch: np.ndarray,
+                  identity: dict, options: dict, fresh: bool) -> tuple[np.ndarray, float, int,
+                                                                       bool]:
+    """Θ of ``batch`` for one level: from the store, or computed and stored."""
+    stored = store.load(key)
+    if stored is not None:
+        return stored["phase"], 0.0, 0, True
+    res, stats = run_phases(problem, batch, checkpoint_for=store.level_path(key),
+                            resolved={**identity, "level": key}, fresh=fresh, **options)
+    store.save(key, {"phase": res.phase, "status": res.status, "nfev": res.nfev})
+    return res.phase, stats.wall_s, int(res.nfev.sum()), False
+
+
+def _horizon_levels(cfg, model, problem, store, identity, options, fresh, x, e, eps):
+    batch = neighbour_batch(x, e, eps)
+    n, m = len(x), len(eps)
+    levels = []
+    prev, prev_t = None, 0.0
+    base = replace(problem, adaptive=False)
+    for T in cfg.study.horizons:
+        pb = replace(base, horizon=float(T))
+        key = f"T{T:g}"
+        if model.kind == "map":
+            phase, wall, nfev, reused = _level_phases(store, key, pb, batch, identity, options,
+                                                      fresh)
+            how = "reused" if reused else "from t = 0 (maps are not continued)"
+        else:
+            stored = store.load(key)
+            if stored is not None:
+                arrays, wall, nfev, how = stored, 0.0, 0, "reused"
+            else:
+                w = pb.window_start
+                if prev is not None and (pb.window == "full" or w >= prev_t):
+                    start = prev
+                    if pb.window != "full":
+                        start = FourierContinuation(prev.t, prev.state, prev.h,
+                                                    np.zeros_like(prev.acc), prev.status,
+                                                    prev.nfev)
+                    how = f"continued from T = {prev_t:g}"
+                else:
+                    start = FourierContinuation.start(batch)
+                    how = "from t = 0" if prev is None else \
+                        f"from t = 0 (its window starts before T = {prev_t:g})"
+                before = int(start.nfev.sum())
+                arrays, stats = run_continued(pb, start, T, w,
+                                              checkpoint_for=store.level_path(key),
+                                              resolved={**identity, "level": key,
+                                                        "start": how}, fresh=fresh, **options)
+                store.save(key, arrays)
+                wall, nfev = stats.wall_s, int(arrays["nfev"].sum()) - before
+            dim = model.dim
+            rows = np.column_stack([arrays["state"], arrays["t"], arrays["h"], arrays["acc"],
+                                    arrays["status"], arrays["nfev"]])
+            prev, prev_t = unpack(rows, dim), float(T)
+            phase = arrays["phase"]
+        center, minus, plus = split_phases(phase, n, m)
+        require_basin(center)
+        levels.append(StudyLevel(f"T = {T:g}", float(T), estimate(cfg, center, minus, plus, eps),
+                                 wall, nfev, how))
+    return levels
+
+
+def _rtol_levels(cfg, model, problem, store, identity, options, fresh, x, e, eps):
+    batch = neighbour_batch(x, e, eps)
+    levels = []
+    for rtol in cfg.study.rtols:
+        pb = replace(problem, integrator=replace(problem.integrator, rtol=float(rtol)))
+        phase, wall, nfev, reused = _level_phases(store, f"rtol{rtol:g}", pb, batch, identity,
+                                                  options, fresh)
+        center, minus, plus = split_phases(phase, len(x), len(eps))
+        require_basin(center)
+        levels.append(StudyLevel(f"rtol = {rtol:g}", float(rtol),
+                                 estimate(cfg, center, minus, plus, eps), wall, nfev,
+                                 "reused" if reused else "from t = 0"))
+    return levels
+
+
+def _size_levels(cfg, model, problem, store, identity, options, fresh, e, eps):
+    seg = cfg.psc.segment
+    sizes = cfg.study.sizes
+    _, x = segment_points(seg, model, nested_grid(seg.start, seg.stop, sizes[-1]))
+    m = len(eps)
+    cost = {}
+
+    def phases_of(idx):
+        k = len(cost)
+        # The points grid(n_k) adds to grid(n_{k-1}): the same whatever the finest size, so a
+        # study extended to a larger n_pt reuses every level already computed.
+        key = f"grid{sizes[k]}-minus{sizes[k - 1] if k else 0}"
+        phase, wall, nfev, reused = _level_phases(store, key, problem,
+                                                  neighbour_batch(x[idx], e, eps), identity,
+                                                  options, fresh)
+        cost[k] = (wall, nfev, reused)
+        center, minus, plus = split_phases(phase, len(idx), m)
+        if k == 0:
+            require_basin(center)
+        return center, minus, plus
+
+    levels = []
+    for k, (n, sens, n_new) in enumerate(nested_size_study(
+            phases_of, sizes, lambda c, lo, hi: estimate(cfg, c, lo, hi, eps))):
+        wall, nfev, reused = cost[k]
+        levels.append(StudyLevel(f"n_pt = {n}", float(n), sens, wall, nfev,
+                                 "reused" if reused else f"{n_new} new points"))
+    return levels
+
+
+def _segment_key(seg: SegmentSpec) -> str:
+    text = json.dumps(seg.model_dump(mode="json"), sort_keys=True)
+    return "A-" + hashlib.sha256(text.encode()).hexdigest()[:12]
+
+
+def _segment_levels(cfg, model, problem, store, identity, options, fresh, e, eps, found):
+    segments = list(cfg.study.segments)
+    if found is not None:
+        segments += [placement.segment_of(p, cfg) for p in
+                     found.proposals[:cfg.study.auto_segments]]
+    levels = []
+    for k, seg in enumerate(segments, start=1):
+        coord, x = segment_points(seg, model)
+        phase, wall, nfev, reused = _level_phases(store, _segment_key(seg), problem,
+                                                  neighbour_batch(x, e, eps), identity,
+                                                  options, fresh)
+        center, minus, plus = split_phases(phase, len(x), len(eps))
+        require_basin(center, f"study.segments.{k - 1}")
+        fixed = ", ".join(f"{v} = {val:g}" for v, val in seg.fixed.items())
+        placed = " (placed)" if k > len(cfg.study.segments) else ""
+        levels.append(StudyLevel(f"A{k}{placed}: {seg.variable} in [{seg.start:g}, "
+                                 f"{seg.stop:g}] at {fixed}", float(k),
+                                 estimate(cfg, center, minus, plus, eps), wall, nfev,
+                                 "reused" if reused else "computed", seg))
+    return levels
+
+
+def run(cfg: Config, *, result_path: Path, workers: int | None = None,
+        scheduler: str | None = None, fresh: bool = False, progress: bool = True) -> StudyResult:
+    t0 = time.perf_counter()
+    st = cfg.study
+    model, params = resolve_model(cfg)
+    problem, source = phase_problem(cfg, model, params)
+    identity = _store_identity(cfg)
+    store = LevelStore.open(result_path, identity, fresh=fresh)
+    options = _run_options(cfg, workers, scheduler, progress, cfg.name)
+    e = direction_vector(model, cfg.psc.direction)
+    eps = np.asarray(cfg.psc.epsilons, dtype=float)
+    found = None
+    if st.kind in ("horizon", "rtol"):
+        seg = cfg.psc.segment
+        if seg == "auto":
+            found = placement.run(cfg, workers=workers, scheduler=scheduler,
+                                  checkpoint_for=store.level_path("placement"), fresh=fresh,
+                                  progress=progress)
+            seg = placement.segment_of(found.proposals[cfg.psc.placement.rank - 1], cfg)
+        _, x = segment_points(seg, model)
+        levels = (_horizon_levels if st.kind == "horizon" else _rtol_levels)(
+            cfg, model, problem, store, identity, options, fresh, x, e, eps)
+        name = "T" if st.kind == "horizon" else "rtol"
+    elif st.kind == "sample_size":
+        levels = _size_levels(cfg, model, problem, store, identity, options, fresh, e, eps)
+        name = "n_pt"
+    else:
+        if st.auto_segments:
+            found = placement.run(cfg, workers=workers, scheduler=scheduler,
+                                  checkpoint_for=store.level_path("placement"), fresh=fresh,
+                                  progress=progress)
+        levels = _segment_levels(cfg, model, problem, store, identity, options, fresh, e, eps,
+                                 found)
+        name = "A"
+    betas = [lv.sensitivity.beta for lv in levels]
+    errors = [lv.sensitivity.fit.stderr for lv in levels]
+    spread = {}
+    if st.kind == "segments":
+        verdict, spread = invariance_verdict(betas, errors, sigma=st.sigma)
+    else:
+        verdict = drift_verdict([lv.setting for lv in levels], betas, errors, name=name,
+                                sigma=st.sigma)
+    return StudyResult(st.kind, problem, source, levels, verdict, spread, cfg.psc.reference,
+                       time.perf_counter() - t0, found)

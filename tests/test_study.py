@@ -1,0 +1,245 @@
+"""Issue 10: convergence and invariance studies, heavy-tail diagnostics, placement of A."""
+
+import math
+import textwrap
+
+import h5py
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from fractaliso_cli.analysis.placement import high_variation_set, propose_segments
+from fractaliso_cli.analysis.sensitivity import estimate_sensitivity
+from fractaliso_cli.analysis.study import (
+    drift_verdict,
+    invariance_verdict,
+    nested_grid,
+    nested_size_study,
+    new_indices,
+)
+from fractaliso_cli.cli import app
+from fractaliso_cli.integrate import api
+from fractaliso_cli.models import get_model
+
+from .test_sensitivity import CANTOR_D, cantor_parity_phase
+
+runner = CliRunner()
+
+
+def _synthetic(theta, xs, eps):
+    return theta(xs), theta(xs[:, None] - eps[None, :]), theta(xs[:, None] + eps[None, :])
+
+
+# --- continuation of a horizon ---------------------------------------------------------------
+
+@pytest.mark.parametrize("window", ["full", "last_period"])
+def test_continuing_a_horizon_matches_integrating_it_from_scratch(window):
+    model = get_model("vdp")
+    p = model.parameter_vector({})
+    omega = model.omega0_paper
+    period = 2 * math.pi / omega
+    x0 = np.array([[0.5, 0.3], [1.0, -1.0], [2.0, 0.0], [-0.2, 2.5]])
+    integ = api.Integrator(rtol=1e-11)
+
+    def window_start(T):
+        return 0.0 if window == "full" else T - period
+
+    ref = api.ode_fourier_averages(model, x0, p, omega=omega, observable=0, t_end=100.0,
+                                   t_window=window_start(100.0), integrator=integ)
+    state = api.FourierContinuation.start(x0)
+    for T in (30.0, 60.0, 100.0):
+        if window != "full":  # the new window starts after the old horizon: nothing carried
+            state.acc[:] = 0.0
+        state = api.ode_fourier_continue(model, state, p, omega=omega, observable=0, t_end=T,
+                                         t_window=window_start(T), integrator=integ)
+    cont = (state.acc[:, 0] + 1j * state.acc[:, 1]) / (100.0 - window_start(100.0))
+    assert np.all(state.t == 100.0) and np.all(state.status == 0)
+    np.testing.assert_allclose(state.state, ref.final_state, atol=1e-8)
+    dphi = np.angle(cont / ref.average)
+    assert np.max(np.abs(dphi)) < 1e-8
+
+
+# --- verdicts ---------------------------------------------------------------------------------
+
+def test_drift_verdict():
+    v = drift_verdict([4000, 12000, 24000], [0.59, 0.74, 0.81], [0.03, 0.01, 0.02])
+    assert v.status == "still drifting" and "rising" in v.text
+    v = drift_verdict([1, 2, 3], [0.40, 0.36, 0.365], [0.02, 0.02, 0.02])
+    assert v.status == "converged"
+    assert drift_verdict([1, 2], [0.3, 0.5], [0.2, 0.2]).status == "undetermined"
+
+
+def test_invariance_verdict():
+    v, stats = invariance_verdict([0.64, 0.66, 0.65], [0.02, 0.02, 0.02])
+    assert v.status == "consistent" and abs(stats["weighted_mean"] - 0.65) < 1e-9
+    v, stats = invariance_verdict([0.3, 0.65], [0.02, 0.02])
+    assert v.status == "inconsistent" and abs(stats["spread"] - 0.35) < 1e-12
+
+
+# --- nested sample sizes ----------------------------------------------------------------------
+
+def test_nested_grids_contain_each_other():
+    sizes = [100, 200, 800]
+    fine = nested_grid(0.0, 1.0, 800)
+    seen = np.concatenate(new_indices(sizes))
+    assert sorted(seen) == list(range(800))
+    for n in sizes:
+        np.testing.assert_allclose(fine[::800 // n], nested_grid(0.0, 1.0, n))
+
+
+def test_size_study_on_a_known_fractal_converges_and_the_tails_stay_quiet():
+    eps = np.geomspace(1e-6, 1e-2, 13)
+    xs = nested_grid(0.0, 1.0, 64_000)
+    calls = []
+
+    def phases_of(idx):
+        calls.append(len(idx))
+        return _synthetic(cantor_parity_phase, xs[idx], eps)
+
+    levels = nested_size_study(
+        phases_of, [16_000, 32_000, 64_000],
+        lambda c, lo, hi: estimate_sensitivity(c, lo, hi, eps, n_boot=50,
+                                               rng=np.random.default_rng(0)))
+    assert calls == [16_000, 16_000, 32_000]  # each level integrates only the points it adds
+    betas = [s.beta for _, s, _ in levels]
+    errors = [s.fit.stderr for _, s, _ in levels]
+    assert drift_verdict([16_000, 32_000, 64_000], betas, errors).status == "converged"
+    assert abs(betas[-1] - CANTOR_D) < max(3 * errors[-1], 0.03)
+    for _, s, _ in levels:
+        assert s.tails.warnings == []
+        assert np.all(s.tails.top10_share[s.fit.lo:s.fit.hi + 1] < 0.2)
+        assert abs(s.alpha - np.mean(s.tails.alpha_subsets)) < 0.05
+
+
+def test_heavy_tail_warning_when_one_point_carries_the_average():
+    """One jump at x = 0.5 and a point 1e-9 from it: at small ε only that point sees it."""
+    xs = np.append(np.linspace(0.0, 0.45, 999), 0.5 - 1e-9)
+    eps = np.geomspace(1e-8, 1e-3, 11)
+    center, minus, plus = _synthetic(lambda x: np.where(np.asarray(x) > 0.5, np.pi, 0.0),
+                                     xs, eps)
+    s = estimate_sensitivity(center, minus, plus, eps, n_boot=20,
+                             rng=np.random.default_rng(0))
+    assert s.tails.warnings and "rests on few sample points" in s.tails.warnings[0]
+    assert np.nanmax(s.tails.top10_share) == pytest.approx(1.0)
+    assert np.all(s.tails.n_effective[np.isfinite(s.mean_f) & (s.mean_f > 0)] <= 1.0 + 1e-9)
+    assert s.tails.n_needed[0] > 10 * len(xs)
+
+
+# --- placement --------------------------------------------------------------------------------
+
+def test_placement_finds_the_fractal_region_not_the_smooth_one():
+    x = np.linspace(0.0, 1.0, 300)
+    y = np.linspace(0.0, 1.0, 60)
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    smooth = np.mod(2 * np.pi * 0.3 * X + Y, 2 * np.pi)
+    theta = np.where(Y > 0.6, cantor_parity_phase(X), smooth)
+    theta[:, 0] = np.nan  # a strip outside the basin is part of the set too (its border)
+    mask = high_variation_set(theta, 0.5)
+    assert not mask[:, 5:int(0.6 * 59) - 1].any()  # nothing in the smooth region
+    proposals, _ = propose_segments({"x": x, "y": y}, theta, length=0.3, variable="x",
+                                    count=3)
+    best = proposals[0]
+    assert best.variable == "x" and best.fixed["y"] > 0.6 and best.density > 0.3
+    assert all(p.fixed["y"] > 0.6 for p in proposals)
+
+
+# --- the command ------------------------------------------------------------------------------
+
+STUDY = """
+name = "st"
+[model]
+name = "vdp"
+[phase]
+rtol = 1e-10
+window = "last_period"
+[psc]
+direction = "x"
+epsilon = {{ start = 1e-6, stop = 1e-2, num = 5 }}
+bootstrap = 20
+[psc.segment]
+variable = "x"
+start = -0.5
+stop = 0.5
+num = 40
+fixed = {{ y = 0.0 }}
+[study]
+{study}
+"""
+
+
+def _study_cfg(tmp_path, study, name="st.toml"):
+    p = tmp_path / name
+    p.write_text(textwrap.dedent(STUDY.format(study=study)))
+    return p
+
+
+def test_horizon_study_continues_stored_levels_and_matches_scratch(tmp_path):
+    out = tmp_path / "out"
+    cfg = _study_cfg(tmp_path, 'kind = "horizon"\nhorizons = [20.0, 40.0]')
+    r = runner.invoke(app, ["study", str(cfg), "--out", str(out), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    assert "continued from T = 20" in r.output
+    # Extend the list: the stored levels are reused and T = 80 continues from T = 40.
+    cfg = _study_cfg(tmp_path, 'kind = "horizon"\nhorizons = [20.0, 40.0, 80.0]')
+    r = runner.invoke(app, ["study", str(cfg), "--out", str(out), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    assert r.output.count("[reused") == 2 and "continued from T = 40" in r.output
+    with h5py.File(out / "st.study.h5") as f:
+        assert list(f["setting"][()]) == [20.0, 40.0, 80.0]
+        assert f.attrs["verdict"] in ("converged", "still drifting", "undetermined")
+        beta80 = f["beta"][2]
+    # The same study point from scratch with psc at T = 80.
+    psc = tmp_path / "psc.toml"
+    psc.write_text(cfg.read_text().split("[study]")[0].replace("window =",
+                                                               "horizon = 80.0\nwindow ="))
+    r = runner.invoke(app, ["psc", str(psc), "--out", str(out), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    with h5py.File(out / "st.psc.h5") as f:
+        assert abs(f.attrs["beta"] - beta80) < 1e-3
+        assert abs(f.attrs["beta"]) < 0.03  # Van der Pol: no fractal sensitivity
+
+
+def test_segments_study_of_a_smooth_system_is_consistent_with_zero(tmp_path):
+    segs = "\n".join(f"""[[study.segments]]
+variable = "x"
+start = {a}
+stop = {b}
+num = 40
+fixed = {{ y = {y} }}""" for a, b, y in ((-0.5, 0.5, 0.0), (0.5, 1.5, 0.5)))
+    cfg = _study_cfg(tmp_path, 'kind = "segments"\n' + segs)
+    r = runner.invoke(app, ["study", str(cfg), "--out", str(tmp_path), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    with h5py.File(tmp_path / "st.study.h5") as f:
+        assert f.attrs["verdict"] == "consistent"
+        assert np.all(np.abs(f["beta"][()]) < 0.03)
+
+
+@pytest.mark.parametrize("study,field,words", [
+    ('kind = "horizon"\nhorizons = [40.0, 20.0]', "study.horizons", "increasing"),
+    ('kind = "sample_size"\nsizes = [100, 250]', "study.sizes", "not a larger multiple"),
+    ('kind = "segments"', "study.segments", "at least two"),
+    ('kind = "segments"\nauto_segments = 2', "study.auto_segments", "[psc.placement]"),
+    ('kind = "sideways"', "study.kind", "horizon"),
+    ('kind = "rtol"\nrtols = [1e-9, 1e-6]', "study.rtols", "decreasing"),
+])
+def test_bad_study_input_exits_2(study, field, words, tmp_path):
+    cfg = _study_cfg(tmp_path, study)
+    r = runner.invoke(app, ["study", str(cfg), "--out", str(tmp_path), "--no-progress"])
+    assert r.exit_code == 2, r.output
+    assert field in r.output and words in r.output and "Traceback" not in r.output
+
+
+def test_auto_segment_without_placement_is_a_config_error(tmp_path):
+    p = tmp_path / "a.toml"
+    p.write_text('name = "a"\n[model]\nname = "vdp"\n[psc]\ndirection = "x"\nsegment = "auto"\n')
+    r = runner.invoke(app, ["psc", str(p), "--out", str(tmp_path)])
+    assert r.exit_code == 2 and "psc.placement" in r.output
+
+
+def test_rtol_study_runs_each_tolerance(tmp_path):
+    cfg = _study_cfg(tmp_path, 'kind = "rtol"\nrtols = [1e-6, 1e-9]')
+    r = runner.invoke(app, ["study", str(cfg), "--out", str(tmp_path), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    with h5py.File(tmp_path / "st.study.h5") as f:
+        np.testing.assert_allclose(f["setting"][()], [1e-6, 1e-9])
+        assert np.all(np.abs(f["beta"][()]) < 0.05)  # Van der Pol at either tolerance
