@@ -237,9 +237,9 @@ def test_auto_segment_without_placement_is_a_config_error(tmp_path):
 
 
 def test_rtol_study_runs_each_tolerance(tmp_path):
-    cfg = _study_cfg(tmp_path, 'kind = "rtol"\nrtols = [1e-6, 1e-9]')
+    cfg = _study_cfg(tmp_path, 'kind = "rtol"\nrtols = [1e-8, 1e-10]')
     r = runner.invoke(app, ["study", str(cfg), "--out", str(tmp_path), "--no-progress"])
     assert r.exit_code == 0, r.output
     with h5py.File(tmp_path / "st.study.h5") as f:
-        np.testing.assert_allclose(f["setting"][()], [1e-6, 1e-9])
+        np.testing.assert_allclose(f["setting"][()], [1e-8, 1e-10])
         assert np.all(np.abs(f["beta"][()]) < 0.05)  # Van der Pol at either tolerance
