@@ -243,3 +243,16 @@ def test_rtol_study_runs_each_tolerance(tmp_path):
     with h5py.File(tmp_path / "st.study.h5") as f:
         np.testing.assert_allclose(f["setting"][()], [1e-8, 1e-10])
         assert np.all(np.abs(f["beta"][()]) < 0.05)  # Van der Pol at either tolerance
+
+
+def test_a_steep_but_smooth_phase_does_not_raise_the_heavy_tail_warning():
+    """A steep stretch concentrates ⟨f⟩ on few points too, but every f̃ scales like ε there."""
+    xs = np.linspace(0.0, 1.0, 2000)
+    eps = np.geomspace(1e-9, 1e-4, 11)
+    center, minus, plus = _synthetic(lambda x: np.mod(3 * np.tanh(1e4 * (np.asarray(x) - 0.5)),
+                                                      2 * np.pi), xs, eps)
+    s = estimate_sensitivity(center, minus, plus, eps, n_boot=20,
+                             rng=np.random.default_rng(0))
+    assert np.min(s.tails.n_effective) < 30  # concentrated...
+    assert s.tails.warnings == []  # ...but no jump: no warning
+    assert abs(s.beta) < 0.02

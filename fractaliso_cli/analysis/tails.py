@@ -88,8 +88,11 @@ def tail_diagnostics(f: np.ndarray, eps: np.ndarray, delta_theta, lo: int, hi: i
         else float("nan")
     warnings = []
     fit = slice(lo, hi + 1)
-    thin = np.flatnonzero((n_eff[fit] < MIN_EFFECTIVE_POINTS) |
-                          (np.nan_to_num(top10[fit]) > TOP10_WARN_SHARE)) + lo
+    # Only jumps (f̃ above δθ) make a concentrated average fragile: a smooth Θ with a steep
+    # stretch also concentrates ⟨f⟩, but every f̃ there scales like ε and the slope is sound.
+    jumps = n_above.max(axis=0)[fit] > 0
+    thin = np.flatnonzero(((n_eff[fit] < MIN_EFFECTIVE_POINTS) |
+                           (np.nan_to_num(top10[fit]) > TOP10_WARN_SHARE)) & jumps) + lo
     if len(thin):
         j = int(thin[np.argmin(n_eff[thin])])
         need = n_needed[j]

@@ -53,7 +53,12 @@ _BURSTING = [
     ("ml_parabolic", "ML (P)", 0.01, ""),
     ("plant", "Plant (P)", 0.00, ""),
     ("hindmarsh_rose", "HR (SW)", 0.01, ""),
-    ("ml_square_wave", "ML (SW)", 0.15, ""),
+    ("ml_square_wave", "ML (SW)", 0.15, "converged phases: <f> has slope 1 for epsilon < 1e-4 "
+                                        "(isolated jumps: the points with f > 0.5 fall by 10 per "
+                                        "decade), so beta = 0 there; the slope over epsilon > "
+                                        "3e-4 gives beta of about 0.1, near the paper's 0.15; "
+                                        "the printed parameters also miss the paper's omega0 "
+                                        "by 0.41%"),
     ("ml_elliptic", "ML (E)", 0.31, "heavy tails: a few of 10^4 points carry most of <f> at "
                                     "small epsilon, so beta is barely an estimate (issue 10)"),
     ("fitzhugh_rinzel", "FR (E)", 0.62, "the paper's T = 4000 does not converge the phases; "
