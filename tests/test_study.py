@@ -256,3 +256,49 @@ def test_a_steep_but_smooth_phase_does_not_raise_the_heavy_tail_warning():
     assert np.min(s.tails.n_effective) < 30  # concentrated...
     assert s.tails.warnings == []  # ...but no jump: no warning
     assert abs(s.beta) < 0.02
+
+
+PLACE = """
+name = "pl"
+[model]
+name = "vdp"
+[phase]
+rtol = 1e-8
+[psc]
+direction = "x"
+segment = "auto"
+epsilon = { start = 1e-6, stop = 1e-2, num = 5 }
+bootstrap = 10
+[psc.placement]
+num = 30
+length = 0.4
+[psc.placement.grid]
+fixed = {}
+[psc.placement.grid.axes]
+x = { start = -1.0, stop = 1.0, num = 21 }
+y = { start = -1.0, stop = 1.0, num = 21 }
+"""
+
+
+def test_place_and_psc_with_an_automatic_segment(tmp_path):
+    """Van der Pol's phase winds around the unstable focus at the origin: the only place where
+    neighbouring phases of a coarse grid jump, so the proposals pass next to it."""
+    import json
+
+    cfg = tmp_path / "pl.toml"
+    cfg.write_text(PLACE)
+    r = runner.invoke(app, ["place", str(cfg), "--out", str(tmp_path), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    with h5py.File(tmp_path / "pl.place.h5") as f:
+        best = json.loads(f.attrs["proposals"])[0]
+        assert f["high_variation"][()].any()
+    other = "y" if best["variable"] == "x" else "x"
+    assert abs(best["fixed"][other]) <= 0.2 and best["start"] <= 0.0 <= best["stop"]
+    r = runner.invoke(app, ["psc", str(cfg), "--out", str(tmp_path), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    assert "set A placed automatically" in r.output
+    with h5py.File(tmp_path / "pl.psc.h5") as f:
+        seg = json.loads(f.attrs["segment"])
+        assert f.attrs["segment_placed"] == 1 and seg["num"] == 30
+        assert seg["variable"] == best["variable"] and seg["start"] == best["start"]
+    assert (tmp_path / "pl.place.png").exists()
