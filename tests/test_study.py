@@ -302,3 +302,10 @@ def test_place_and_psc_with_an_automatic_segment(tmp_path):
         assert f.attrs["segment_placed"] == 1 and seg["num"] == 30
         assert seg["variable"] == best["variable"] and seg["start"] == best["start"]
     assert (tmp_path / "pl.place.png").exists()
+
+
+def test_a_slow_steady_drift_is_not_called_converged():
+    """FR (E) measured here: each doubling of T moves β by less than 2 errors, but steadily."""
+    v = drift_verdict([4000, 8000, 12000, 24000], [0.620, 0.710, 0.757, 0.790],
+                      [0.020, 0.011, 0.014, 0.012])
+    assert v.status == "still drifting" and "rising" in v.text

@@ -3,9 +3,10 @@
 A β printed at one horizon T and one sample size n_pt can be a finite-T or finite-n number
 (FitzHugh–Rinzel's β rises from 0.59 at the paper's T = 4000 to 0.8 at T = 24000).  A study
 computes β at several settings; the verdict is "converged" only when the last two agree within
-``sigma`` combined standard errors, else "still drifting", with the direction and size of the
-last change.  An invariance study (several sets A, Sec. IV's claim that β does not depend on A)
-is "consistent" when every β lies within ``sigma`` errors of their weighted mean.  Pure numpy.
+``sigma`` combined standard errors and the last three do not move steadily one way by more than
+that, else "still drifting", with the direction and size of the change.  An invariance study
+(several sets A, Sec. IV's claim that β does not depend on A) is "consistent" when every β lies
+within ``sigma`` errors of their weighted mean.  Pure numpy.
 """
 
 from __future__ import annotations
@@ -45,6 +46,19 @@ def drift_verdict(settings, betas, errors, *, name: str = "T",
         return Verdict("undetermined", f"undetermined: beta changes by {delta:+.3f} over "
                                        f"{pair}, but the combined error {err:.2f} is too large "
                                        "to tell; use more sample points")
+    if z <= sigma and len(b) >= 3 and np.all(np.isfinite(b[-3:])):
+        # Each step within the errors, but three values moving the same way by more than the
+        # errors allow: a slow drift, not convergence.
+        steps = np.diff(b[-3:])
+        z3 = abs(b[-1] - b[-3]) / max(_combined(*np.nan_to_num(e[[-1, -3]], nan=0.0)), 1e-300)
+        if np.all(steps > 0) or np.all(steps < 0):
+            if z3 > sigma:
+                trend = "rising" if steps[0] > 0 else "falling"
+                return Verdict("still drifting", f"still drifting ({trend}): each step is within "
+                               f"the errors, but beta moves {b[-1] - b[-3]:+.3f} over {name} = "
+                               f"{settings[-3]:g} -> {settings[-1]:g} ({z3:.1f} standard errors)"
+                               f"; {b[0]:.3f} at {name} = {settings[0]:g} to {b[-1]:.3f} at "
+                               f"{settings[-1]:g}")
     if z <= sigma:
         return Verdict("converged", f"converged: beta changes by {delta:+.3f} over {pair}, "
                                     f"within {sigma:g} standard errors ({z:.1f})")
