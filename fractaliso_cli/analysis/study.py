@@ -54,11 +54,11 @@ def drift_verdict(settings, betas, errors, *, name: str = "T",
         if np.all(steps > 0) or np.all(steps < 0):
             if z3 > sigma:
                 trend = "rising" if steps[0] > 0 else "falling"
-                return Verdict("still drifting", f"still drifting ({trend}): each step is within "
-                               f"the errors, but beta moves {b[-1] - b[-3]:+.3f} over {name} = "
-                               f"{settings[-3]:g} -> {settings[-1]:g} ({z3:.1f} standard errors)"
-                               f"; {b[0]:.3f} at {name} = {settings[0]:g} to {b[-1]:.3f} at "
-                               f"{settings[-1]:g}")
+                return Verdict("still drifting", (
+                    f"still drifting ({trend}): the last step is within the errors, but beta "
+                    f"moves {b[-1] - b[-3]:+.3f} over {name} = {settings[-3]:g} -> "
+                    f"{settings[-1]:g} ({z3:.1f} standard errors); {b[0]:.3f} at {name} = "
+                    f"{settings[0]:g} to {b[-1]:.3f} at {settings[-1]:g}"))
     if z <= sigma:
         return Verdict("converged", f"converged: beta changes by {delta:+.3f} over {pair}, "
                                     f"within {sigma:g} standard errors ({z:.1f})")

@@ -57,7 +57,7 @@ class StudyLevel:
     label: str  # "T = 4000", "n_pt = 2500", "A2: x in [...] at y = ..."
     setting: float  # T, n_pt, or the segment's index
     sensitivity: SensitivityResult
-    wall_s: float  # spent computing this level now (0 when reused)
+    wall_s: float  # spent computing this level (when it was computed, if reused)
     nfev: int  # RHS evaluations this level added
     how: str  # "from t = 0", "continued from T = 4000", "reused", "new points only", ...
     segment: SegmentSpec | None = None
@@ -112,10 +112,12 @@ def _level_phases(store: LevelStore, key: str, problem: PhaseProblem, batch: np.
     """Θ of ``batch`` for one level: from the store, or computed and stored."""
     stored = store.load(key)
     if stored is not None:
-        return stored["phase"], 0.0, 0, True
+        return (stored["phase"], float(stored.get("wall_s", 0.0)), int(stored["nfev"].sum()),
+                True)
     res, stats = run_phases(problem, batch, checkpoint_for=store.level_path(key),
                             resolved={**identity, "level": key}, fresh=fresh, **options)
-    store.save(key, {"phase": res.phase, "status": res.status, "nfev": res.nfev})
+    store.save(key, {"phase": res.phase, "status": res.status, "nfev": res.nfev,
+                     "wall_s": np.array(stats.wall_s)})
     return res.phase, stats.wall_s, int(res.nfev.sum()), False
 
 
@@ -135,7 +137,8 @@ def _horizon_levels(cfg, model, problem, store, identity, options, fresh, x, e, 
         else:
             stored = store.load(key)
             if stored is not None:
-                arrays, wall, nfev, how = stored, 0.0, 0, "reused"
+                arrays, how = stored, "reused"
+                wall, nfev = float(stored.get("wall_s", 0.0)), int(stored.get("nfev_level", 0))
             else:
                 w = pb.window_start
                 if prev is not None and (pb.window == "full" or w >= prev_t):
@@ -154,8 +157,9 @@ def _horizon_levels(cfg, model, problem, store, identity, options, fresh, x, e, 
                                               checkpoint_for=store.level_path(key),
                                               resolved={**identity, "level": key,
                                                         "start": how}, fresh=fresh, **options)
-                store.save(key, arrays)
                 wall, nfev = stats.wall_s, int(arrays["nfev"].sum()) - before
+                store.save(key, {**arrays, "wall_s": np.array(wall),
+                                 "nfev_level": np.array(nfev)})
             dim = model.dim
             rows = np.column_stack([arrays["state"], arrays["t"], arrays["h"], arrays["acc"],
                                     arrays["status"], arrays["nfev"]])
