@@ -244,12 +244,14 @@ def psc_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = No
 
 def _write_placement(found, out: Path, cfg, text: str, chosen: str | None, rank: int) -> Path:
     from .config import resolved_json
+    from .execution.checkpoint import remove_checkpoint
     from .io.study_results import write_placement
     from .plots.phase import save
     from .plots.study import plot_placement
 
     h5 = write_placement(_out_path(out, cfg.name, ".place.h5"), found, config_text=text,
                          config_json=resolved_json(cfg), profile=chosen)
+    remove_checkpoint(h5)
     save(plot_placement(found, chosen=rank), _out_path(out, cfg.name, ".place.png"),
          dpi=cfg.plot.dpi)
     return h5
@@ -285,13 +287,13 @@ def study_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = 
               out: OutOpt = Path("outputs"), workers: WorkersOpt = None,
               scheduler: SchedulerOpt = None, fresh: FreshOpt = False,
               progress: ProgressOpt = True) -> None:
-    """beta at several settings ([study]: horizon, sample_size or segments) with a verdict;
+    """beta at several settings ([study]: horizon, rtol, sample_size or segments) with a verdict;
     write <name>.study.h5 and .png.  Finished levels are kept and reused: a longer horizon
     continues the stored trajectories, a larger nested n_pt adds only the new points."""
     cfg, text, chosen = _load(config, quick, profile)
     if cfg.study is None:
         _fail(f"config error in {config}: field 'study': the study command needs a [study] "
-              "table with kind = \"horizon\", \"sample_size\" or \"segments\"", 2)
+              "table with kind = \"horizon\", \"rtol\", \"sample_size\" or \"segments\"", 2)
     from .config import resolved_json
     from .experiments import study
     from .io.study_results import write_study
@@ -320,8 +322,11 @@ def study_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = 
     if res.spread:
         typer.echo(f"spread of beta over the sets A: {res.spread['spread']:.4f} "
                    f"(std {res.spread['std']:.4f})")
+    for note in res.notes:
+        typer.echo(f"note: {note}", err=True)
     if res.placement is not None:
-        _write_placement(res.placement, out, cfg, text, chosen, 1)
+        _write_placement(res.placement, out, cfg, text, chosen,
+                         1 if res.kind == "segments" else cfg.psc.placement.rank)
     typer.echo(f"study wall time {res.wall_s:.1f} s")
     typer.echo(f"wrote {h5} and {png}")
 
@@ -636,7 +641,12 @@ def _checkpointed_result(config: Path, out: Path, name: str, suffix: str, run, w
     """
     from .analysis.cycle import CycleNotFound
     from .config import ConfigError
-    from .execution.checkpoint import CheckpointMismatch, checkpoint_folder, remove_checkpoint
+    from .execution.checkpoint import (
+        CheckpointMismatch,
+        LevelStore,
+        checkpoint_folder,
+        remove_checkpoint,
+    )
 
     h5_path = _out_path(out, name, suffix)
     try:
@@ -648,9 +658,13 @@ def _checkpointed_result(config: Path, out: Path, name: str, suffix: str, run, w
     except ConfigError as exc:
         _fail(f"config error in {config}: {str(exc).split(': ', 1)[1]}", 2)
     except (KeyboardInterrupt, Terminated) as exc:
-        folder = checkpoint_folder(h5_path)
-        saved = len([p for p in folder.glob("*.npz") if p.stem.isdigit()]) \
-            if folder.exists() else 0
+        # A study keeps its chunks inside its level store; psc with segment = "auto" keeps the
+        # placement field's beside <name>.place.h5.
+        folders = [checkpoint_folder(h5_path), LevelStore.root(h5_path),
+                   checkpoint_folder(h5_path.with_name(f"{name}.place.h5"))]
+        folders = [f for f in folders if f.exists()] or folders[:1]
+        saved = sum(1 for f in folders for p in f.rglob("*.npz") if not p.name.startswith("."))
+        folder = ", ".join(str(f) for f in folders)
         typer.echo(f"\nfractaliso: interrupted; {saved} finished chunks are kept in {folder}; "
                    "run the same command again to resume", err=True)
         raise typer.Exit(143 if isinstance(exc, Terminated) else 130) from None

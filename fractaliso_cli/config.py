@@ -592,6 +592,10 @@ def _check_psc(cfg: Config, model, path: str) -> None:
         if len(pl.grid.axes) != 2:
             raise ConfigError("psc.placement.grid.axes", "placement needs a 2-D grid (two "
                               "varied axes)", path)
+        for var, axis in pl.grid.axes.items():
+            if axis.num < 2:
+                raise ConfigError(f"psc.placement.grid.axes.{var}.num", "a placement axis "
+                                  "needs at least 2 points", path)
         if pl.variable is not None and pl.variable not in pl.grid.axes:
             raise ConfigError("psc.placement.variable", f"must be one of the grid's axes: "
                               f"{', '.join(pl.grid.axes)}", path)

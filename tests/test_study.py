@@ -67,6 +67,7 @@ def test_drift_verdict():
     v = drift_verdict([1, 2, 3], [0.40, 0.36, 0.365], [0.02, 0.02, 0.02])
     assert v.status == "converged"
     assert drift_verdict([1, 2], [0.3, 0.5], [0.2, 0.2]).status == "undetermined"
+    assert drift_verdict([1, 2], [0.6, 0.6001], [np.nan, np.nan]).status == "undetermined"
 
 
 def test_invariance_verdict():
@@ -220,6 +221,7 @@ fixed = {{ y = {y} }}""" for a, b, y in ((-0.5, 0.5, 0.0), (0.5, 1.5, 0.5)))
     ('kind = "segments"', "study.segments", "at least two"),
     ('kind = "segments"\nauto_segments = 2', "study.auto_segments", "[psc.placement]"),
     ('kind = "sideways"', "study.kind", "horizon"),
+    ('kind = "sample_size"\nsizes = [0, 10]', "study.sizes", "at least 2"),
     ('kind = "rtol"\nrtols = [1e-9, 1e-6]', "study.rtols", "decreasing"),
 ])
 def test_bad_study_input_exits_2(study, field, words, tmp_path):

@@ -33,12 +33,18 @@ def _combined(a: float, b: float) -> float:
 
 def drift_verdict(settings, betas, errors, *, name: str = "T",
                   sigma: float = AGREEMENT_SIGMA) -> Verdict:
-    """Converged when the last two β agree within ``sigma`` combined errors."""
+    """Converged when the last two β agree within ``sigma`` combined errors.
+
+    Nested levels share their points (a larger n_pt contains the smaller, a longer T the same
+    trajectories), so √(σ1² + σ2²) overstates the error of their difference: the verdict leans
+    towards "converged", and the three-step drift test is there to catch a slow trend."""
     b = np.asarray(betas, dtype=float)
     e = np.asarray(errors, dtype=float)
     if len(b) < 2 or not np.all(np.isfinite(b[-2:])):
         return Verdict("undetermined", "fewer than two finite values of beta: no verdict")
-    err = _combined(*np.nan_to_num(e[-2:], nan=0.0))
+    if not np.all(np.isfinite(e[-2:]) & (e[-2:] > 0)):
+        return Verdict("undetermined", "the last values of beta have no error bar: no verdict")
+    err = _combined(*e[-2:])
     delta = b[-1] - b[-2]
     z = abs(delta) / err if err > 0 else math.inf
     pair = f"{name} = {settings[-2]:g} -> {settings[-1]:g}"
@@ -50,7 +56,7 @@ def drift_verdict(settings, betas, errors, *, name: str = "T",
         # Each step within the errors, but three values moving the same way by more than the
         # errors allow: a slow drift, not convergence.
         steps = np.diff(b[-3:])
-        z3 = abs(b[-1] - b[-3]) / max(_combined(*np.nan_to_num(e[[-1, -3]], nan=0.0)), 1e-300)
+        z3 = abs(b[-1] - b[-3]) / _combined(e[-1], np.nan_to_num(e[-3], nan=e[-1]))
         if np.all(steps > 0) or np.all(steps < 0):
             if z3 > sigma:
                 trend = "rising" if steps[0] > 0 else "falling"
@@ -98,6 +104,8 @@ def nested_sizes_valid(sizes) -> str | None:
     sizes = list(sizes)
     if len(sizes) < 2:
         return "give at least two sample sizes"
+    if min(sizes) < 2:
+        return "every sample size must be at least 2"
     for a, b in zip(sizes, sizes[1:]):
         if b <= a or b % a:
             return f"{b} is not a larger multiple of {a}: the grids would not nest"

@@ -56,8 +56,9 @@ def subset_slopes(f: np.ndarray, eps: np.ndarray, lo: int, hi: int,
         sub = f[s::n_subsets, lo:hi + 1]
         if sub.shape[0] == 0:
             continue
+        ok = np.isfinite(sub)
         with np.errstate(divide="ignore", invalid="ignore"):
-            y = np.log(np.nanmean(sub, axis=0))
+            y = np.log(np.where(ok, sub, 0.0).sum(axis=0) / ok.sum(axis=0))
         ok = np.isfinite(y)
         if ok.sum() >= 2:
             out[s] = np.polyfit(x[ok], y[ok], 1)[0]
@@ -68,17 +69,20 @@ def tail_diagnostics(f: np.ndarray, eps: np.ndarray, delta_theta, lo: int, hi: i
                      ) -> TailDiagnostics:
     """Diagnostics of f̃ (n valid points, m ε) with the fit range eps[lo:hi+1]."""
     alphas = subset_slopes(f, eps, lo, hi)
-    f = np.where(np.isfinite(f), f, 0.0)
+    valid = np.isfinite(f)
+    counts = valid.sum(axis=0)  # per ε, as in mean_sensitivity
+    f = np.where(valid, f, 0.0)
     n = f.shape[0]
     total = f.sum(axis=0)
     squares = (f ** 2).sum(axis=0)
     with np.errstate(invalid="ignore", divide="ignore"):
         n_eff = np.where(squares > 0, total ** 2 / np.where(squares > 0, squares, 1.0), 0.0)
-        mean = total / max(n, 1)
-        sd = f.std(axis=0, ddof=1) if n > 1 else np.zeros(f.shape[1])
-        rel = np.where(mean > 0, sd / (np.where(mean > 0, mean, 1.0) * math.sqrt(max(n, 1))),
-                       np.nan)
-    n_needed = np.ceil(n * (rel / TARGET_RELATIVE_ERROR) ** 2)
+        mean = total / np.maximum(counts, 1)
+        var = (squares - counts * mean ** 2) / np.maximum(counts - 1, 1)
+        sd = np.sqrt(np.maximum(var, 0.0))
+        rel = np.where(mean > 0, sd / (np.where(mean > 0, mean, 1.0) *
+                                       np.sqrt(np.maximum(counts, 1))), np.nan)
+    n_needed = np.ceil(counts * (rel / TARGET_RELATIVE_ERROR) ** 2)
     dts = np.atleast_1d(np.asarray(delta_theta, dtype=float))
     n_above = np.array([(f > d).sum(axis=0) for d in dts])
     top1 = _shares(f, math.ceil(0.01 * n))
@@ -100,7 +104,5 @@ def tail_diagnostics(f: np.ndarray, eps: np.ndarray, delta_theta, lo: int, hi: i
             f"<f> rests on few sample points at {len(thin)} of the {hi - lo + 1} fitted "
             f"epsilon (worst: epsilon = {eps[j]:.1e}, about {n_eff[j]:.0f} effective points; "
             f"the 10 largest carry {100 * np.nan_to_num(top10[j]):.0f}% of <f>); about "
-            f"{need:.0f} points would give <f> there to {100 * TARGET_RELATIVE_ERROR:.0f}%"
-            if np.isfinite(need) else
-            f"<f> vanishes at epsilon = {eps[j]:.1e}: no sample point sees a phase jump")
+            f"{need:.0f} points would give <f> there to {100 * TARGET_RELATIVE_ERROR:.0f}%")
     return TailDiagnostics(top1, top10, n_eff, n_above, rel, n_needed, alphas, sub_se, warnings)

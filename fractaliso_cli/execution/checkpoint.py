@@ -131,7 +131,7 @@ class LevelStore:
 
     @classmethod
     def open(cls, result_path: Path, resolved: dict, *, fresh: bool = False) -> LevelStore:
-        root = Path(result_path).with_name(f".{Path(result_path).name}.levels")
+        root = cls.root(result_path)
         if fresh and root.exists():
             shutil.rmtree(root)
         fp = fingerprint(resolved)
@@ -156,8 +156,15 @@ class LevelStore:
         with np.load(path) as data:
             return {k: data[k] for k in data.files}
 
-    def save(self, key: str, arrays: dict[str, np.ndarray]) -> None:
+    def save(self, key: str, arrays: dict[str, np.ndarray], checkpoint: str | None = None
+             ) -> None:
+        """Store a finished level and drop the chunk checkpoint it was computed under."""
         tmp = self.folder / f".{key}.{os.getpid()}.tmp.npz"
         np.savez(tmp, **arrays)
         os.replace(tmp, self.folder / f"{key}.npz")
-        remove_checkpoint(self.level_path(key))
+        remove_checkpoint(self.level_path(checkpoint or key))
+
+    @staticmethod
+    def root(result_path: Path) -> Path:
+        """The folder holding every store of ``result_path``."""
+        return Path(result_path).with_name(f".{Path(result_path).name}.levels")

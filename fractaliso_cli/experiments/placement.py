@@ -46,9 +46,20 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                             fresh=fresh, progress=progress and ex.progress,
                             label=f"{cfg.name} placement")
     theta = res.phase.reshape([len(c) for c in coords.values()])
+    if not np.any(np.isfinite(theta)):
+        raise ConfigError("psc.placement.grid", "every point of the coarse grid is outside the "
+                          "basin of the cycle (all phases NaN): move the grid")
+    auto = cfg.study.auto_segments if cfg.study is not None else 0
+    needed = max(pl.rank, auto)
     proposals, mask = propose_segments(coords, theta, length=pl.length,
                                        delta_theta=pl.delta_theta, radius=pl.radius,
-                                       variable=pl.variable, count=max(pl.candidates, pl.rank))
+                                       variable=pl.variable,
+                                       count=max(pl.candidates, needed))
+    if proposals and len(proposals) < needed:
+        field = "psc.placement.rank" if pl.rank > len(proposals) else "study.auto_segments"
+        raise ConfigError(field, f"the coarse grid gives only {len(proposals)} separate "
+                          f"proposals, fewer than the {needed} asked for: lower it or refine "
+                          "the grid")
     if not proposals or proposals[0].density == 0.0:
         raise ConfigError("psc.placement.grid", "the coarse phase field has no high-variation "
                           "set (no neighbouring phases differ by more than delta_theta): refine "

@@ -101,7 +101,7 @@ def placement_path(result_path: Path | None) -> Path | None:
     """Where the placement field of a result is checkpointed and written: <name>.place.h5."""
     if result_path is None:
         return None
-    return result_path.with_name(result_path.name.split(".")[0] + ".place.h5")
+    return result_path.with_name(result_path.name.removesuffix(".psc.h5") + ".place.h5")
 
 
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,

@@ -20,7 +20,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
@@ -74,6 +74,7 @@ class StudyResult:
     reference_beta: float | None
     wall_s: float
     placement: placement.PlacementResult | None = None
+    notes: list[str] = field(default_factory=list)  # settings the study overrode, and why
 
     @property
     def settings(self) -> np.ndarray:
@@ -89,13 +90,18 @@ class StudyResult:
 
 
 def _store_identity(cfg: Config) -> dict:
-    """The config minus the study's list of settings: levels stay valid when it grows."""
+    """What determines a level's phases: the model, the phase and cycle settings (ω0), ε and
+    e, and the set A (or how it is placed).  The study's list of settings, the fit and the
+    plots are left out, so levels stay valid when the list grows or the fit is changed."""
     resolved = json.loads(resolved_json(cfg))
-    for key in ("horizons", "rtols", "sizes", "segments", "auto_segments", "sigma"):
-        resolved["study"].pop(key, None)
+    ps = resolved["psc"]
+    psc = {k: ps[k] for k in ("direction", "epsilon", "segment", "placement")}
     if cfg.study.kind == "segments":  # each level records its own set A
-        resolved["psc"].pop("segment", None)
-    return resolved
+        psc.pop("segment")
+    elif cfg.study.kind == "sample_size" and isinstance(psc["segment"], dict):
+        psc["segment"] = {k: v for k, v in psc["segment"].items() if k != "num"}
+    return {"model": resolved["model"], "phase": resolved["phase"],
+            "cycle": resolved["cycle"], "psc": psc, "study": {"kind": cfg.study.kind}}
 
 
 def _run_options(cfg: Config, workers, scheduler, progress, label) -> dict:
@@ -129,7 +135,7 @@ def _horizon_levels(cfg, model, problem, store, identity, options, fresh, x, e, 
     base = replace(problem, adaptive=False)
     for T in cfg.study.horizons:
         pb = replace(base, horizon=float(T))
-        key = f"T{T:g}"
+        key = f"T{float(T)!r}"
         if model.kind == "map":
             phase, wall, nfev, reused = _level_phases(store, key, pb, batch, identity, options,
                                                       fresh)
@@ -149,17 +155,21 @@ def _horizon_levels(cfg, model, problem, store, identity, options, fresh, x, e, 
                                                     prev.nfev)
                     how = f"continued from T = {prev_t:g}"
                 else:
-                    start = FourierContinuation.start(batch)
+                    start = FourierContinuation.start(batch, pb.integrator.first_step)
                     how = "from t = 0" if prev is None else \
                         f"from t = 0 (its window starts before T = {prev_t:g})"
                 before = int(start.nfev.sum())
+                # The chunks of an unfinished level are kept per starting point, so a study
+                # whose list grew (a new level in between) does not trip over them.
+                source = f"{key}-from{prev_t!r}" if how.startswith("continued") else \
+                    f"{key}-from0"
                 arrays, stats = run_continued(pb, start, T, w,
-                                              checkpoint_for=store.level_path(key),
-                                              resolved={**identity, "level": key,
-                                                        "start": how}, fresh=fresh, **options)
+                                              checkpoint_for=store.level_path(source),
+                                              resolved={**identity, "level": source},
+                                              fresh=fresh, **options)
                 wall, nfev = stats.wall_s, int(arrays["nfev"].sum()) - before
                 store.save(key, {**arrays, "wall_s": np.array(wall),
-                                 "nfev_level": np.array(nfev)})
+                                 "nfev_level": np.array(nfev)}, checkpoint=source)
             dim = model.dim
             rows = np.column_stack([arrays["state"], arrays["t"], arrays["h"], arrays["acc"],
                                     arrays["status"], arrays["nfev"]])
@@ -177,8 +187,8 @@ def _rtol_levels(cfg, model, problem, store, identity, options, fresh, x, e, eps
     levels = []
     for rtol in cfg.study.rtols:
         pb = replace(problem, integrator=replace(problem.integrator, rtol=float(rtol)))
-        phase, wall, nfev, reused = _level_phases(store, f"rtol{rtol:g}", pb, batch, identity,
-                                                  options, fresh)
+        phase, wall, nfev, reused = _level_phases(store, f"rtol{float(rtol)!r}", pb, batch,
+                                                  identity, options, fresh)
         center, minus, plus = split_phases(phase, len(x), len(eps))
         require_basin(center)
         levels.append(StudyLevel(f"rtol = {rtol:g}", float(rtol),
@@ -234,7 +244,8 @@ def _segment_levels(cfg, model, problem, store, identity, options, fresh, e, eps
                                                   neighbour_batch(x, e, eps), identity,
                                                   options, fresh)
         center, minus, plus = split_phases(phase, len(x), len(eps))
-        require_basin(center, f"study.segments.{k - 1}")
+        require_basin(center, f"study.segments.{k - 1}" if k <= len(cfg.study.segments)
+                      else "psc.placement")
         fixed = ", ".join(f"{v} = {val:g}" for v, val in seg.fixed.items())
         placed = " (placed)" if k > len(cfg.study.segments) else ""
         levels.append(StudyLevel(f"A{k}{placed}: {seg.variable} in [{seg.start:g}, "
@@ -286,5 +297,9 @@ def run(cfg: Config, *, result_path: Path, workers: int | None = None,
     else:
         verdict = drift_verdict([lv.setting for lv in levels], betas, errors, name=name,
                                 sigma=st.sigma)
+    notes = []
+    if st.kind == "horizon" and problem.adaptive:
+        notes.append("phase.adaptive is ignored: a horizon study integrates every point to each "
+                     "fixed T")
     return StudyResult(st.kind, problem, source, levels, verdict, spread, cfg.psc.reference,
-                       time.perf_counter() - t0, found)
+                       time.perf_counter() - t0, found, notes)

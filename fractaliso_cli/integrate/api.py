@@ -113,11 +113,12 @@ class FourierContinuation:
     nfev: np.ndarray
 
     @classmethod
-    def start(cls, x0) -> FourierContinuation:
-        """Trajectories not yet begun: t = 0 at x0, nothing accumulated."""
+    def start(cls, x0, first_step: float = 0.0) -> FourierContinuation:
+        """Trajectories not yet begun: t = 0 at x0, nothing accumulated, the first step
+        ``first_step`` (0: Hairer's heuristic chooses it)."""
         x0 = np.ascontiguousarray(np.atleast_2d(np.asarray(x0, dtype=np.float64)))
         m = x0.shape[0]
-        return cls(np.zeros(m), x0.copy(), np.zeros(m), np.zeros((m, 2)),
+        return cls(np.zeros(m), x0.copy(), np.full(m, float(first_step)), np.zeros((m, 2)),
                    np.zeros(m, dtype=np.int64), np.zeros(m, dtype=np.int64))
 
 
@@ -131,7 +132,7 @@ def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.nda
     For one window [t_window, t_end] the average is acc / (t_end - t_window), the same (to the
     integrator's tolerance) as :func:`ode_fourier_averages` from the start.  A window that
     begins before ``prev.t`` with nothing accumulated since cannot be continued: the caller
-    restarts those rows from t = 0.
+    restarts those rows from t = 0.  ``integrator.max_steps`` bounds the steps of this call.
     """
     ok = prev.status == 0
     out = FourierContinuation(prev.t.copy(), prev.state.copy(), prev.h.copy(), prev.acc.copy(),

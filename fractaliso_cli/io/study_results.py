@@ -51,13 +51,15 @@ def write_study(path: Path, res, *, config_text: str, config_json: str,
         "labels": json.dumps([x.label for x in lv]), "how": json.dumps([x.how for x in lv]),
         "omega0": pb.omega0, "omega0_source": res.omega0_source,
         "method": pb.integrator.method if pb.model.kind == "ode" else "map",
-        "rtol": pb.integrator.rtol, "window": pb.window, "wall_s": res.wall_s,
+        "window": pb.window, "wall_s": res.wall_s, "notes": "; ".join(res.notes),
         "spread": json.dumps(res.spread),
         "tail_warnings": json.dumps([x.sensitivity.tails.warnings if x.sensitivity.tails
                                      else [] for x in lv]),
     })
     if res.kind != "horizon":
         attrs["horizon"] = pb.horizon
+    if res.kind != "rtol":
+        attrs["rtol"] = pb.integrator.rtol
     if res.reference_beta is not None:
         attrs["beta_paper"] = res.reference_beta
     if any(x.segment is not None for x in lv):

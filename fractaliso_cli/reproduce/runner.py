@@ -233,9 +233,13 @@ def _study_rows(job: Job, run: JobRun, a: dict, sec: str) -> list[Row]:
                         explained=bool(job.explained),
                         note=f"error from 4 subsets of A: {sub[k]:.3f}"
                              + (f"; {job.explained}" if at_paper and job.explained else "")))
-    rows.append(Row(f"{job.id}:verdict", sec, f"{title}: verdict ({a['verdict']})",
-                    float(beta[-1]), stderr=float(err[-1]), settings=_settings(a),
-                    note=str(a["verdict_text"])))
+    spread = json.loads(a.get("spread", "{}") or "{}")
+    if a["kind"] == "segments":  # the sets A together: their weighted mean
+        value, se = spread.get("weighted_mean", float("nan")), None
+    else:  # the last (largest) setting
+        value, se = float(beta[-1]), float(err[-1])
+    rows.append(Row(f"{job.id}:verdict", sec, f"{title}: verdict ({a['verdict']})", value,
+                    stderr=se, settings=_settings(a), note=str(a["verdict_text"])))
     return rows
 
 
