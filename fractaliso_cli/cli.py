@@ -313,7 +313,8 @@ def study_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt = 
     for lv in res.levels:
         sens = lv.sensitivity
         sub = sens.tails.alpha_subset_stderr if sens.tails else float("nan")
-        cost = f"{lv.wall_s:.1f} s" + (" when computed" if lv.how == "reused" else "")
+        cost = f"{lv.wall_s:.1f} s" + (" when computed" if lv.how == "reused" else "") \
+            if lv.wall_s or lv.how != "reused" else "cost not recorded"
         typer.echo(f"  {lv.label:<18} beta = {sens.beta:.4f} +- {sens.fit.stderr:.4f} "
                    f"(subsets {sub:.4f})  n_valid {sens.n_valid}  [{lv.how}, {cost}]")
         for w in sens.fit.warnings + (sens.tails.warnings if sens.tails else []):
