@@ -58,7 +58,7 @@ def plot_placement(found, *, chosen: int = 1, title: str | None = None):
             xs, ys = [p.start, p.stop], [p.fixed[names[1]]] * 2
         else:
             xs, ys = [p.fixed[names[0]]] * 2, [p.start, p.stop]
-        style = dict(color="black", lw=2.5) if k == chosen else dict(color="tab:blue", lw=1.2)
+        style = dict(color="tab:red", lw=2.5) if k == chosen else dict(color="tab:blue", lw=1.2)
         for a in (ax, bx):
             a.plot(xs, ys, **style)
             a.annotate(str(k), (xs[0], ys[0]), fontsize=8, color=style["color"],
