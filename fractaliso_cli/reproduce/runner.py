@@ -238,8 +238,13 @@ def _study_rows(job: Job, run: JobRun, a: dict, sec: str) -> list[Row]:
         value, se = spread.get("weighted_mean", float("nan")), None
     else:  # the last (largest) setting
         value, se = float(beta[-1]), float(err[-1])
+    matched = job.paper_setting is not None and job.paper_setting in set(map(float, setting))
+    note = str(a["verdict_text"])
+    if job.beta_paper is not None and not matched:
+        note += f"; the paper's beta is at {job.paper_setting:g}, not among the levels"
     rows.append(Row(f"{job.id}:verdict", sec, f"{title}: verdict ({a['verdict']})", value,
-                    stderr=se, settings=_settings(a), note=str(a["verdict_text"])))
+                    stderr=se, settings=_settings(a), note=note,
+                    paper=None if matched else job.beta_paper))
     return rows
 
 
