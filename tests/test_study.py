@@ -329,3 +329,19 @@ def test_study_rows_put_the_paper_value_beside_its_setting(tmp_path):
     assert rows[0].paper is None and rows[0].verdict == "info"
     assert rows[1].paper == 0.0 and rows[1].verdict == "ok"  # Van der Pol: β = 0 at T = 40
     assert rows[2].verdict == "info" and rows[2].note
+
+
+def test_a_plateau_carried_by_one_point_is_named_heavy_tails_not_noise():
+    """One sample point 1e-9 from a jump keeps ⟨f⟩ flat at small ε; above, a smooth slope."""
+    xs = np.append(np.linspace(0.0, 0.45, 3999), 0.5 - 1e-9)
+    eps = np.geomspace(1e-8, 1e-2, 13)
+
+    def theta(x):
+        x = np.asarray(x)
+        return np.mod(40.0 * x + np.where(x > 0.5, np.pi, 0.0), 2 * np.pi)
+
+    s = estimate_sensitivity(*_synthetic(theta, xs, eps), eps, n_boot=10,
+                             rng=np.random.default_rng(0))
+    assert s.noise_floor > 0
+    assert any("heavy tails, not integration noise" in w for w in s.fit.warnings)
+    assert not any("(integration noise)" in w for w in s.fit.warnings)

@@ -20,7 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from .phase import geodesic_distance
-from .tails import TailDiagnostics, tail_diagnostics
+from .tails import MIN_EFFECTIVE_POINTS, TailDiagnostics, tail_diagnostics
 
 MIN_FIT_POINTS = 3  # fewer ε values than this in the scaling range cannot give a slope
 SHORT_RANGE_DECADES = 1.5  # a scaling range shorter than this is flagged as untrustworthy
@@ -195,6 +195,19 @@ def bootstrap_slope(f: np.ndarray, eps: np.ndarray, lo: int, hi: int, statistic,
     return slopes
 
 
+def _name_the_plateau(fit: SlopeFit, tails: TailDiagnostics, floor: float) -> None:
+    """A small-ε plateau carried by a few points is heavy tails, not integration noise: one
+    point within ε of an isochron jump keeps ⟨f⟩ at about δθ / n whatever ε."""
+    below = tails.n_effective[:fit.lo]
+    if len(below) and np.min(below) < MIN_EFFECTIVE_POINTS:
+        fit.warnings = [w for w in fit.warnings if "(integration noise)" not in w]
+        fit.warnings.append(
+            f"<f> levels off at {floor:.2e} rad at small epsilon, carried by "
+            f"{np.min(below):.0f} to {np.max(below):.0f} effective sample points (heavy tails, "
+            "not integration noise): those epsilon are left out of the fit; more sample points "
+            "would extend the scaling range")
+
+
 @dataclass
 class SensitivityResult:
     """β with its evidence: the ε curve, the fit range, error bars, both estimators."""
@@ -270,6 +283,8 @@ def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray
         fits_m.append(fm)
     slopes = local_slopes(eps, mf)
     tails = tail_diagnostics(f, eps, dts, fit.lo, fit.hi) if f.shape[0] else None
+    if floor and tails is not None:
+        _name_the_plateau(fit, tails, floor)
     return SensitivityResult(eps, f, mf, dts, frac, fit, floor, fits_m, 1.0 - slopes,
                              np.sqrt(eps[1:] * eps[:-1]), int(valid_rows.sum()), len(center),
                              tails)
