@@ -54,6 +54,12 @@ def unpack(rows: np.ndarray, dim: int) -> FourierContinuation:
         rows[:, dim + 5].astype(np.int64))
 
 
+def continuation_of(arrays: dict[str, np.ndarray]) -> FourierContinuation:
+    """The end states in the arrays of :func:`run_continued`, ready to continue again."""
+    return FourierContinuation(arrays["t"], arrays["state"], arrays["h"], arrays["acc"],
+                               arrays["status"], arrays["nfev"])
+
+
 def continued_arrays(problem: PhaseProblem, t_end: float, t_window: float,
                      rows: np.ndarray) -> dict[str, np.ndarray]:
     """One chunk of a continuation: the packed trajectories carried on to t_end (picklable)."""

@@ -67,6 +67,11 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     return PlacementResult(problem, coords, theta, mask, proposals, stats)
 
 
+def chosen_segment(found: PlacementResult, cfg: Config) -> SegmentSpec:
+    """The segment psc uses: the proposal of rank psc.placement.rank."""
+    return segment_of(found.proposals[cfg.psc.placement.rank - 1], cfg)
+
+
 def segment_of(proposal: SegmentProposal, cfg: Config) -> SegmentSpec:
     """The SegmentSpec of a proposal: the placement grid's fixed values plus the proposal's."""
     pl = cfg.psc.placement

@@ -118,7 +118,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
         found = placement.run(cfg, workers=workers, scheduler=scheduler,
                               checkpoint_for=placement_path(checkpoint_for), fresh=fresh,
                               progress=progress)
-        segment = placement.segment_of(found.proposals[ps.placement.rank - 1], cfg)
+        segment = placement.chosen_segment(found, cfg)
     coord, x = segment_points(segment, model)
     e = direction_vector(model, ps.direction)
     eps = np.asarray(ps.epsilons, dtype=float)

@@ -36,7 +36,7 @@ from ..analysis.study import (
 )
 from ..config import Config, SegmentSpec, resolved_json
 from ..execution.checkpoint import LevelStore
-from ..execution.runner import run_continued, run_phases, unpack
+from ..execution.runner import continuation_of, run_continued, run_phases
 from ..integrate.api import FourierContinuation
 from . import placement
 from .common import phase_problem, resolve_model
@@ -170,10 +170,7 @@ def _horizon_levels(cfg, model, problem, store, identity, options, fresh, x, e, 
                 wall, nfev = stats.wall_s, int(arrays["nfev"].sum()) - before
                 store.save(key, {**arrays, "wall_s": np.array(wall),
                                  "nfev_level": np.array(nfev)}, checkpoint=source)
-            dim = model.dim
-            rows = np.column_stack([arrays["state"], arrays["t"], arrays["h"], arrays["acc"],
-                                    arrays["status"], arrays["nfev"]])
-            prev, prev_t = unpack(rows, dim), float(T)
+            prev, prev_t = continuation_of(arrays), float(T)
             phase = arrays["phase"]
         center, minus, plus = split_phases(phase, n, m)
         require_basin(center)
@@ -267,13 +264,13 @@ def run(cfg: Config, *, result_path: Path, workers: int | None = None,
     e = direction_vector(model, cfg.psc.direction)
     eps = np.asarray(cfg.psc.epsilons, dtype=float)
     found = None
+    placed = st.auto_segments > 0 if st.kind == "segments" else cfg.psc.segment == "auto"
+    if placed:
+        found = placement.run(cfg, workers=workers, scheduler=scheduler,
+                              checkpoint_for=store.level_path("placement"), fresh=fresh,
+                              progress=progress)
     if st.kind in ("horizon", "rtol"):
-        seg = cfg.psc.segment
-        if seg == "auto":
-            found = placement.run(cfg, workers=workers, scheduler=scheduler,
-                                  checkpoint_for=store.level_path("placement"), fresh=fresh,
-                                  progress=progress)
-            seg = placement.segment_of(found.proposals[cfg.psc.placement.rank - 1], cfg)
+        seg = placement.chosen_segment(found, cfg) if found else cfg.psc.segment
         _, x = segment_points(seg, model)
         levels = (_horizon_levels if st.kind == "horizon" else _rtol_levels)(
             cfg, model, problem, store, identity, options, fresh, x, e, eps)
@@ -282,10 +279,6 @@ def run(cfg: Config, *, result_path: Path, workers: int | None = None,
         levels = _size_levels(cfg, model, problem, store, identity, options, fresh, e, eps)
         name = "n_pt"
     else:
-        if st.auto_segments:
-            found = placement.run(cfg, workers=workers, scheduler=scheduler,
-                                  checkpoint_for=store.level_path("placement"), fresh=fresh,
-                                  progress=progress)
         levels = _segment_levels(cfg, model, problem, store, identity, options, fresh, e, eps,
                                  found)
         name = "A"

@@ -283,6 +283,24 @@ def _advance(y, t, t_stop, p, meth, rtol, atol, max_step, max_steps, radius, st,
 
 
 @njit(cache=True, nogil=True)
+def _fourier_trajectory(y, t, t_end, t_window, p, meth, rtol, atol, first_step, max_step,
+                        max_steps, radius, st, K, ytmp, ynew, gst, obs, omega, acc):
+    """Integrate y in place from t to t_end, adding ∫ g exp(-i omega t) dt over
+    [max(t, t_window), t_end] to acc; st is reset first.  Returns the status."""
+    st[:] = 0.0
+    status = ESCAPED if _escaped(y, radius) else OK
+    if status == OK and t < t_end:
+        _start(y, t, t_end, p, meth, rtol, atol, first_step, st, K, ytmp, ynew)
+        if t < t_window:
+            status, t = _advance(y, t, t_window, p, meth, rtol, atol, max_step, max_steps,
+                                 radius, st, K, ytmp, ynew, gst, obs, False, omega, acc)
+        if status == OK:
+            status, t = _advance(y, t, t_end, p, meth, rtol, atol, max_step, max_steps,
+                                 radius, st, K, ytmp, ynew, gst, obs, True, omega, acc)
+    return status
+
+
+@njit(cache=True, nogil=True)
 def ode_fourier_batch(x0s, p, meth, rtol, atol, t_end, t_window, omega, obs, radius,
                       max_steps, first_step, max_step, out_acc, out_status, out_nfev,
                       out_state):
@@ -302,21 +320,12 @@ def ode_fourier_batch(x0s, p, meth, rtol, atol, t_end, t_window, omega, obs, rad
     for i in range(m):
         for k in range(n):
             y[k] = x0s[i, k]
-        st[:] = 0.0
         acc[:] = 0.0
-        status = ESCAPED if _escaped(y, radius) else OK
-        if status == OK:
-            _start(y, 0.0, t_end, p, meth, rtol, atol, first_step, st, K, ytmp, ynew)
-            t = 0.0
-            if t_window > 0.0:
-                status, t = _advance(y, t, t_window, p, meth, rtol, atol, max_step, max_steps,
-                                     radius, st, K, ytmp, ynew, gst, obs, False, omega, acc)
-            if status == OK:
-                status, t = _advance(y, t, t_end, p, meth, rtol, atol, max_step, max_steps,
-                                     radius, st, K, ytmp, ynew, gst, obs, True, omega, acc)
+        out_status[i] = _fourier_trajectory(y, 0.0, t_end, t_window, p, meth, rtol, atol,
+                                            first_step, max_step, max_steps, radius, st, K,
+                                            ytmp, ynew, gst, obs, omega, acc)
         out_acc[i, 0] = acc[0]
         out_acc[i, 1] = acc[1]
-        out_status[i] = status
         out_nfev[i] = int(st[NFEV])
         for k in range(n):
             out_state[i, k] = y[k]
@@ -339,22 +348,13 @@ def ode_fourier_resume_batch(x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t
     for i in range(m):
         for k in range(n):
             y[k] = x0s[i, k]
-        st[:] = 0.0
         acc[0] = acc0s[i, 0]
         acc[1] = acc0s[i, 1]
-        t = t0s[i]
-        status = ESCAPED if _escaped(y, radius) else OK
-        if status == OK and t < t_end:
-            _start(y, t, t_end, p, meth, rtol, atol, h0s[i], st, K, ytmp, ynew)
-            if t < t_window:
-                status, t = _advance(y, t, t_window, p, meth, rtol, atol, max_step, max_steps,
-                                     radius, st, K, ytmp, ynew, gst, obs, False, omega, acc)
-            if status == OK:
-                status, t = _advance(y, t, t_end, p, meth, rtol, atol, max_step, max_steps,
-                                     radius, st, K, ytmp, ynew, gst, obs, True, omega, acc)
+        out_status[i] = _fourier_trajectory(y, t0s[i], t_end, t_window, p, meth, rtol, atol,
+                                            h0s[i], max_step, max_steps, radius, st, K, ytmp,
+                                            ynew, gst, obs, omega, acc)
         out_acc[i, 0] = acc[0]
         out_acc[i, 1] = acc[1]
-        out_status[i] = status
         out_nfev[i] = int(st[NFEV])
         out_h[i] = st[H] if st[H] > 0.0 else h0s[i]
         for k in range(n):
