@@ -20,7 +20,7 @@ import numpy as np
 
 from fractaliso_cli.analysis.cycle import ode_cycle
 from fractaliso_cli.analysis.phase import PhaseProblem, geodesic_distance
-from fractaliso_cli.execution.runner import run_continued, run_phases, unpack
+from fractaliso_cli.execution.runner import continuation_of, run_continued, run_phases
 from fractaliso_cli.experiments.psc import neighbour_batch
 from fractaliso_cli.integrate.api import FourierContinuation, Integrator
 from fractaliso_cli.models import get_model
@@ -44,7 +44,9 @@ def main() -> None:
     batch = neighbour_batch(x, np.array([1.0, 0.0, 0.0]), np.geomspace(1e-8, 1e-1, 6))
     base = PhaseProblem(m, tuple(p), omega0, m.index(m.observable), horizons[0], "last_period",
                         integ, m.domain_radius)
-    run_phases(base, batch[:2], progress=False)  # compile outside the timings
+    # compile both kernels outside the timings
+    run_phases(base, batch[:2], progress=False)
+    run_continued(base, FourierContinuation.start(batch[:2]), 1.0, 0.0, progress=False)
 
     t0 = time.perf_counter()
     scratch, scratch_nfev = {}, 0
@@ -63,9 +65,7 @@ def main() -> None:
                              "horizons at least one period apart")
         state.acc[:] = 0.0
         out, _ = run_continued(pb, state, T, pb.window_start, progress=False)
-        rows = np.column_stack([out["state"], out["t"], out["h"], out["acc"], out["status"],
-                                out["nfev"]])
-        state, prev_t, cont[T] = unpack(rows, m.dim), T, out["phase"]
+        state, prev_t, cont[T] = continuation_of(out), T, out["phase"]
     cont_s = time.perf_counter() - t0
     cont_nfev = int(state.nfev.sum())
 
