@@ -2,12 +2,19 @@
 
 import json
 import math
+import os
+import signal
+import sys
+import threading
 from pathlib import Path
 
 import pytest
 from typer.testing import CliRunner
 
 from fractaliso_cli.cli import app
+from fractaliso_cli.reproduce import runner as job_runner
+from fractaliso_cli.reproduce.catalog import JOBS
+from fractaliso_cli.reproduce.ledger import Ledger, fingerprint
 from fractaliso_cli.reproduce.report import Figure, Row, judge_all, to_html, to_json, to_markdown
 from fractaliso_cli.reproduce.runner import apply_expectations
 
@@ -63,10 +70,71 @@ def test_reproduce_quick_section_two_end_to_end(tmp_path):
     assert ids["cycle:ml_square_wave"]["value"] == pytest.approx(0.008906246616, rel=5e-8)
     assert len(report["figures"]) == 9
     assert (tmp_path / "report.html").stat().st_size > 10_000
-    # A second run reuses every result.
+    cost = report["section_costs"]["II"]
+    assert cost["recorded"] == cost["jobs"] == 19
+    assert cost["wall_s"] == pytest.approx(cost["this_run_s"], rel=1e-6) and cost["cpu_s"] > 0
+    # A second run reuses every result and still reports what they cost.
     r = runner.invoke(app, ["reproduce", "--quick", "--only", "II", "--out", str(tmp_path),
                             "--root", str(ROOT)])
     assert r.exit_code == 0 and r.output.count("reused") == len(ids)
+    again = json.loads((tmp_path / "report.json").read_text())["section_costs"]["II"]
+    assert again["this_run_s"] == 0.0 and again["wall_s"] == pytest.approx(cost["wall_s"])
+    assert "## Compute time" in (tmp_path / "report.md").read_text()
+
+
+def test_ledger_adds_invocations_until_finished_and_restarts_for_a_new_config(tmp_path):
+    ledger, key = Ledger(tmp_path), fingerprint("a = 1", None)
+    ledger.add("psc:x", key, 10.0, 19.0, finished=False)  # interrupted
+    cost = ledger.add("psc:x", key, 5.0, 9.0, finished=True)  # resumed to the end
+    assert (cost.wall_s, cost.cpu_s, cost.invocations, cost.finished) == (15.0, 28.0, 2, True)
+    assert Ledger(tmp_path).cost("psc:x", key) == cost  # saved
+    assert Ledger(tmp_path).cost("psc:x", fingerprint("a = 2", None)) is None
+    assert Ledger(tmp_path).cost("psc:x", fingerprint("a = 1", "quick")) is None
+    rerun = ledger.add("psc:x", key, 1.0, 1.0, finished=True)  # e.g. after --fresh
+    assert (rerun.wall_s, rerun.invocations) == (1.0, 1)
+
+
+def _job_command(monkeypatch, code: str):
+    monkeypatch.setattr(job_runner, "_command",
+                        lambda job, out, quick: [sys.executable, "-c", code])
+
+
+def test_an_interrupted_job_keeps_its_seconds_and_stops_the_run(tmp_path, monkeypatch):
+    job = JOBS[0]
+    _job_command(monkeypatch, "import sys, time; time.sleep(0.3); sys.exit(130)")
+    with pytest.raises(job_runner.JobInterrupted):
+        job_runner.run_job(job, tmp_path, True, ROOT)
+    _job_command(monkeypatch, "import time; time.sleep(0.1)")
+    run = job_runner.run_job(job, tmp_path, True, ROOT)
+    assert run.ok and run.cost.invocations == 2 and run.cost.finished
+    assert run.cost.wall_s >= 0.4 and run.cost.wall_s > run.seconds
+
+
+def test_a_signal_to_reproduce_is_passed_to_the_running_job(tmp_path, monkeypatch):
+    """SIGINT sent to the reproduce process alone (not its group) reaches the job, which can
+    then save its chunks; the interrupted invocation's seconds are recorded."""
+    marker = tmp_path / "job_saw_sigint"
+    _job_command(monkeypatch, "import signal, sys, time\n"
+                 "def stop(*_):\n"
+                 f"    open({str(marker)!r}, 'w').close(); sys.exit(130)\n"
+                 "signal.signal(signal.SIGINT, stop)\ntime.sleep(60)")
+    timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
+    timer.start()
+    with pytest.raises(KeyboardInterrupt):
+        job_runner.run_job(JOBS[0], tmp_path, True, ROOT)
+    timer.join()
+    assert marker.exists()
+    cost = Ledger(tmp_path).cost(JOBS[0].id, fingerprint((ROOT / JOBS[0].config).read_text(),
+                                                         "quick"))
+    assert cost.invocations == 1 and not cost.finished and 2.0 <= cost.wall_s < 30.0
+
+
+def test_reproduce_reports_an_interrupted_job_and_exits_130(tmp_path, monkeypatch):
+    _job_command(monkeypatch, "import sys; sys.exit(130)")
+    r = runner.invoke(app, ["reproduce", "--quick", "--only", "D", "--out", str(tmp_path),
+                            "--root", str(ROOT)])
+    assert r.exit_code == 130
+    assert "interrupted in job 1 of" in r.output and "run the same command again" in r.output
 
 
 def test_reproduce_rejects_unknown_section(tmp_path):

@@ -61,6 +61,35 @@ class Figure:
     path: str
 
 
+@dataclass
+class SectionCost:
+    """Seconds spent on one section: in this invocation, and as recorded for its results over
+    every invocation that computed them (``recorded`` of ``jobs`` jobs have a record)."""
+
+    section: str
+    this_run_s: float = 0.0
+    wall_s: float = 0.0
+    cpu_s: float = 0.0
+    jobs: int = 0
+    recorded: int = 0
+
+
+def _cost_lines(costs: list[SectionCost]) -> list[str]:
+    total = sum(c.wall_s for c in costs) or 1.0
+    lines = ["## Compute time", "",
+             "Recorded over every invocation that computed the results (interrupted and "
+             "resumed ones included); \"this run\" is what this invocation computed.", "",
+             "| section | this run (s) | results: wall (s) | share | CPU (s) | jobs recorded |",
+             "|---|---|---|---|---|---|"]
+    for c in costs:
+        lines.append(f"| {c.section} | {c.this_run_s:.0f} | {c.wall_s:.0f} | "
+                     f"{100 * c.wall_s / total:.0f}% | {c.cpu_s:.0f} | {c.recorded} of {c.jobs} |")
+    lines.append(f"| all | {sum(c.this_run_s for c in costs):.0f} | "
+                 f"{sum(c.wall_s for c in costs):.0f} | 100% | {sum(c.cpu_s for c in costs):.0f}"
+                 f" | {sum(c.recorded for c in costs)} of {sum(c.jobs for c in costs)} |")
+    return lines + [""]
+
+
 def judge_all(rows: list[Row]) -> list[Row]:
     for r in rows:
         r.judge()
@@ -75,7 +104,8 @@ def _fmt(v, digits=6) -> str:
     return f"{v:.{digits}g}"
 
 
-def to_markdown(rows: list[Row], figures: list[Figure], *, title: str, preamble: str) -> str:
+def to_markdown(rows: list[Row], figures: list[Figure], *, title: str, preamble: str,
+                costs: list[SectionCost] | None = None) -> str:
     out = [f"# {title}", "", preamble, ""]
     sections = list(dict.fromkeys([r.section for r in rows] + [f.section for f in figures]))
     for sec in sections:
@@ -96,12 +126,14 @@ def to_markdown(rows: list[Row], figures: list[Figure], *, title: str, preamble:
     out += ["## Summary", "", f"{len(rows)} rows: {sum(r.verdict == 'ok' for r in rows)} ok, "
             f"{sum(r.verdict == 'explained' for r in rows)} explained, "
             f"{sum(r.verdict == 'info' for r in rows)} info, {len(failed)} failed"
-            + (f" ({', '.join(failed)})" if failed else "") + "."]
-    return "\n".join(out) + "\n"
+            + (f" ({', '.join(failed)})" if failed else "") + ".", ""]
+    if costs:
+        out += _cost_lines(costs)
+    return "\n".join(out).rstrip("\n") + "\n"
 
 
 def to_html(markdown_rows: list[Row], figures: list[Figure], *, title: str, preamble: str,
-            root: Path) -> str:
+            root: Path, costs: list[SectionCost] | None = None) -> str:
     """A self-contained page (figures embedded as base64), viewable offline."""
     parts = [f"<!doctype html><meta charset='utf-8'><title>{html.escape(title)}</title>",
              "<style>body{font-family:sans-serif;max-width:1200px;margin:auto}"
@@ -128,6 +160,12 @@ def to_html(markdown_rows: list[Row], figures: list[Figure], *, title: str, prea
                 data = base64.b64encode(p.read_bytes()).decode()
                 parts.append(f"<figure><img src='data:image/png;base64,{data}'><figcaption>"
                              f"{html.escape(f.caption)}</figcaption></figure>")
+    if costs:
+        rows = [line for line in _cost_lines(costs) if line.startswith("| ")]
+        parts.append("<h2>Compute time</h2><table>" + "".join(
+            "<tr>" + "".join(f"<td>{html.escape(c.strip())}</td>"
+                             for c in line.strip("|").split("|")) + "</tr>" for line in rows)
+            + "</table>")
     return "\n".join(parts)
 
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 import json
 import math
 import os
+import resource
+import signal
 import subprocess
 import sys
 import time
@@ -24,6 +26,7 @@ from .catalog import (
     SECTIONS,
     Job,
 )
+from .ledger import Cost, Ledger, fingerprint
 from .report import Figure, Row
 
 EXPECTATIONS = Path(__file__).with_name("quick_expected.json")
@@ -39,6 +42,19 @@ class JobRun:
     ok: bool
     log: Path
     skipped: bool = False  # --report-only and no reusable result
+    cost: Cost | None = None  # recorded over every invocation that worked on the result
+
+
+class JobInterrupted(Exception):
+    """A job's process was stopped by SIGINT or SIGTERM (exit code 130 or 143)."""
+
+    def __init__(self, job: Job, returncode: int):
+        super().__init__(f"{job.id} was interrupted (exit {returncode})")
+        self.job, self.returncode = job, returncode
+
+
+INTERRUPTED = (130, 143)  # exit codes of a job stopped by SIGINT, SIGTERM
+GRACE_S = 60.0  # how long an interrupted job may take to save its chunks and exit
 
 
 def _profile(job: Job, quick: bool) -> str | None:
@@ -67,18 +83,7 @@ def _reusable(path: Path, config_text: str, profile: str | None) -> bool:
         return False
 
 
-def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False) -> JobRun:
-    """Run one job unless its result is already in ``out`` (``dry``: never run)."""
-    profile = _profile(job, quick)
-    result = _result_path(job, out, quick)
-    log = out / "logs" / f"{job.id.replace(':', '_')}.log"
-    log.parent.mkdir(parents=True, exist_ok=True)
-    text = (root / job.config).read_text()
-    figure_missing = bool(job.caption) and not result.with_suffix(".png").exists()
-    if _reusable(result, text, profile) and not figure_missing:
-        return JobRun(job, result, True, 0.0, True, log)
-    if dry:
-        return JobRun(job, result, False, 0.0, False, log, skipped=True)
+def _command(job: Job, out: Path, quick: bool) -> list[str]:
     cmd = [sys.executable, "-m", "fractaliso_cli", job.command, job.config, "--out", str(out)]
     if job.profile:
         cmd += ["--profile", job.profile]
@@ -86,11 +91,65 @@ def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False) -> 
         cmd.append("--quick")
     if job.command in NO_PROGRESS:
         cmd.append("--no-progress")
-    t0 = time.perf_counter()
+    return cmd
+
+
+def _cpu_of_children() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _stop(proc: subprocess.Popen, sig: int) -> None:
+    """Let an interrupted job save its chunks: a terminal's Ctrl-C reaches it directly; a
+    signal sent to this process alone is passed on.  Killed if it does not exit in time."""
+    try:
+        proc.wait(timeout=2.0)
+        return
+    except subprocess.TimeoutExpired:
+        proc.send_signal(sig)
+    try:
+        proc.wait(timeout=GRACE_S)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
+            ledger: Ledger | None = None) -> JobRun:
+    """Run one job unless its result is already in ``out`` (``dry``: never run).
+
+    The seconds it took are added to ``ledger`` (default: the one in ``out``), also when it is
+    interrupted, which raises KeyboardInterrupt, the caller's SIGTERM exception or
+    :class:`JobInterrupted` after the job has exited.
+    """
+    ledger = ledger or Ledger(out)
+    profile = _profile(job, quick)
+    result = _result_path(job, out, quick)
+    log = out / "logs" / f"{job.id.replace(':', '_')}.log"
+    log.parent.mkdir(parents=True, exist_ok=True)
+    text = (root / job.config).read_text()
+    key = fingerprint(text, profile)
+    figure_missing = bool(job.caption) and not result.with_suffix(".png").exists()
+    if _reusable(result, text, profile) and not figure_missing:
+        return JobRun(job, result, True, 0.0, True, log, cost=ledger.cost(job.id, key))
+    if dry:
+        return JobRun(job, result, False, 0.0, False, log, skipped=True)
+    t0, cpu0 = time.perf_counter(), _cpu_of_children()
     with open(log, "w") as fh:
-        proc = subprocess.run(cmd, cwd=root, stdout=fh, stderr=subprocess.STDOUT,
-                              env={**os.environ, "PYTHONUNBUFFERED": "1"})
-    return JobRun(job, result, False, time.perf_counter() - t0, proc.returncode == 0, log)
+        proc = subprocess.Popen(_command(job, out, quick), cwd=root, stdout=fh,
+                                stderr=subprocess.STDOUT,
+                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+        try:
+            rc = proc.wait()
+        except BaseException as exc:
+            _stop(proc, signal.SIGINT if isinstance(exc, KeyboardInterrupt) else signal.SIGTERM)
+            ledger.add(job.id, key, time.perf_counter() - t0, _cpu_of_children() - cpu0, False)
+            raise
+    seconds = time.perf_counter() - t0
+    cost = ledger.add(job.id, key, seconds, _cpu_of_children() - cpu0, rc == 0)
+    if rc in INTERRUPTED:
+        raise JobInterrupted(job, rc)
+    return JobRun(job, result, False, seconds, rc == 0, log, cost=cost)
 
 
 def _attrs(path: Path) -> dict:
