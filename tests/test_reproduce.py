@@ -118,11 +118,16 @@ def test_a_signal_to_reproduce_is_passed_to_the_running_job(tmp_path, monkeypatc
                  "def stop(*_):\n"
                  f"    open({str(marker)!r}, 'w').close(); sys.exit(130)\n"
                  "signal.signal(signal.SIGINT, stop)\ntime.sleep(60)")
+    # A shell's background job starts with SIGINT ignored; make it raise here as in a terminal.
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
     timer = threading.Timer(0.5, os.kill, (os.getpid(), signal.SIGINT))
-    timer.start()
-    with pytest.raises(KeyboardInterrupt):
-        job_runner.run_job(JOBS[0], tmp_path, True, ROOT)
-    timer.join()
+    try:
+        timer.start()
+        with pytest.raises(KeyboardInterrupt):
+            job_runner.run_job(JOBS[0], tmp_path, True, ROOT)
+    finally:
+        timer.join()
+        signal.signal(signal.SIGINT, previous)
     assert marker.exists()
     cost = Ledger(tmp_path).cost(JOBS[0].id, fingerprint((ROOT / JOBS[0].config).read_text(),
                                                          "quick"))
