@@ -460,6 +460,7 @@ def reproduce_cmd(
     (paper vs fractaliso); exit 1 if a row is outside its tolerance.  Results already in
     --out for the same config and profile are reused."""
     import json
+    import signal
     import time
     from dataclasses import asdict
 
@@ -484,8 +485,8 @@ def reproduce_cmd(
         try:
             run = runner.run_job(job, out, quick, root, dry=report_only, ledger=ledger)
         except (KeyboardInterrupt, Terminated, runner.JobInterrupted) as exc:
-            code = 143 if isinstance(exc, Terminated) or getattr(exc, "returncode", 0) == 143 \
-                else 130
+            code = 143 if isinstance(exc, Terminated) or \
+                getattr(exc, "returncode", 0) in (143, -signal.SIGTERM) else 130
             typer.echo(f"\nfractaliso: interrupted in job {k} of {len(jobs)} ({job.id}); the "
                        f"{k - 1} finished jobs, the finished chunks of this one and their "
                        f"compute time ({ledger.path}) are kept in {out}; run the same command "

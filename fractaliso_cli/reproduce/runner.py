@@ -53,7 +53,8 @@ class JobInterrupted(Exception):
         self.job, self.returncode = job, returncode
 
 
-INTERRUPTED = (130, 143)  # exit codes of a job stopped by SIGINT, SIGTERM
+# exit codes of a job stopped by SIGINT or SIGTERM: its own (130, 143) or the signal's
+INTERRUPTED = (130, 143, -signal.SIGINT, -signal.SIGTERM)
 GRACE_S = 60.0  # how long an interrupted job may take to save its chunks and exit
 
 
@@ -142,8 +143,9 @@ def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
         try:
             rc = proc.wait()
         except BaseException as exc:
-            _stop(proc, signal.SIGINT if isinstance(exc, KeyboardInterrupt) else signal.SIGTERM)
+            # recorded first: a second signal may cut the wait for the job short
             ledger.add(job.id, key, time.perf_counter() - t0, _cpu_of_children() - cpu0, False)
+            _stop(proc, signal.SIGINT if isinstance(exc, KeyboardInterrupt) else signal.SIGTERM)
             raise
     seconds = time.perf_counter() - t0
     cost = ledger.add(job.id, key, seconds, _cpu_of_children() - cpu0, rc == 0)
