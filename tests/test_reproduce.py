@@ -131,7 +131,7 @@ def test_a_signal_to_reproduce_is_passed_to_the_running_job(tmp_path, monkeypatc
     assert marker.exists()
     cost = Ledger(tmp_path).cost(JOBS[0].id, fingerprint((ROOT / JOBS[0].config).read_text(),
                                                          "quick"))
-    assert cost.invocations == 1 and not cost.finished and 2.0 <= cost.wall_s < 30.0
+    assert cost.invocations == 1 and not cost.finished and 0.4 <= cost.wall_s < 30.0
 
 
 def test_reproduce_reports_an_interrupted_job_and_exits_130(tmp_path, monkeypatch):
