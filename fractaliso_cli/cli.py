@@ -483,7 +483,10 @@ def reproduce_cmd(
     rows, figures, costs = [], [], {}
     for k, job in enumerate(jobs, 1):
         try:
-            run = runner.run_job(job, out, quick, root, dry=report_only, ledger=ledger)
+            run = runner.run_job(job, out, quick, root, dry=report_only, ledger=ledger,
+                                 on_start=lambda log, k=k, job=job: typer.echo(
+                                     f"[{k}/{len(jobs)}] {job.id}: running (log: {log})",
+                                     err=True))
         except (KeyboardInterrupt, Terminated, runner.JobInterrupted) as exc:
             code = 143 if isinstance(exc, Terminated) or \
                 getattr(exc, "returncode", 0) in (143, -signal.SIGTERM) else 130

@@ -116,8 +116,9 @@ def _stop(proc: subprocess.Popen, sig: int) -> None:
 
 
 def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
-            ledger: Ledger | None = None) -> JobRun:
-    """Run one job unless its result is already in ``out`` (``dry``: never run).
+            ledger: Ledger | None = None, on_start=None) -> JobRun:
+    """Run one job unless its result is already in ``out`` (``dry``: never run);
+    ``on_start(log_path)`` is called when it starts computing.
 
     The seconds it took are added to ``ledger`` (default: the one in ``out``), also when it is
     interrupted, which raises KeyboardInterrupt, the caller's SIGTERM exception or
@@ -135,6 +136,8 @@ def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
         return JobRun(job, result, True, 0.0, True, log, cost=ledger.cost(job.id, key))
     if dry:
         return JobRun(job, result, False, 0.0, False, log, skipped=True)
+    if on_start is not None:
+        on_start(log)
     t0, cpu0 = time.perf_counter(), _cpu_of_children()
     with open(log, "w") as fh:
         proc = subprocess.Popen(_command(job, out, quick), cwd=root, stdout=fh,
