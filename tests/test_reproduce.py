@@ -31,9 +31,10 @@ def test_verdicts_within_outside_missing_explained_info():
         Row("e", "S", "explained", 0.80, target=0.62, tol_abs=0.05, explained=True),
         Row("f", "S", "relative", 1.0 + 4e-8, target=1.0, tol_rel=5e-8),
         Row("g", "S", "no target", 3.0),
+        Row("h", "S", "estimator undefined here", None, optional=True),
     ])
     assert [r.verdict for r in rows] == ["ok", "off", "missing", "missing", "explained", "ok",
-                                         "info"]
+                                         "info", "n/a"]
     assert [r.id for r in rows if r.failed] == ["b", "c", "d"]
     md = to_markdown(rows, [Figure("S", "Fig. X", "x.png")], title="T", preamble="P")
     assert "**off**" in md and "3 failed (b, c, d)" in md and "![Fig. X](x.png)" in md
@@ -69,6 +70,9 @@ def test_reproduce_quick_section_two_end_to_end(tmp_path):
     assert ids["cycle:mezic_map"]["verdict"] == "ok"
     assert ids["cycle:ml_square_wave"]["value"] == pytest.approx(0.008906246616, rel=5e-8)
     assert len(report["figures"]) == 9
+    # Fig. 6 window of the quick profile: the smallest pattern is 2.0e-5 wide (measured on the
+    # full-size line at 6.67e-8 resolution), the paper's "of the order of 3e-5".
+    assert ids["phase:fig6:delta_star"]["value"] == pytest.approx(1.97e-5, rel=0.05)
     assert (tmp_path / "report.html").stat().st_size > 10_000
     cost = report["section_costs"]["II"]
     assert cost["recorded"] == cost["jobs"] == 19

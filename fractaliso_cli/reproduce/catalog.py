@@ -48,6 +48,8 @@ FIG3_PHASES = {"x(0) = -48.7810": 1.014282, "x(0) = -48.7810 - 2e-4": 4.204059}
 # Fig. 9 caption: α by the two estimators, D = N − α = 2.65.
 LORENZ_ALPHA = (0.34573, 0.34623)
 LORENZ_D = 2.65
+# Fig. 6 caption: "The size Δ* of the smallest pattern is of the order of 3 × 10^-5".
+FIG6_DELTA_STAR = 3e-5
 
 _BURSTING = [
     ("ml_parabolic", "ML (P)", 0.01, ""),

@@ -34,11 +34,12 @@ class Row:
     settings: str = ""
     note: str = ""
     explained: bool = False
+    optional: bool = False  # a missing value is "n/a" (e.g. an estimator undefined here)
     verdict: str = field(default="", init=False)
 
     def judge(self) -> str:
         if self.value is None or (isinstance(self.value, float) and math.isnan(self.value)):
-            self.verdict = "missing"
+            self.verdict = "n/a" if self.optional else "missing"
         elif self.target is None:
             self.verdict = "info"
         else:

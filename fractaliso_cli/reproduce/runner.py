@@ -19,6 +19,7 @@ from ..config import load_config
 from ..models import get_model
 from .catalog import (
     FIG3_PHASES,
+    FIG6_DELTA_STAR,
     JOBS,
     LORENZ_ALPHA,
     LORENZ_D,
@@ -202,9 +203,11 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
                        if model.name == "ml_square_wave" else ""))], figures
     if job.command == "phase":
         n, bad = int(a["n_total"]), int(a["n_failed"])
-        return [Row(job.id, sec, f"{job.caption.split(':')[0]}: phases in the basin",
-                    float(n - bad), settings=_settings(a),
-                    note=f"{n} initial conditions")], figures
+        rows = [Row(job.id, sec, f"{job.caption.split(':')[0]}: phases in the basin",
+                    float(n - bad), settings=_settings(a), note=f"{n} initial conditions")]
+        if job.id == "phase:fig6":
+            rows.append(_delta_star_row(job, run, a, sec))
+        return rows, figures
     if job.command == "trajectories":
         with h5py.File(run.result, "r") as f:
             phase = f["phase"][()]
@@ -232,9 +235,19 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
                     target=job.beta_paper, tol_abs=job.beta_tol, settings=_settings(a),
                     explained=bool(job.explained), note=job.explained
                     or str(a.get("fit_warnings", "")))]
+        alpha2 = float(a["alpha_mdelta"][0])
+        se2 = float(a["alpha_mdelta_stderr"][0])
+        if job.id != "psc:lorenz":  # Lorenz: the paper's α pair, below
+            delta = float(a["delta_theta"][0])
+            rows.append(Row(f"{job.id}:beta2", sec, f"β {label}, second estimator "
+                            f"(1 − N + D, δθ = {delta:g})",
+                            1 - alpha2 if math.isfinite(alpha2) else None,
+                            stderr=se2 if math.isfinite(se2) else None, settings=_settings(a),
+                            optional=True,
+                            note="" if math.isfinite(alpha2) else
+                            f"undefined: no sample point has a phase jump above {delta:g} rad"
+                            " at the fitted epsilon"))
         if job.id == "psc:lorenz":
-            alpha2 = float(a["alpha_mdelta"][0])
-            se2 = float(a["alpha_mdelta_stderr"][0])
             rows += [
                 Row("psc:lorenz:alpha1", sec, "α Lorenz, first estimator", 1 - beta, stderr=se,
                     paper=LORENZ_ALPHA[0], target=LORENZ_ALPHA[0], tol_abs=0.05,
@@ -262,8 +275,15 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
         with h5py.File(run.result, "r") as f:
             ours_mean, ours_max = f["overall_mean"][()][:, 0], f["overall_max"][()][:, 0]
             paper_mean, paper_max = f["paper_overall_mean"][()], f["paper_overall_max"][()]
+        with h5py.File(run.result, "r") as f:
+            fractions, thresholds = f["overall_frac_above"][()][:, 0, :], f["threshold"][()]
         rows = []
         for k, label in enumerate(labels):
+            rows += [Row(f"{job.id}:frac{thr:.0e}:{label}", sec,
+                         f"Fig. 13(b): fraction of neurons with Δθ > {thr:.0e}, {label}",
+                         float(fractions[k, j]),
+                         note="the paper gives this as a bar chart, not numbers")
+                     for j, thr in enumerate(thresholds)]
             for what, ours, paper in (("mean", ours_mean, paper_mean),
                                       ("max", ours_max, paper_max)):
                 ok = ours[k] > 0 and np.isfinite(paper[k])
@@ -277,6 +297,24 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
                                      f"{paper[k]:.2e}, ours {ours[k]:.2e}"))
         return rows, figures
     return [], figures
+
+
+def _delta_star_row(job: Job, run: JobRun, a: dict, sec: str) -> Row:
+    """Fig. 6: Δ*, the smallest complete self-similar pattern on the line."""
+    from ..analysis.patterns import pattern_widths, smallest_pattern
+
+    with h5py.File(run.result, "r") as f:
+        axis = next(k for k in ("y", "x") if k in f)
+        coord, phase = f[axis][()], f["phase"][()]
+    delta, resolution = smallest_pattern(coord, phase)
+    widths = pattern_widths(coord, phase)
+    return Row(f"{job.id}:delta_star", sec, "Fig. 6: Δ*, the smallest self-similar pattern "
+               "on x = 2", delta if math.isfinite(delta) else None, paper=FIG6_DELTA_STAR,
+               target=FIG6_DELTA_STAR, tol_rel=0.5, settings=_settings(a),
+               note=f"{len(widths)} complete patterns between the wraps of Θ through 0, "
+                    f"widths {widths.min():.2g} to {widths.max():.2g}; resolution "
+                    f"{resolution:.2g}; the paper: \"of the order of 3e-5\""
+               if len(widths) else "fewer than two wraps of Θ through 0 on the line")
 
 
 def _study_rows(job: Job, run: JobRun, a: dict, sec: str) -> list[Row]:
