@@ -508,6 +508,10 @@ def reproduce_cmd(
         r, f = runner.rows_for(run)
         rows += r
         figures += f
+    if record_expectations and quick:
+        # before the expectations replace the rows' targets and standard errors
+        runner.record_expectations(rows)
+        typer.echo(f"recorded expectations in {runner.EXPECTATIONS}", err=True)
     if quick:
         expected = json.loads(runner.EXPECTATIONS.read_text()) \
             if runner.EXPECTATIONS.exists() else {}
@@ -534,9 +538,6 @@ def reproduce_cmd(
                                                            for c in cost_list},
         section_seconds={c.section: c.this_run_s for c in cost_list},
         section_costs={c.section: asdict(c) for c in cost_list}))
-    if record_expectations and quick:
-        runner.record_expectations(rows)
-        typer.echo(f"recorded expectations in {runner.EXPECTATIONS}", err=True)
     failed = [r for r in rows if r.failed]
     typer.echo(f"{len(rows)} rows: {sum(r.verdict == 'ok' for r in rows)} ok, "
                f"{sum(r.verdict == 'explained' for r in rows)} explained, "

@@ -150,3 +150,17 @@ def test_reproduce_rejects_unknown_section(tmp_path):
     r = runner.invoke(app, ["reproduce", "--only", "VII", "--out", str(tmp_path), "--root",
                             str(ROOT)])
     assert r.exit_code == 2 and "unknown section 'VII'" in r.output
+
+
+def test_recorded_tolerances_follow_the_quantity(tmp_path):
+    rows = [Row("phase:fig6:delta_star", "S", "Δ*", 2e-5),
+            Row("network:fig13:frac1e-04:ML (E)", "S", "fraction", 0.03),
+            Row("psc:x:beta2", "S", "β₂", 0.2, stderr=0.1),
+            Row("psc:y:beta2", "S", "β₂ undefined", None, optional=True)]
+    path = tmp_path / "expected.json"
+    job_runner.record_expectations(rows, path)
+    got = json.loads(path.read_text())
+    assert got["phase:fig6:delta_star"]["tol_abs"] == pytest.approx(2e-6)
+    assert got["network:fig13:frac1e-04:ML (E)"]["tol_abs"] == 0.05
+    assert got["psc:x:beta2"]["tol_abs"] == 0.05  # not 3 bootstrap errors: runs are seeded
+    assert "psc:y:beta2" not in got

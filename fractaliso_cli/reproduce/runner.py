@@ -370,8 +370,14 @@ def record_expectations(rows: list[Row], path: Path = EXPECTATIONS) -> None:
     for r in rows:
         if r.value is None or (isinstance(r.value, float) and math.isnan(r.value)):
             continue
-        if r.id.startswith(("psc:", "study:")):
-            tol = max(0.05, 3 * (r.stderr or 0.0))
+        if r.id.endswith(":delta_star"):
+            tol = 0.1 * abs(r.value)
+        elif ":frac" in r.id:  # a fraction of the neurons
+            tol = 0.05
+        elif r.id.startswith(("psc:", "study:")):
+            # A quick run is deterministic (seeded, independent of the chunking), so this
+            # guards the numerics; the bootstrap error of 100-200 points would not.
+            tol = 0.05
         elif r.id.startswith("cycle:"):
             tol = 1e-7 * abs(r.value)
         elif r.id.startswith("trajectories:"):
