@@ -126,7 +126,8 @@ def to_markdown(rows: list[Row], figures: list[Figure], *, title: str, preamble:
     failed = [r.id for r in rows if r.failed]
     out += ["## Summary", "", f"{len(rows)} rows: {sum(r.verdict == 'ok' for r in rows)} ok, "
             f"{sum(r.verdict == 'explained' for r in rows)} explained, "
-            f"{sum(r.verdict == 'info' for r in rows)} info, {len(failed)} failed"
+            f"{sum(r.verdict == 'info' for r in rows)} info, "
+            f"{sum(r.verdict == 'n/a' for r in rows)} n/a, {len(failed)} failed"
             + (f" ({', '.join(failed)})" if failed else "") + ".", ""]
     if costs:
         out += _cost_lines(costs)
