@@ -455,6 +455,8 @@ def reproduce_cmd(
         report_only: Annotated[bool, typer.Option(
             "--report-only", help="run nothing: report from the results already in --out "
                                   "(absent ones are rows marked missing)")] = False,
+        workers: WorkersOpt = None,
+        scheduler: SchedulerOpt = None,
 ) -> None:
     """Run every shipped paper config and write report.md, report.html and report.json
     (paper vs fractaliso); exit 1 if a row is outside its tolerance.  Results already in
@@ -486,7 +488,7 @@ def reproduce_cmd(
             run = runner.run_job(job, out, quick, root, dry=report_only, ledger=ledger,
                                  on_start=lambda log, k=k, job=job: typer.echo(
                                      f"[{k}/{len(jobs)}] {job.id}: running (log: {log})",
-                                     err=True))
+                                     err=True), workers=workers, scheduler=scheduler)
         except (KeyboardInterrupt, Terminated, runner.JobInterrupted) as exc:
             code = 143 if isinstance(exc, Terminated) or \
                 getattr(exc, "returncode", 0) in (143, -signal.SIGTERM) else 130

@@ -100,7 +100,7 @@ def test_ledger_adds_invocations_until_finished_and_restarts_for_a_new_config(tm
 
 def _job_command(monkeypatch, code: str):
     monkeypatch.setattr(job_runner, "_command",
-                        lambda job, out, quick: [sys.executable, "-c", code])
+                        lambda job, out, quick, *options: [sys.executable, "-c", code])
 
 
 def test_an_interrupted_job_keeps_its_seconds_and_stops_the_run(tmp_path, monkeypatch):
@@ -164,3 +164,11 @@ def test_recorded_tolerances_follow_the_quantity(tmp_path):
     assert got["network:fig13:frac1e-04:ML (E)"]["tol_abs"] == 0.05
     assert got["psc:x:beta2"]["tol_abs"] == 0.05  # not 3 bootstrap errors: runs are seeded
     assert "psc:y:beta2" not in got
+
+
+def test_workers_and_scheduler_reach_the_batch_commands_only(tmp_path):
+    by_id = {j.id: j for j in JOBS}
+    psc = job_runner._command(by_id["psc:lorenz"], tmp_path, False, 4, "tcp://head:8786")
+    assert psc[-5:] == ["--no-progress", "--workers", "4", "--scheduler", "tcp://head:8786"]
+    cycle = job_runner._command(by_id["cycle:lorenz"], tmp_path, True, 4, "tcp://head:8786")
+    assert "--workers" not in cycle and "--scheduler" not in cycle and cycle[-1] == "--quick"

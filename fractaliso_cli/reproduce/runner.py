@@ -31,7 +31,8 @@ from .ledger import Cost, Ledger, fingerprint
 from .report import Figure, Row
 
 EXPECTATIONS = Path(__file__).with_name("quick_expected.json")
-NO_PROGRESS = {"phase", "psc", "ftle", "prc", "network", "study"}
+# commands that integrate batches: they take --no-progress, --workers and --scheduler
+BATCH_COMMANDS = {"phase", "psc", "ftle", "prc", "network", "study"}
 
 
 @dataclass
@@ -85,14 +86,19 @@ def _reusable(path: Path, config_text: str, profile: str | None) -> bool:
         return False
 
 
-def _command(job: Job, out: Path, quick: bool) -> list[str]:
+def _command(job: Job, out: Path, quick: bool, workers: int | None = None,
+             scheduler: str | None = None) -> list[str]:
     cmd = [sys.executable, "-m", "fractaliso_cli", job.command, job.config, "--out", str(out)]
     if job.profile:
         cmd += ["--profile", job.profile]
     if quick:
         cmd.append("--quick")
-    if job.command in NO_PROGRESS:
+    if job.command in BATCH_COMMANDS:
         cmd.append("--no-progress")
+        if workers is not None:
+            cmd += ["--workers", str(workers)]
+        if scheduler is not None:
+            cmd += ["--scheduler", scheduler]
     return cmd
 
 
@@ -117,9 +123,11 @@ def _stop(proc: subprocess.Popen, sig: int) -> None:
 
 
 def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
-            ledger: Ledger | None = None, on_start=None) -> JobRun:
+            ledger: Ledger | None = None, on_start=None, workers: int | None = None,
+            scheduler: str | None = None) -> JobRun:
     """Run one job unless its result is already in ``out`` (``dry``: never run);
-    ``on_start(log_path)`` is called when it starts computing.
+    ``on_start(log_path)`` is called when it starts computing.  ``workers`` and
+    ``scheduler`` go to the commands that integrate batches (results do not depend on them).
 
     The seconds it took are added to ``ledger`` (default: the one in ``out``), also when it is
     interrupted, which raises KeyboardInterrupt, the caller's SIGTERM exception or
@@ -141,7 +149,8 @@ def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
         on_start(log)
     t0, cpu0 = time.perf_counter(), _cpu_of_children()
     with open(log, "w") as fh:
-        proc = subprocess.Popen(_command(job, out, quick), cwd=root, stdout=fh,
+        proc = subprocess.Popen(_command(job, out, quick, workers, scheduler), cwd=root,
+                                stdout=fh,
                                 stderr=subprocess.STDOUT,
                                 env={**os.environ, "PYTHONUNBUFFERED": "1"})
         try:
