@@ -1,7 +1,7 @@
 """Is β settled? Verdicts for convergence and invariance studies, and nested sample grids.
 
 A β printed at one horizon T and one sample size n_pt can be a finite-T or finite-n number
-(FitzHugh–Rinzel's β rises from 0.59 at the paper's T = 4000 to 0.8 at T = 24000).  A study
+(FitzHugh–Rinzel's β rises from 0.62 at the paper's T = 4000 to 0.79 at T = 24000).  A study
 computes β at several settings; the verdict is "converged" only when the last two agree within
 ``sigma`` combined standard errors and the last three do not move steadily one way by more than
 that, else "still drifting", with the direction and size of the change.  An invariance study

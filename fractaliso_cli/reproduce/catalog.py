@@ -64,8 +64,8 @@ _BURSTING = [
     ("ml_elliptic", "ML (E)", 0.31, "heavy tails: a few of 10^4 points carry most of <f> at "
                                     "small epsilon, so beta is barely an estimate (issue 10)"),
     ("fitzhugh_rinzel", "FR (E)", 0.62, "the paper's T = 4000 does not converge the phases; "
-                                        "beta grows with the horizon (0.59 at T = 4000, 0.74 at "
-                                        "12000, 0.81 at 24000: issue 10)"),
+                                        "beta grows with the horizon (horizon study, rtol 1e-8: "
+                                        "0.62 at T = 4000, 0.76 at 12000, 0.79 at 24000)"),
 ]
 
 JOBS: list[Job] = [
