@@ -25,8 +25,9 @@ def test_widths_are_the_distances_between_wraps():
     # does (7π/4 -> 0.2), so the wraps are every separator but the first.
     np.testing.assert_allclose(wrap_points(y, theta), separators[1:], atol=1e-5)
     np.testing.assert_allclose(pattern_widths(y, theta), [0.05, 0.02, 0.01, 0.22], atol=2e-5)
-    delta, resolution = smallest_pattern(y, theta)
+    delta, resolution, widths = smallest_pattern(y, theta)
     assert delta == pytest.approx(0.01, abs=2e-5) and resolution == pytest.approx(1e-5)
+    np.testing.assert_array_equal(widths, pattern_widths(y, theta))
 
 
 def test_nan_samples_and_a_line_without_patterns():

@@ -8,6 +8,8 @@ set, not a fractal one.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 
@@ -27,9 +29,14 @@ def pattern_widths(coord: np.ndarray, phase: np.ndarray) -> np.ndarray:
     return np.diff(wrap_points(coord, phase))
 
 
-def smallest_pattern(coord: np.ndarray, phase: np.ndarray) -> tuple[float, float]:
-    """(Δ*, resolution): the smallest complete pattern and the sample spacing, which bounds
-    how small a pattern can be seen (NaN when fewer than two wraps are found)."""
+class SmallestPattern(NamedTuple):
+    delta: float  # Δ*, the smallest complete pattern (NaN when fewer than two wraps)
+    resolution: float  # the sample spacing, which bounds how small a pattern can be seen
+    widths: np.ndarray  # every complete pattern, as pattern_widths gives them
+
+
+def smallest_pattern(coord: np.ndarray, phase: np.ndarray) -> SmallestPattern:
+    """Δ* of the line, with the sample spacing and the widths it was taken from."""
     widths = pattern_widths(coord, phase)
     resolution = float(np.min(np.diff(np.asarray(coord, float)))) if len(coord) > 1 else np.nan
-    return (float(widths.min()) if len(widths) else np.nan), resolution
+    return SmallestPattern(float(widths.min()) if len(widths) else np.nan, resolution, widths)

@@ -75,20 +75,28 @@ class SectionCost:
     recorded: int = 0
 
 
-def _cost_lines(costs: list[SectionCost]) -> list[str]:
+def _cost_table(costs: list[SectionCost]) -> list[list[str]]:
+    """The Compute time table, header first, one row per section and a total."""
     total = sum(c.wall_s for c in costs) or 1.0
-    lines = ["## Compute time", "",
-             "Recorded over every invocation that computed the results (interrupted and "
-             "resumed ones included); \"this run\" is what this invocation computed.", "",
-             "| section | this run (s) | results: wall (s) | share | CPU (s) | jobs recorded |",
-             "|---|---|---|---|---|---|"]
-    for c in costs:
-        lines.append(f"| {c.section} | {c.this_run_s:.0f} | {c.wall_s:.0f} | "
-                     f"{100 * c.wall_s / total:.0f}% | {c.cpu_s:.0f} | {c.recorded} of {c.jobs} |")
-    lines.append(f"| all | {sum(c.this_run_s for c in costs):.0f} | "
-                 f"{sum(c.wall_s for c in costs):.0f} | 100% | {sum(c.cpu_s for c in costs):.0f}"
-                 f" | {sum(c.recorded for c in costs)} of {sum(c.jobs for c in costs)} |")
-    return lines + [""]
+    table = [["section", "this run (s)", "results: wall (s)", "share", "CPU (s)",
+              "jobs recorded"]]
+    table += [[c.section, f"{c.this_run_s:.0f}", f"{c.wall_s:.0f}",
+               f"{100 * c.wall_s / total:.0f}%", f"{c.cpu_s:.0f}", f"{c.recorded} of {c.jobs}"]
+              for c in costs]
+    table.append(["all", f"{sum(c.this_run_s for c in costs):.0f}",
+                  f"{sum(c.wall_s for c in costs):.0f}", "100%",
+                  f"{sum(c.cpu_s for c in costs):.0f}",
+                  f"{sum(c.recorded for c in costs)} of {sum(c.jobs for c in costs)}"])
+    return table
+
+
+def _cost_lines(costs: list[SectionCost]) -> list[str]:
+    header, *body = _cost_table(costs)
+    return ["## Compute time", "",
+            "Recorded over every invocation that computed the results (interrupted and "
+            "resumed ones included); \"this run\" is what this invocation computed.", "",
+            "| " + " | ".join(header) + " |", "|" + "---|" * len(header),
+            *("| " + " | ".join(row) + " |" for row in body), ""]
 
 
 def judge_all(rows: list[Row]) -> list[Row]:
@@ -163,11 +171,11 @@ def to_html(markdown_rows: list[Row], figures: list[Figure], *, title: str, prea
                 parts.append(f"<figure><img src='data:image/png;base64,{data}'><figcaption>"
                              f"{html.escape(f.caption)}</figcaption></figure>")
     if costs:
-        rows = [line for line in _cost_lines(costs) if line.startswith("| ")]
-        parts.append("<h2>Compute time</h2><table>" + "".join(
-            "<tr>" + "".join(f"<td>{html.escape(c.strip())}</td>"
-                             for c in line.strip("|").split("|")) + "</tr>" for line in rows)
-            + "</table>")
+        header, *body = _cost_table(costs)
+        parts.append("<h2>Compute time</h2><table><tr>"
+                     + "".join(f"<th>{html.escape(c)}</th>" for c in header) + "</tr>"
+                     + "".join("<tr>" + "".join(f"<td>{html.escape(c)}</td>" for c in row)
+                               + "</tr>" for row in body) + "</table>")
     return "\n".join(parts)
 
 

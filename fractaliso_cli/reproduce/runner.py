@@ -246,17 +246,7 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
                     or str(a.get("fit_warnings", "")))]
         alpha2 = float(a["alpha_mdelta"][0])
         se2 = float(a["alpha_mdelta_stderr"][0])
-        if job.id != "psc:lorenz":  # Lorenz: the paper's α pair, below
-            delta = float(a["delta_theta"][0])
-            rows.append(Row(f"{job.id}:beta2", sec, f"β {label}, second estimator "
-                            f"(1 − N + D, δθ = {delta:g})",
-                            1 - alpha2 if math.isfinite(alpha2) else None,
-                            stderr=se2 if math.isfinite(se2) else None, settings=_settings(a),
-                            optional=True,
-                            note="" if math.isfinite(alpha2) else
-                            f"undefined: no sample point has a phase jump above {delta:g} rad"
-                            " at the fitted epsilon"))
-        if job.id == "psc:lorenz":
+        if job.id == "psc:lorenz":  # the paper's α pair and D
             rows += [
                 Row("psc:lorenz:alpha1", sec, "α Lorenz, first estimator", 1 - beta, stderr=se,
                     paper=LORENZ_ALPHA[0], target=LORENZ_ALPHA[0], tol_abs=0.05,
@@ -267,6 +257,16 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
                 Row("psc:lorenz:D", sec, "D Lorenz = N − α", 3 - (1 - beta), stderr=se,
                     paper=LORENZ_D, target=LORENZ_D, tol_abs=0.05, settings=_settings(a)),
             ]
+        else:
+            delta = float(a["delta_theta"][0])
+            rows.append(Row(f"{job.id}:beta2", sec, f"β {label}, second estimator "
+                            f"(1 − N + D, δθ = {delta:g})",
+                            1 - alpha2 if math.isfinite(alpha2) else None,
+                            stderr=se2 if math.isfinite(se2) else None, settings=_settings(a),
+                            optional=True,
+                            note="" if math.isfinite(alpha2) else
+                            f"undefined: no sample point has a phase jump above {delta:g} rad"
+                            " at the fitted epsilon"))
         return rows, figures
     if job.command == "study":
         return _study_rows(job, run, a, sec), figures
@@ -284,7 +284,6 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
         with h5py.File(run.result, "r") as f:
             ours_mean, ours_max = f["overall_mean"][()][:, 0], f["overall_max"][()][:, 0]
             paper_mean, paper_max = f["paper_overall_mean"][()], f["paper_overall_max"][()]
-        with h5py.File(run.result, "r") as f:
             fractions, thresholds = f["overall_frac_above"][()][:, 0, :], f["threshold"][()]
         rows = []
         for k, label in enumerate(labels):
@@ -310,13 +309,12 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
 
 def _delta_star_row(job: Job, run: JobRun, a: dict, sec: str) -> Row:
     """Fig. 6: Δ*, the smallest complete self-similar pattern on the line."""
-    from ..analysis.patterns import pattern_widths, smallest_pattern
+    from ..analysis.patterns import smallest_pattern
 
     with h5py.File(run.result, "r") as f:
         axis = next(k for k in ("y", "x") if k in f)
         coord, phase = f[axis][()], f["phase"][()]
-    delta, resolution = smallest_pattern(coord, phase)
-    widths = pattern_widths(coord, phase)
+    delta, resolution, widths = smallest_pattern(coord, phase)
     return Row(f"{job.id}:delta_star", sec, "Fig. 6: Δ*, the smallest self-similar pattern "
                "on x = 2", delta if math.isfinite(delta) else None, paper=FIG6_DELTA_STAR,
                target=FIG6_DELTA_STAR, tol_rel=0.5, settings=_settings(a),
