@@ -181,7 +181,7 @@ def _suite(raw: dict, profile: str | None, path: str) -> NetworkRun:
 
 
 def _default_label(model_name: str) -> str:
-    from .experiments.paper_values import LABELS
+    from .paper import LABELS
 
     return LABELS.get(model_name, model_name)
 

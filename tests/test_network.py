@@ -14,7 +14,7 @@ from typer.testing import CliRunner
 
 from fractaliso_cli.cli import app
 from fractaliso_cli.experiments import network
-from fractaliso_cli.experiments.paper_values import (
+from fractaliso_cli.paper import (
     BETA,
     LABELS,
     NETWORK_MAX,

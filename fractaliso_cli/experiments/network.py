@@ -37,7 +37,7 @@ from ..integrate.api import Integrator
 from ..suite import NetworkRun, member_label
 from .check import ConvergenceCheck, convergence_check
 from .common import find_cycle, phase_problem, resolve_model
-from .paper_values import BETA, NETWORK_MAX, NETWORK_MEAN, paper_row
+from ..paper import BETA, NETWORK_MAX, NETWORK_MEAN, paper_row
 
 TWO_PI = 2.0 * math.pi
 

@@ -28,7 +28,7 @@ from ..execution.runner import run_phases
 from ..integrate.api import Integrator
 from .check import ConvergenceCheck, convergence_check
 from .common import find_cycle, phase_problem, resolve_model
-from .paper_values import BETA
+from ..paper import BETA
 from .psc import direction_vector
 
 TWO_PI = 2.0 * math.pi

@@ -92,7 +92,7 @@ def write_network(path: Path, res, *, config_text: str, config_json: str,
     (member, repetition), ``frac_above`` (..., threshold); the paper's tables as
     ``paper_mean``/``paper_max`` (member, pulse_fraction; NaN where it has none).  Per-member
     values (labels, models, beta, v_range, omega0, period) are root attributes."""
-    from ..experiments.paper_values import NETWORK_MAX, NETWORK_MEAN, paper_row
+    from ..paper import NETWORK_MAX, NETWORK_MEAN, paper_row
 
     ms = res.members
     attrs = base_attrs("network", config_text, config_json, profile,

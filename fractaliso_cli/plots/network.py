@@ -12,7 +12,7 @@ import numpy as np  # noqa: E402
 
 
 def plot_network(res, *, title: str | None = None):
-    from ..experiments.paper_values import NETWORK_MAX, NETWORK_MEAN, paper_row
+    from ..paper import NETWORK_MAX, NETWORK_MEAN, paper_row
 
     ms = res.members
     labels = [m.label + (f"\nβ = {m.beta:.2f}" if m.beta is not None else "") for m in ms]
