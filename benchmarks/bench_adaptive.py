@@ -19,7 +19,7 @@ import numpy as np
 
 from fractaliso_cli.analysis.cycle import ode_cycle
 from fractaliso_cli.analysis.phase import PhaseProblem, geodesic_distance
-from fractaliso_cli.execution.runner import run_phases
+from fractaliso_cli.execution.phases import run_phases
 from fractaliso_cli.integrate.api import Integrator
 from fractaliso_cli.models import get_model
 

@@ -19,7 +19,7 @@ import time
 import numpy as np
 
 from fractaliso_cli.analysis.phase import PhaseProblem
-from fractaliso_cli.execution.runner import run_phases
+from fractaliso_cli.execution.phases import run_phases
 from fractaliso_cli.integrate.api import Integrator
 from fractaliso_cli.models import get_model
 

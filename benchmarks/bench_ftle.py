@@ -13,7 +13,7 @@ import numpy as np
 
 from fractaliso_cli.analysis.phase import PhaseProblem
 from fractaliso_cli.execution.engine import run_chunked
-from fractaliso_cli.execution.runner import run_phases
+from fractaliso_cli.execution.phases import run_phases
 from fractaliso_cli.experiments.ftle import FTLE_FIELDS, ftle_arrays
 from fractaliso_cli.integrate.api import Integrator
 from fractaliso_cli.models import get_model

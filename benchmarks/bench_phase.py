@@ -56,7 +56,7 @@ from scipy.integrate import solve_ivp
 
 from fractaliso_cli.analysis.phase import PhaseProblem, compute_phases, geodesic_distance
 from fractaliso_cli.execution.chunks import available_cores
-from fractaliso_cli.execution.runner import run_phases
+from fractaliso_cli.execution.phases import run_phases
 from fractaliso_cli.integrate.api import Integrator, sample_trajectories
 from fractaliso_cli.models import get_model
 

@@ -20,7 +20,7 @@ import numpy as np
 
 from fractaliso_cli.analysis.cycle import ode_cycle
 from fractaliso_cli.analysis.phase import PhaseProblem, geodesic_distance
-from fractaliso_cli.execution.runner import continuation_of, run_continued, run_phases
+from fractaliso_cli.execution.phases import continuation_of, run_continued, run_phases
 from fractaliso_cli.experiments.psc import neighbour_batch
 from fractaliso_cli.integrate.api import FourierContinuation, Integrator
 from fractaliso_cli.models import get_model

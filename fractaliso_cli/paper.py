@@ -72,3 +72,17 @@ def paper_row(table: dict, model: str, fraction: float | None):
         if abs(f - fraction) <= 1e-12 * max(1.0, f):
             return v
     return None
+
+
+# Fig. 9 caption: α by the two estimators, D = N − α = 2.65.
+LORENZ_ALPHA = (0.34573, 0.34623)
+LORENZ_D = 2.65
+# Fig. 6 caption: "The size Δ* of the smallest pattern is of the order of 3 × 10^-5".
+FIG6_DELTA_STAR = 3e-5
+# Fig. 12 caption: the graph of the finite PRC of ML (E) has dimension 1 + β = 1.31.
+FIG12_DIMENSION = 1.31
+
+# Independent references computed for this project (not the paper's).
+# Lorenz pair of Fig. 3 (y = 100, z = 319, T = 50, g = x, the paper's ω0): scipy DOP853 at
+# rtol 1e-11, robust to tolerance and horizon (errata sheet, "Numerical facts").
+FIG3_PHASES = {"x(0) = -48.7810": 1.014282, "x(0) = -48.7810 - 2e-4": 4.204059}

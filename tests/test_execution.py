@@ -18,7 +18,7 @@ from fractaliso_cli.analysis.phase import PhaseProblem
 from fractaliso_cli.cli import app
 from fractaliso_cli.config import load_config, resolved_json
 from fractaliso_cli.execution.checkpoint import Checkpoint, checkpoint_folder
-from fractaliso_cli.execution.runner import run_phases
+from fractaliso_cli.execution.phases import run_phases
 from fractaliso_cli.integrate.api import Integrator
 from fractaliso_cli.models import get_model
 

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from fractaliso_cli.analysis.phase import PhaseProblem, compute_phases, geodesic_distance
-from fractaliso_cli.execution.runner import run_phases
+from fractaliso_cli.execution.phases import run_phases
 from fractaliso_cli.integrate.api import Integrator, ode_fourier_averages
 from fractaliso_cli.models import all_models, get_model
 

@@ -1,4 +1,4 @@
-"""Convergence check: is a computed phase converged?  (issue: adaptive horizons and checks)
+"""Convergence check: is a computed phase converged?
 
 A seeded random sample of the run's initial conditions is recomputed at a tighter tolerance
 (rtol × rtol_factor) and a longer horizon (T × horizon_factor, fixed, not adaptive); the check
@@ -11,41 +11,14 @@ paper's ML square-wave ω0), which moves no isochron and no sensitivity coeffici
 from __future__ import annotations
 
 import dataclasses
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..analysis.phase import PhaseProblem, geodesic_distance
 from ..config import CheckSpec
-from ..execution.runner import run_phases
+from ..execution.phases import run_phases
 from ..integrate.api import Integrator
-
-
-@dataclass
-class ConvergenceCheck:
-    indices: np.ndarray  # (k,) rows of the batch that were re-run
-    reference: np.ndarray  # (k,) phases at the check's settings
-    change: np.ndarray  # (k,) geodesic |ΔΘ − shift|, NaN where either phase is NaN
-    shift: float  # common shift removed (rad), from an inexact ω0
-    rtol: float
-    horizon: float
-    threshold: float
-    fraction_failed: float
-    max_change: float
-    median_change: float
-    max_fraction: float
-
-    @property
-    def passed(self) -> bool:
-        return self.fraction_failed <= self.max_fraction
-
-    def summary(self) -> str:
-        verdict = "passed" if self.passed else "FAILED"
-        return (f"convergence check {verdict}: {100 * self.fraction_failed:.1f}% of "
-                f"{len(self.indices)} re-run points moved by more than {self.threshold:g} rad "
-                f"at rtol {self.rtol:g}, T = {self.horizon:g} (largest change "
-                f"{self.max_change:.2e}, median {self.median_change:.2e}, after removing a "
-                f"common shift of {self.shift:+.2e} rad; limit {100 * self.max_fraction:g}%)")
+from ..results import ConvergenceCheck
 
 
 def tightened(problem: PhaseProblem, spec: CheckSpec) -> PhaseProblem:

@@ -8,7 +8,8 @@ import numpy as np
 
 from ..analysis.cycle import CycleNotFound, CycleResult, map_circle, ode_cycle
 from ..analysis.phase import PhaseProblem
-from ..config import Config
+from ..config import Config, ExecutionSpec
+from ..execution.options import Execution
 from ..integrate.api import STATUS_NAMES, Integrator, sample_trajectories
 from ..models import Model, get_model
 
@@ -25,6 +26,16 @@ def resolve_model(cfg: Config) -> tuple[Model, np.ndarray]:
         return model, model.parameter_vector()
     model = get_model(cfg.model.name)
     return model, model.parameter_vector(cfg.model.parameters)
+
+
+def execution_of(spec: ExecutionSpec, workers: int | None = None, scheduler: str | None = None,
+                 progress: bool = True) -> Execution:
+    """The config's [execution] with the command line's choices over it (``workers`` None:
+    the config's; ``progress`` False wins)."""
+    return Execution(workers=spec.workers if workers is None else workers,
+                     chunk_size=spec.chunk_size, scheduler=scheduler or spec.scheduler,
+                     cluster=spec.cluster.model_dump() if spec.cluster else None,
+                     progress=progress and spec.progress)
 
 
 def phase_integrator(cfg: Config, model: Model) -> Integrator:

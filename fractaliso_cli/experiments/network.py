@@ -31,13 +31,14 @@ from ..analysis.cycle import CycleResult
 from ..analysis.phase import PhaseProblem, geodesic_distance
 from ..analysis.prc import cycle_states
 from ..config import Config, resolved_json
-from ..execution.engine import RunStats, run_chunked
-from ..execution.runner import PHASE_FIELDS, phase_arrays
+from ..execution.engine import run_chunked
+from ..execution.phases import PHASE_FIELDS, phase_arrays
 from ..integrate.api import Integrator
-from ..suite import NetworkRun, member_label
-from .check import ConvergenceCheck, convergence_check
-from .common import find_cycle, phase_problem, resolve_model
 from ..paper import BETA, NETWORK_MAX, NETWORK_MEAN, paper_row
+from ..results import MemberResult, NetworkResult
+from ..suite import NetworkRun, member_label
+from .check import convergence_check
+from .common import execution_of, find_cycle, phase_problem, resolve_model
 
 TWO_PI = 2.0 * math.pi
 
@@ -73,94 +74,6 @@ def pulse_pair(base: np.ndarray, e: np.ndarray, xi: np.ndarray) -> tuple[np.ndar
         return base + e * (1.0 + x / norm)[..., None]
 
     return kick(np.zeros_like(xi)), kick(xi)
-
-
-@dataclass
-class MemberResult:
-    label: str
-    model: str
-    title: str
-    beta: float | None
-    beta_source: str
-    direction: str
-    v_range: float
-    cycle: CycleResult
-    omega0_source: str
-    problem: PhaseProblem
-    theta: np.ndarray  # (R, P, N)
-    xi: np.ndarray  # (R, P, N)
-    phase: np.ndarray  # (R, P, N) Θ(x + e)
-    phase_perturbed: np.ndarray  # (R, P, N) Θ(x + e (1 + ξ/‖e‖))
-    status: np.ndarray  # (R, P, N, 2)
-    nfev: np.ndarray  # (R, P, N, 2)
-    error: np.ndarray  # (R, P, N) Δθ, NaN where either phase failed
-    converged: np.ndarray | None = None  # (R, P, N, 2) 1 settled, 0 not, -1 fixed horizon
-    horizon_used: np.ndarray | None = None  # (R, P, N, 2)
-    check: ConvergenceCheck | None = None  # on the x + e states (cfg.check)
-
-    @property
-    def n_failed(self) -> int:
-        return int(np.count_nonzero(np.isnan(self.error)))
-
-
-@dataclass
-class NetworkResult:
-    name: str
-    description: str
-    seed: int
-    neurons: int
-    noise: float
-    pulse_fractions: np.ndarray
-    thresholds: np.ndarray
-    repetitions: int
-    phases_mode: str
-    sort: str
-    members: list[MemberResult]
-    stats: RunStats
-
-    # Statistics: arrays over (member, repetition, pulse) or (member, repetition).
-    def mean_error(self) -> np.ndarray:
-        return np.stack([_nanmean(m.error, axis=-1) for m in self.members])
-
-    def max_error(self) -> np.ndarray:
-        return np.stack([_nanmax(m.error, axis=-1) for m in self.members])
-
-    def overall_mean(self) -> np.ndarray:
-        return np.stack([_nanmean(m.error.reshape(self.repetitions, -1), axis=-1)
-                         for m in self.members])
-
-    def overall_max(self) -> np.ndarray:
-        return np.stack([_nanmax(m.error.reshape(self.repetitions, -1), axis=-1)
-                         for m in self.members])
-
-    def frac_above(self) -> np.ndarray:
-        """(member, repetition, pulse, threshold)"""
-        return np.stack([_frac(m.error, self.thresholds) for m in self.members])
-
-    def overall_frac_above(self) -> np.ndarray:
-        """(member, repetition, threshold), over every pulse size (Fig. 13(b))"""
-        return np.stack([_frac(m.error.reshape(self.repetitions, -1), self.thresholds)
-                         for m in self.members])
-
-
-def _nanmean(a, axis):
-    ok = np.isfinite(a)
-    cnt = ok.sum(axis=axis)
-    s = np.where(ok, a, 0.0).sum(axis=axis)
-    return np.where(cnt > 0, s / np.maximum(cnt, 1), np.nan)
-
-
-def _nanmax(a, axis):
-    ok = np.isfinite(a)
-    m = np.where(ok, a, -np.inf).max(axis=axis)
-    return np.where(ok.any(axis=axis), m, np.nan)
-
-
-def _frac(err, thresholds):
-    ok = np.isfinite(err)
-    cnt = np.maximum(ok.sum(axis=-1), 1)[..., None]
-    above = (np.where(ok, err, -np.inf)[..., None] > thresholds).sum(axis=-2)
-    return np.where(ok.any(axis=-1)[..., None], above / cnt, np.nan)
 
 
 def multi_phase_arrays(problems: tuple[PhaseProblem, ...], rows: np.ndarray) -> dict:
@@ -246,14 +159,12 @@ def run(run_spec: NetworkRun, *, workers: int | None = None, scheduler: str | No
             blocks.append(rows)
     batch = np.vstack(blocks)
     problems = tuple(s.problem for s in setups)
-    ex = run_spec.execution
+    ex = execution_of(run_spec.execution, workers, scheduler, progress)
     resolved = {"network_members": [json.loads(resolved_json(c)) for c in run_spec.members]}
     out, stats = run_chunked(partial(multi_phase_arrays, problems), batch, PHASE_FIELDS,
-                             workers=ex.workers if workers is None else workers,
-                             chunk_size=ex.chunk_size, scheduler=scheduler or ex.scheduler,
-                             cluster=ex.cluster.model_dump() if ex.cluster else None,
+                             **ex.chunked(),
                              checkpoint_for=checkpoint_for, resolved=resolved, fresh=fresh,
-                             progress=progress and ex.progress, label=run_spec.name)
+                              label=run_spec.name)
     members = []
     pos = 0
     for s in setups:
@@ -275,7 +186,7 @@ def run(run_spec: NetworkRun, *, workers: int | None = None, scheduler: str | No
         if s.cfg.check.sample:
             check = convergence_check(s.problem, s.x_e.reshape(-1, s.model.dim), ph.ravel(),
                                       s.cfg.check, run_spec.seed,
-                                      workers=ex.workers if workers is None else workers)
+                                      workers=ex.workers)
         members.append(MemberResult(s.label, s.model.name, s.model.title, s.beta,
                                     s.beta_source, s.direction, s.v_range, s.cycle, s.source,
                                     s.problem, s.theta, s.xi, ph, pt, status, nfev, err, conv,

@@ -3,44 +3,13 @@
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
-import numpy as np
-
-from ..analysis.cycle import CycleResult
-from ..analysis.phase import PhaseProblem
 from ..config import Config, resolved_json
-from ..execution.engine import RunStats
-from ..execution.runner import run_phases
-from .check import ConvergenceCheck, convergence_check
-from .common import find_cycle, grid_points, phase_problem, resolve_model
-
-
-@dataclass
-class PhaseResult:
-    """Θ on a grid: ``phase`` has shape (num of axis 1[, num of axis 2]), NaN off the basin."""
-
-    problem: PhaseProblem
-    omega0_source: str
-    coords: dict[str, np.ndarray]
-    fixed: dict[str, float]
-    phase: np.ndarray
-    status: np.ndarray
-    nfev: np.ndarray
-    horizon: np.ndarray  # horizon used per point (the adaptive horizon map)
-    converged: np.ndarray  # 1 settled, 0 not by T_max, -1 fixed horizon
-    cycle: CycleResult | None
-    stats: RunStats
-    check: ConvergenceCheck | None = None
-
-    @property
-    def summary(self) -> str:
-        return self.stats.summary
-
-    @property
-    def n_failed(self) -> int:
-        return int(np.count_nonzero(self.status))
+from ..execution.phases import run_phases
+from ..results import PhaseResult
+from .check import convergence_check
+from .common import execution_of, find_cycle, grid_points, phase_problem, resolve_model
 
 
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
@@ -57,17 +26,15 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     problem, source = phase_problem(cfg, model, params, cycle)
     coords, x0 = grid_points(cfg, model)
     shape = tuple(len(c) for c in coords.values())
-    ex = cfg.execution
-    res, stats = run_phases(problem, x0, workers=ex.workers if workers is None else workers,
-                            chunk_size=ex.chunk_size, scheduler=scheduler or ex.scheduler,
-                            cluster=ex.cluster.model_dump() if ex.cluster else None,
+    ex = execution_of(cfg.execution, workers, scheduler, progress)
+    res, stats = run_phases(problem, x0, **ex.chunked(),
                             checkpoint_for=checkpoint_for,
                             resolved=json.loads(resolved_json(cfg)), fresh=fresh,
-                            progress=progress and ex.progress, label=cfg.name)
+                             label=cfg.name)
     check = None
     if cfg.check.sample:
         check = convergence_check(problem, x0, res.phase, cfg.check, cfg.seed,
-                                  workers=ex.workers if workers is None else workers)
+                                  workers=ex.workers)
     return PhaseResult(problem, source, coords, dict(cfg.grid.fixed), res.phase.reshape(shape),
                        res.status.reshape(shape), res.nfev.reshape(shape),
                        res.horizon.reshape(shape), res.converged.reshape(shape), cycle, stats,

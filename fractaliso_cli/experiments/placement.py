@@ -1,4 +1,4 @@
-"""Automatic placement of the set A (issue 10): a coarse phase field, then ranked segments.
+"""Automatic placement of the set A (Sec. IV): a coarse phase field, then ranked segments.
 
 ``psc`` with ``segment = "auto"`` and the ``segments`` study with ``auto_segments`` call this
 before sampling; the ``place`` command shows the proposals without running psc.
@@ -7,27 +7,15 @@ before sampling; the ``place`` command shows the proposals without running psc.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..analysis.phase import PhaseProblem
 from ..analysis.placement import SegmentProposal, propose_segments
 from ..config import Config, ConfigError, SegmentSpec, resolved_json
-from ..execution.engine import RunStats
-from ..execution.runner import run_phases
-from .common import grid_points, phase_problem, resolve_model
-
-
-@dataclass
-class PlacementResult:
-    problem: PhaseProblem
-    coords: dict[str, np.ndarray]
-    theta: np.ndarray  # (n0, n1) the coarse phase field
-    mask: np.ndarray  # (n0, n1) its high-variation set
-    proposals: list[SegmentProposal]
-    stats: RunStats
+from ..execution.phases import run_phases
+from ..results import PlacementResult
+from .common import execution_of, grid_points, phase_problem, resolve_model
 
 
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
@@ -37,13 +25,11 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     model, params = resolve_model(cfg)
     problem, _ = phase_problem(cfg, model, params)
     coords, x0 = grid_points(cfg, model, pl.grid)
-    ex = cfg.execution
-    res, stats = run_phases(problem, x0, workers=ex.workers if workers is None else workers,
-                            chunk_size=ex.chunk_size, scheduler=scheduler or ex.scheduler,
-                            cluster=ex.cluster.model_dump() if ex.cluster else None,
+    ex = execution_of(cfg.execution, workers, scheduler, progress)
+    res, stats = run_phases(problem, x0, **ex.chunked(),
                             checkpoint_for=checkpoint_for,
                             resolved={"placement": json.loads(resolved_json(cfg))},
-                            fresh=fresh, progress=progress and ex.progress,
+                            fresh=fresh,
                             label=f"{cfg.name} placement")
     theta = res.phase.reshape([len(c) for c in coords.values()])
     if not np.any(np.isfinite(theta)):

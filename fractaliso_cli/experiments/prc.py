@@ -14,62 +14,22 @@ from __future__ import annotations
 
 import json
 import math
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..analysis.cycle import CycleResult
-from ..analysis.phase import PhaseProblem, geodesic_distance
+from ..analysis.phase import geodesic_distance
 from ..analysis.prc import BoxCount, cycle_states, finite_prc, graph_box_dimension
 from ..config import Config, ConfigError, resolved_json
-from ..execution.engine import RunStats
-from ..execution.runner import run_phases
+from ..execution.phases import run_phases
 from ..integrate.api import Integrator
-from .check import ConvergenceCheck, convergence_check
-from .common import find_cycle, phase_problem, resolve_model
 from ..paper import BETA
+from ..results import PrcCurve, PrcResult
+from .check import convergence_check
+from .common import execution_of, find_cycle, phase_problem, resolve_model
 from .psc import direction_vector
 
 TWO_PI = 2.0 * math.pi
-
-
-@dataclass
-class PrcCurve:
-    """Z on one set of phases: ``theta`` (n,), ``phase`` and ``z`` (n_amplitudes, n),
-    ``status`` (n_amplitudes, n), ``reference`` the subtracted phase (θ or Θ(x^γ(θ)))."""
-
-    theta: np.ndarray
-    states: np.ndarray
-    phase: np.ndarray
-    z: np.ndarray
-    status: np.ndarray
-    reference: np.ndarray
-    window: tuple[float, float]
-    box: list[BoxCount | None]
-
-
-@dataclass
-class PrcResult:
-    problem: PhaseProblem
-    omega0_source: str
-    cycle: CycleResult
-    direction: np.ndarray  # (dim,) unit vector
-    direction_label: str
-    amplitudes: np.ndarray
-    reference_kind: str
-    full: PrcCurve
-    closeup: PrcCurve | None
-    check_theta: np.ndarray
-    check_phase: np.ndarray
-    check_error: float  # max |Θ(x^γ(θ)) − θ| over the check points (geodesic)
-    beta: float | None
-    beta_source: str
-    warnings: list[str]
-    stats: RunStats
-    converged: np.ndarray | None = None  # (batch,) 1 settled, 0 not, -1 fixed horizon
-    horizon_used: np.ndarray | None = None
-    check: ConvergenceCheck | None = None
 
 
 def _box(theta, z, window) -> BoxCount | None:
@@ -149,13 +109,11 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     else:
         blocks.append(states_full[check_idx])
     batch = np.vstack(blocks)
-    ex = cfg.execution
-    res, stats = run_phases(problem, batch, workers=ex.workers if workers is None else workers,
-                            chunk_size=ex.chunk_size, scheduler=scheduler or ex.scheduler,
-                            cluster=ex.cluster.model_dump() if ex.cluster else None,
+    ex = execution_of(cfg.execution, workers, scheduler, progress)
+    res, stats = run_phases(problem, batch, **ex.chunked(),
                             checkpoint_for=checkpoint_for,
                             resolved=json.loads(resolved_json(cfg)), fresh=fresh,
-                            progress=progress and ex.progress, label=cfg.name)
+                             label=cfg.name)
     pos = 0
     pieces = []
     for th, _, _ in sets:
@@ -190,7 +148,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     check = None
     if cfg.check.sample:
         check = convergence_check(problem, batch, res.phase, cfg.check, cfg.seed,
-                                  workers=ex.workers if workers is None else workers)
+                                  workers=ex.workers)
     return PrcResult(problem, source, cycle, e_unit, label, amps, pr.reference, curves[0],
                      curves[1] if len(curves) > 1 else None, check_theta, check_phase,
                      check_error, beta, beta_source, notes, stats, res.converged, res.horizon,

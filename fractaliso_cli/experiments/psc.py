@@ -8,38 +8,18 @@ resumable like any phase portrait.
 from __future__ import annotations
 
 import json
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 
-from ..analysis.phase import PhaseProblem
 from ..analysis.sensitivity import LargestLinearRegion, SensitivityResult, estimate_sensitivity
 from ..config import Config, ConfigError, SegmentSpec, resolved_json
-from ..execution.engine import RunStats
-from ..execution.runner import run_phases
+from ..execution.phases import run_phases
 from ..models import Model
+from ..results import PscResult
 from . import placement
-from .check import ConvergenceCheck, convergence_check
-from .common import phase_problem, resolve_model
-
-
-@dataclass
-class PscResult:
-    problem: PhaseProblem
-    omega0_source: str
-    variable: str
-    samples: np.ndarray  # (n_pt,) coordinate of the sample points along the segment
-    direction: np.ndarray  # (dim,) unit vector e
-    phase_center: np.ndarray  # (n_pt,)
-    phase_minus: np.ndarray  # (n_pt, m)
-    phase_plus: np.ndarray  # (n_pt, m)
-    sensitivity: SensitivityResult
-    reference_beta: float | None
-    stats: RunStats
-    check: ConvergenceCheck | None = None
-    segment: SegmentSpec | None = None  # the set A used (the placed one for "auto")
-    placement: placement.PlacementResult | None = None
+from .check import convergence_check
+from .common import execution_of, phase_problem, resolve_model
 
 
 def direction_vector(model: Model, direction) -> np.ndarray:
@@ -123,19 +103,17 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     e = direction_vector(model, ps.direction)
     eps = np.asarray(ps.epsilons, dtype=float)
     batch = neighbour_batch(x, e, eps)
-    ex = cfg.execution
-    res, stats = run_phases(problem, batch, workers=ex.workers if workers is None else workers,
-                            chunk_size=ex.chunk_size, scheduler=scheduler or ex.scheduler,
-                            cluster=ex.cluster.model_dump() if ex.cluster else None,
+    ex = execution_of(cfg.execution, workers, scheduler, progress)
+    res, stats = run_phases(problem, batch, **ex.chunked(),
                             checkpoint_for=checkpoint_for,
                             resolved=json.loads(resolved_json(cfg)), fresh=fresh,
-                            progress=progress and ex.progress, label=cfg.name)
+                             label=cfg.name)
     center, minus, plus = split_phases(res.phase, len(coord), len(eps))
     require_basin(center)
     sens = estimate(cfg, center, minus, plus, eps)
     check = None
     if cfg.check.sample:
         check = convergence_check(problem, batch, res.phase, cfg.check, cfg.seed,
-                                  workers=ex.workers if workers is None else workers)
+                                  workers=ex.workers)
     return PscResult(problem, source, segment.variable, coord, e, center, minus, plus, sens,
                      ps.reference, stats, check, segment, found)

@@ -1,4 +1,4 @@
-"""`fractaliso study`: β at several settings, with a verdict (issue 10).
+"""`fractaliso study`: β at several settings, with a verdict (Sec. IV and V).
 
 - ``horizon``: β at increasing T.  Each level continues the stored trajectories of the one
   before from their end states (time, state, step size and the Fourier quadrature so far), so
@@ -20,15 +20,13 @@ from __future__ import annotations
 import hashlib
 import json
 import time
-from dataclasses import dataclass, field, replace
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
 
 from ..analysis.phase import PhaseProblem
-from ..analysis.sensitivity import SensitivityResult
 from ..analysis.study import (
-    Verdict,
     drift_verdict,
     invariance_verdict,
     nested_grid,
@@ -36,10 +34,11 @@ from ..analysis.study import (
 )
 from ..config import Config, SegmentSpec, resolved_json
 from ..execution.checkpoint import LevelStore
-from ..execution.runner import continuation_of, run_continued, run_phases
+from ..execution.phases import continuation_of, run_continued, run_phases
 from ..integrate.api import FourierContinuation
+from ..results import StudyLevel, StudyResult
 from . import placement
-from .common import phase_problem, resolve_model
+from .common import execution_of, phase_problem, resolve_model
 from .psc import (
     direction_vector,
     estimate,
@@ -50,43 +49,6 @@ from .psc import (
 )
 
 TWO_PI = 2.0 * np.pi
-
-
-@dataclass
-class StudyLevel:
-    label: str  # "T = 4000", "n_pt = 2500", "A2: x in [...] at y = ..."
-    setting: float  # T, n_pt, or the segment's index
-    sensitivity: SensitivityResult
-    wall_s: float  # spent computing this level (when it was computed, if reused)
-    nfev: int  # RHS evaluations this level added
-    how: str  # "from t = 0", "continued from T = 4000", "reused", "new points only", ...
-    segment: SegmentSpec | None = None
-
-
-@dataclass
-class StudyResult:
-    kind: str
-    problem: PhaseProblem
-    omega0_source: str
-    levels: list[StudyLevel]
-    verdict: Verdict
-    spread: dict
-    reference_beta: float | None
-    wall_s: float
-    placement: placement.PlacementResult | None = None
-    notes: list[str] = field(default_factory=list)  # settings the study overrode, and why
-
-    @property
-    def settings(self) -> np.ndarray:
-        return np.array([lv.setting for lv in self.levels], dtype=float)
-
-    @property
-    def betas(self) -> np.ndarray:
-        return np.array([lv.sensitivity.beta for lv in self.levels])
-
-    @property
-    def errors(self) -> np.ndarray:
-        return np.array([lv.sensitivity.fit.stderr for lv in self.levels])
 
 
 def _store_identity(cfg: Config) -> dict:
@@ -105,11 +67,7 @@ def _store_identity(cfg: Config) -> dict:
 
 
 def _run_options(cfg: Config, workers, scheduler, progress, label) -> dict:
-    ex = cfg.execution
-    return dict(workers=ex.workers if workers is None else workers, chunk_size=ex.chunk_size,
-                scheduler=scheduler or ex.scheduler,
-                cluster=ex.cluster.model_dump() if ex.cluster else None,
-                progress=progress and ex.progress, label=label)
+    return {**execution_of(cfg.execution, workers, scheduler, progress).chunked(), "label": label}
 
 
 def _level_phases(store: LevelStore, key: str, problem: PhaseProblem, batch: np.ndarray,

@@ -62,3 +62,15 @@ def write_result(path: str | Path, *, attrs: dict, coords: dict[str, np.ndarray]
 def read_attrs(path: str | Path) -> dict:
     with h5py.File(path, "r") as f:
         return {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
+
+
+def read_datasets(path: str | Path, *names: str) -> dict[str, np.ndarray]:
+    """The named root datasets of a result file, as arrays."""
+    with h5py.File(path, "r") as f:
+        return {name: f[name][()] for name in names}
+
+
+def dataset_names(path: str | Path) -> set[str]:
+    """The names of a result file's root datasets."""
+    with h5py.File(path, "r") as f:
+        return {k for k, v in f.items() if isinstance(v, h5py.Dataset)}

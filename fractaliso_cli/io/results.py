@@ -8,7 +8,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.cycle import CycleResult
-from ..experiments.phase import PhaseResult
+from ..results import PhaseResult
 from .hdf5 import write_result
 from .provenance import provenance
 
@@ -31,6 +31,21 @@ def _check_group(check) -> tuple[dict, dict]:
              "median_change": check.median_change, "max_fraction": check.max_fraction,
              "passed": int(check.passed), "summary": check.summary()}
     return members, attrs
+
+
+def problem_attrs(pb) -> dict:
+    return {"omega0": pb.omega0, "omega0_paper": pb.model.omega0_paper,
+            "observable": pb.model.variables[pb.observable], "horizon": pb.horizon,
+            "window": pb.window, "window_start": pb.window_start,
+            "method": pb.integrator.method if pb.model.kind == "ode" else "map",
+            "rtol": pb.integrator.rtol, "atol": pb.integrator.atol,
+            "variables": ",".join(pb.model.variables),
+            "parameters": ",".join(f"{k}={v!r}" for k, v in zip(pb.model.parameters,
+                                                                 pb.params))}
+
+
+def nan_if_none(v):
+    return np.nan if v is None else float(v)
 
 
 def base_attrs(command: str, config_text: str, config_json: str, profile: str | None,
@@ -136,7 +151,7 @@ def write_psc(path: Path, res, *, config_text: str, config_json: str,
 
 
 def tail_attrs(s) -> dict:
-    """Heavy-tail diagnostics of a SensitivityResult as attributes (issue 10)."""
+    """Heavy-tail diagnostics of a SensitivityResult as attributes."""
     t = s.tails
     if t is None:
         return {}

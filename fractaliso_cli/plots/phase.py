@@ -10,7 +10,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from ..experiments.phase import PhaseResult  # noqa: E402
+from ..results import PhaseResult  # noqa: E402
 
 TWO_PI = 2.0 * math.pi
 
@@ -74,11 +74,6 @@ def plot_phase(res: PhaseResult, *, title: str | None = None, isochrons: int = 5
     ax.set_title(title or f"{model.title}: asymptotic phase{where}", fontsize=10)
     fig.tight_layout()
     return fig
-
-
-def save(fig, path, dpi: int = 150) -> None:
-    fig.savefig(path, dpi=dpi)
-    plt.close(fig)
 
 
 def plot_horizon_map(res, *, title: str | None = None):

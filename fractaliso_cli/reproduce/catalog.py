@@ -20,7 +20,7 @@ SECTIONS = {
 
 @dataclass(frozen=True)
 class Job:
-    """One run of a command on a shipped config; ``suffix`` names its result file."""
+    """One run of a command on a shipped config (its result file: the command's suffix)."""
 
     id: str
     section: str
@@ -35,21 +35,6 @@ class Job:
     # study rows: the setting (T, n_pt, or set A's index) at which the paper's β applies
     paper_setting: float | None = None
 
-    @property
-    def suffix(self) -> str:
-        return {"cycle": ".cycle.h5", "phase": ".h5", "psc": ".psc.h5", "ftle": ".ftle.h5",
-                "trajectories": ".traj.h5", "prc": ".prc.h5",
-                "network": ".network.h5", "study": ".study.h5"}[self.command]
-
-
-# Lorenz pair of Fig. 3 (y = 100, z = 319, T = 50, g = x, the paper's ω0): scipy DOP853 at
-# rtol 1e-11, robust to tolerance and horizon (errata sheet, "Numerical facts").
-FIG3_PHASES = {"x(0) = -48.7810": 1.014282, "x(0) = -48.7810 - 2e-4": 4.204059}
-# Fig. 9 caption: α by the two estimators, D = N − α = 2.65.
-LORENZ_ALPHA = (0.34573, 0.34623)
-LORENZ_D = 2.65
-# Fig. 6 caption: "The size Δ* of the smallest pattern is of the order of 3 × 10^-5".
-FIG6_DELTA_STAR = 3e-5
 
 _BURSTING = [
     ("ml_parabolic", "ML (P)", 0.01, ""),
@@ -62,7 +47,7 @@ _BURSTING = [
                                         "the printed parameters also miss the paper's omega0 "
                                         "by 0.41%"),
     ("ml_elliptic", "ML (E)", 0.31, "heavy tails: a few of 10^4 points carry most of <f> at "
-                                    "small epsilon, so beta is barely an estimate (issue 10)"),
+                                    "small epsilon, so beta is barely an estimate"),
     ("fitzhugh_rinzel", "FR (E)", 0.62, "the paper's T = 4000 does not converge the phases; "
                                         "beta grows with the horizon (horizon study, rtol 1e-8: "
                                         "0.62 at T = 4000, 0.76 at 12000, 0.79 at 24000)"),
@@ -140,6 +125,3 @@ JOBS: list[Job] = [
         caption="Fig. 13: phase errors of six networks of bursting neurons"),
 ]
 
-# The network rows compare orders of magnitude: one draw of 100 neurons is noisy (issue 8:
-# over 5 draws the mean error of one model spans a factor 2 to 25).
-NETWORK_DECADES = 1.0

@@ -13,53 +13,10 @@ import base64
 import html
 import json
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass
 from pathlib import Path
 
-N_SIGMA = 2.0
-
-
-@dataclass
-class Row:
-    id: str
-    section: str
-    quantity: str
-    value: float | None
-    stderr: float | None = None
-    paper: float | None = None
-    reference: float | None = None
-    target: float | None = None
-    tol_abs: float = 0.0
-    tol_rel: float = 0.0
-    settings: str = ""
-    note: str = ""
-    explained: bool = False
-    optional: bool = False  # a missing value is "n/a" (e.g. an estimator undefined here)
-    verdict: str = field(default="", init=False)
-
-    def judge(self) -> str:
-        if self.value is None or (isinstance(self.value, float) and math.isnan(self.value)):
-            self.verdict = "n/a" if self.optional else "missing"
-        elif self.target is None:
-            self.verdict = "info"
-        else:
-            allowed = self.tol_abs + self.tol_rel * abs(self.target)
-            if self.stderr is not None and math.isfinite(self.stderr):
-                allowed += N_SIGMA * self.stderr
-            ok = abs(self.value - self.target) <= allowed
-            self.verdict = "ok" if ok else ("explained" if self.explained else "off")
-        return self.verdict
-
-    @property
-    def failed(self) -> bool:
-        return self.verdict in ("off", "missing")
-
-
-@dataclass
-class Figure:
-    section: str
-    caption: str
-    path: str
+from ..results.rows import N_SIGMA, Figure, Row  # noqa: F401  (re-exported)
 
 
 @dataclass

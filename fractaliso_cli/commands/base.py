@@ -1,0 +1,199 @@
+"""What every command is: a declaration (:class:`Command`) and the one path all of them take,
+config → validate → run (checkpointed) → write → draw → summarise (:func:`execute`).
+
+The Typer commands (``cli.py``) and ``fractaliso reproduce`` are built from the declarations in
+:data:`fractaliso_cli.commands.COMMANDS`; adding a command is one new module here.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+
+class CommandError(Exception):
+    """A clean exit: ``message`` for the user, ``code`` 1 (a computation failed) or 2 (bad
+    input)."""
+
+    def __init__(self, message: str, code: int):
+        super().__init__(message)
+        self.message, self.code = message, code
+
+
+class Interrupted(Exception):
+    """The run was stopped by SIGINT (``code`` 130) or SIGTERM (143); finished chunks are
+    kept."""
+
+    def __init__(self, message: str, code: int):
+        super().__init__(message)
+        self.message, self.code = message, code
+
+
+@dataclass
+class Context:
+    """One invocation: the config as loaded, where results go, and how to execute."""
+
+    config_path: Path
+    cfg: Any  # a validated Config (a NetworkRun for `network`)
+    text: str  # the config file as read
+    profile: str | None
+    out: Path
+    workers: int | None = None
+    scheduler: str | None = None
+    fresh: bool = False
+    progress: bool = True
+    options: dict = field(default_factory=dict)  # the command's own options (e.g. --compare)
+
+    @property
+    def name(self) -> str:
+        return self.cfg.name
+
+    def out_path(self, suffix: str) -> Path:
+        self.out.mkdir(parents=True, exist_ok=True)
+        return self.out / f"{self.name}{suffix}"
+
+    def provenance(self) -> dict:
+        """The keyword arguments every io writer takes: the config as run and resolved."""
+        return {"config_text": self.text, "config_json": self.config_json(),
+                "profile": self.profile}
+
+    def config_json(self) -> str:
+        from ..config import resolved_json
+
+        return resolved_json(self.cfg)
+
+    def run_options(self) -> dict:
+        """The keyword arguments of every experiment's ``run``: execution choices."""
+        return {"workers": self.workers, "scheduler": self.scheduler, "fresh": self.fresh,
+                "progress": self.progress}
+
+
+@dataclass(frozen=True)
+class Option:
+    """A command's own command-line option: ``name`` (the parameter), its Typer annotation
+    and default."""
+
+    name: str
+    annotation: Any
+    default: Any = None
+
+
+@dataclass(frozen=True)
+class Command:
+    """One command, declared once.
+
+    ``requires(cfg)`` names what the config lacks (a message) or None; ``run(ctx, path)``
+    computes the result (``path``: where it will be written, so that chunks are checkpointed
+    beside it); ``write(path, res, ctx)`` writes it; ``draw(res, ctx)`` writes its figures and
+    returns their paths; ``show(res, ctx)`` prints the summary; ``rows(job, result, attrs,
+    section)`` gives the report rows of a result file for ``fractaliso reproduce``.
+    ``batch``: it integrates batches of trajectories (takes --workers, --scheduler, --fresh,
+    --progress, and its result is checkpointed and resumable).
+    """
+
+    name: str
+    help: str
+    suffix: str
+    run: Callable
+    write: Callable
+    show: Callable
+    draw: Callable | None = None
+    requires: Callable | None = None
+    rows: Callable | None = None
+    batch: bool = True
+    options: tuple[Option, ...] = ()
+    loader: str = "config"  # "config" (load_config) or "network" (load_network)
+
+
+def load(command: Command, config: Path, profile: str | None):
+    """(cfg, text) of ``config`` under ``profile``; ConfigError on bad input."""
+    if command.loader == "network":
+        from ..suite import load_network
+
+        return load_network(config, profile)
+    from ..config import load_config
+
+    return load_config(config, profile)
+
+
+def execute(command: Command, ctx: Context) -> Any:
+    """Run ``command`` on ``ctx``: the one skeleton of every command.  Raises CommandError for
+    a clean exit with a message, Interrupted on SIGINT/SIGTERM."""
+    if command.requires is not None:
+        missing = command.requires(ctx.cfg)
+        if missing:
+            raise CommandError(f"config error in {ctx.config_path}: {missing}", 2)
+    path = ctx.out_path(command.suffix)
+    if command.batch:
+        res = _checkpointed(command, ctx, path)
+    else:
+        res = _guarded(lambda: command.run(ctx, path), ctx)
+        command.write(path, res, ctx)
+    figures = command.draw(res, ctx) if command.draw is not None else []
+    command.show(res, ctx)
+    _echo("wrote " + _join([path, *figures]))
+    return res
+
+
+def _join(paths) -> str:
+    names = [str(p) for p in paths]
+    return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
+
+
+def _echo(text: str, err: bool = False) -> None:
+    import typer
+
+    typer.echo(text, err=err)
+
+
+def _guarded(compute: Callable, ctx: Context):
+    """``compute()`` with the errors a computation may end in turned into clean exits."""
+    from ..analysis.cycle import CycleNotFound
+    from ..config import ConfigError
+    from ..execution.checkpoint import CheckpointMismatch
+
+    try:
+        return compute()
+    except CycleNotFound as exc:
+        raise CommandError(f"no cycle found: {exc}", 1) from None
+    except CheckpointMismatch as exc:
+        raise CommandError(f"config error in {ctx.config_path}: {exc}", 2) from None
+    except ConfigError as exc:
+        raise CommandError(f"config error in {ctx.config_path}: "
+                           f"{str(exc).split(': ', 1)[1]}", 2) from None
+
+
+def _checkpointed(command: Command, ctx: Context, path: Path):
+    """Compute with finished chunks checkpointed beside ``path``; write the result, which then
+    holds the chunks, so the checkpoint is dropped.  Interruptions keep the chunks."""
+    from ..execution.checkpoint import LevelStore, checkpoint_folder, remove_checkpoint
+    from .signals import Terminated
+
+    try:
+        res = _guarded(lambda: command.run(ctx, path), ctx)
+    except (KeyboardInterrupt, Terminated) as exc:
+        # A study keeps its chunks inside its level store; psc with segment = "auto" keeps the
+        # placement field's beside <name>.place.h5.
+        folders = [checkpoint_folder(path), LevelStore.root(path),
+                   checkpoint_folder(path.with_name(f"{ctx.name}.place.h5"))]
+        folders = [f for f in folders if f.exists()] or folders[:1]
+        saved = sum(1 for f in folders for p in f.rglob("*.npz") if not p.name.startswith("."))
+        folder = ", ".join(str(f) for f in folders)
+        raise Interrupted(f"\nfractaliso: interrupted; {saved} finished chunks are kept in "
+                          f"{folder}; run the same command again to resume",
+                          143 if isinstance(exc, Terminated) else 130) from None
+    command.write(path, res, ctx)
+    remove_checkpoint(path)
+    return res
+
+
+def report_check(check) -> None:
+    """Print a convergence check's summary and, if it failed, what to do."""
+    if check is None:
+        return
+    _echo(check.summary(), err=not check.passed)
+    if not check.passed:
+        _echo("warning: phases are not converged at these settings; tighten rtol or "
+              "lengthen the horizon (or see --profile)", err=True)

@@ -1,0 +1,74 @@
+"""`fractaliso cycle`: the attracting cycle or invariant circle (Table II)."""
+
+from __future__ import annotations
+
+import math
+
+from ..results.rows import Row
+from .base import Command, CommandError, _echo
+
+
+def run(ctx, path):
+    from ..analysis.cycle import CycleNotFound
+    from ..experiments.common import find_cycle, resolve_model
+
+    model, params = resolve_model(ctx.cfg)
+    try:
+        return model, find_cycle(ctx.cfg, model, params)
+    except (CycleNotFound, ValueError) as exc:
+        raise CommandError(f"no cycle found: {exc}", 1) from None
+
+
+def write(path, res, ctx):
+    from ..io.results import write_cycle
+
+    model, cyc = res
+    write_cycle(path, cyc, model=model, omega0_paper=model.omega0_paper, **ctx.provenance(),
+                reference=None if ctx.cfg.model.parameters else model.reference)
+
+
+def show(res, ctx):
+    model, cyc = res
+    unit = "iterations" if model.kind == "map" else "time units"
+    _echo(f"{model.title}: {'invariant circle' if model.kind == 'map' else 'limit cycle'}")
+    _echo(f"  period T0        = {cyc.period:.12g} {unit}"
+          + (f"  (rotation number nu0 = {1.0 / cyc.period:.12g})" if model.kind == "map"
+             else ""))
+    _echo(f"  omega0 computed  = {cyc.omega0:.12g}")
+    if math.isfinite(model.omega0_paper):
+        _echo(f"  omega0 paper     = {model.omega0_paper:.12g}   (relative difference "
+              f"{(model.omega0_paper - cyc.omega0) / cyc.omega0:+.2e})")
+    else:
+        _echo("  omega0 paper     = not given (a user model without omega0)")
+    if model.reference is not None and not ctx.cfg.model.parameters:
+        ref = model.reference
+        _echo(f"  omega0 reference = {ref.omega0:.12g}   ({ref.source})")
+    for name, (lo, hi) in zip(model.variables, cyc.ranges):
+        _echo(f"  {name:>3} range on cycle: [{lo:.8g}, {hi:.8g}]  (length {hi - lo:.8g})")
+    _echo(f"  point on cycle: ({', '.join(f'{v:.10g}' for v in cyc.point)})")
+
+
+def rows(job, result, attrs, section):
+    from ..models import get_model
+
+    model = get_model(str(attrs["model"]))
+    ref = model.reference.omega0 if model.reference else None
+    if model.kind == "map":
+        nu = 1.0 / float(attrs["period"])
+        return [Row(job.id, section, f"ν0 {model.title}", nu,
+                    paper=model.omega0_paper / (2 * math.pi),
+                    reference=ref / (2 * math.pi) if ref else None,
+                    target=ref / (2 * math.pi) if ref else None, tol_abs=1e-9,
+                    note="9 digits; the paper's 0.24482525 is off in the 8th"
+                    if model.name == "mezic_map" else "")]
+    return [Row(job.id, section, f"ω0 {model.title}", float(attrs["omega0"]),
+                paper=model.omega0_paper, reference=ref, target=ref, tol_rel=5e-8,
+                note="7 significant digits against the accurate value"
+                + ("; the printed parameters do not give the paper's ω0 (+0.41%)"
+                   if model.name == "ml_square_wave" else ""))]
+
+
+COMMAND = Command(
+    name="cycle", suffix=".cycle.h5", batch=False, run=run, write=write, show=show, rows=rows,
+    help="Find the limit cycle (or invariant circle): T0, omega0, variable ranges, phase "
+         "points.")

@@ -1,0 +1,102 @@
+"""`fractaliso network`: reliability of impulse-driven neurons (Fig. 13, Appendix D)."""
+
+from __future__ import annotations
+
+import json
+
+from ..results.rows import Row
+from .base import Command, _echo, report_check
+
+# The network rows compare orders of magnitude: one draw of 100 neurons is noisy (over 5 draws
+# the mean error of one model spans a factor 2 to 25).
+NETWORK_DECADES = 1.0
+
+
+def _config_json(ctx) -> str:
+    from ..config import resolved_json
+
+    return json.dumps({"members": [json.loads(resolved_json(c)) for c in ctx.cfg.members]},
+                      sort_keys=True)
+
+
+def run(ctx, path):
+    from ..experiments import network
+
+    return network.run(ctx.cfg, checkpoint_for=path, **ctx.run_options())
+
+
+def write(path, res, ctx):
+    from ..io.network import write_network
+
+    write_network(path, res, config_text=ctx.text, config_json=_config_json(ctx),
+                  profile=ctx.profile)
+
+
+def draw(res, ctx):
+    from ..experiments import network
+    from ..io.network import write_text
+    from ..plots.figure import save
+    from ..plots.network import plot_network
+
+    md = write_text(ctx.out_path(".network.md"), network.markdown_tables(res))
+    csv = write_text(ctx.out_path(".network.csv"), "\n".join(network.csv_rows(res)) + "\n")
+    png = ctx.out_path(".network.png")
+    save(plot_network(res, title=ctx.cfg.plot.title), png, dpi=ctx.cfg.plot.dpi)
+    return [md, csv, png]
+
+
+def show(res, ctx):
+    from ..experiments import network
+
+    _echo(res.stats.summary, err=True)
+    for m in res.members:
+        if m.check is not None:
+            import typer
+
+            typer.echo(f"{m.label}: ", nl=False, err=not m.check.passed)
+            report_check(m.check)
+    failed = sum(m.n_failed for m in res.members)
+    if failed:
+        _echo(f"warning: {failed} neurons have no phase error (a trajectory escaped or "
+              "failed); they are left out of the statistics", err=True)
+    _echo(network.markdown_tables(res))
+
+
+def rows(job, result, attrs, section):
+    import numpy as np
+
+    from ..io.hdf5 import read_datasets
+
+    labels = json.loads(attrs["labels"])
+    d = read_datasets(result, "overall_mean", "overall_max", "paper_overall_mean",
+                      "paper_overall_max", "overall_frac_above", "threshold")
+    ours_mean, ours_max = d["overall_mean"][:, 0], d["overall_max"][:, 0]
+    paper_mean, paper_max = d["paper_overall_mean"], d["paper_overall_max"]
+    fractions, thresholds = d["overall_frac_above"][:, 0, :], d["threshold"]
+    out = []
+    for k, label in enumerate(labels):
+        out += [Row(f"{job.id}:frac{thr:.0e}:{label}", section,
+                    f"Fig. 13(b): fraction of neurons with Δθ > {thr:.0e}, {label}",
+                    float(fractions[k, j]),
+                    note="the paper gives this as a bar chart, not numbers")
+                for j, thr in enumerate(thresholds)]
+        for what, ours, paper in (("mean", ours_mean, paper_mean),
+                                  ("max", ours_max, paper_max)):
+            ok = ours[k] > 0 and np.isfinite(paper[k])
+            out.append(Row(f"{job.id}:{what}:{label}", section,
+                           f"log10 {what} phase error, {label}",
+                           float(np.log10(ours[k])) if ours[k] > 0 else None,
+                           paper=float(np.log10(paper[k])) if ok else None,
+                           target=float(np.log10(paper[k])) if ok else None,
+                           tol_abs=NETWORK_DECADES,
+                           note="one draw of 100 neurons; paper value "
+                                f"{paper[k]:.2e}, ours {ours[k]:.2e}"))
+    return out
+
+
+COMMAND = Command(
+    name="network", suffix=".network.h5", loader="network", run=run, write=write, draw=draw,
+    show=show, rows=rows,
+    help="Network reliability under a common pulse with tiny noise (Fig. 13, Appendix D), for "
+         "one model (a network table) or several (members tables); write <name>.network.h5, "
+         ".md, .csv and .png.")

@@ -1,0 +1,83 @@
+"""`fractaliso prc`: the finite phase response curve and its box-counting dimension (Fig. 12)."""
+
+from __future__ import annotations
+
+from ..paper import FIG12_DIMENSION
+from ..results.rows import Row, settings_of
+from .base import Command, _echo, report_check
+
+
+def requires(cfg):
+    if cfg.prc is None:
+        return ("field 'prc': the prc command needs a [prc] table with direction (and "
+                "amplitude, points, optionally [prc.closeup])")
+    return None
+
+
+def run(ctx, path):
+    from ..experiments import prc
+
+    return prc.run(ctx.cfg, checkpoint_for=path, config_dir=ctx.config_path.parent,
+                   **ctx.run_options())
+
+
+def write(path, res, ctx):
+    from ..io.prc import write_prc
+
+    write_prc(path, res, **ctx.provenance())
+
+
+def draw(res, ctx):
+    from ..plots.figure import save
+    from ..plots.prc import plot_prc
+
+    png = ctx.out_path(".prc.png")
+    save(plot_prc(res, title=ctx.cfg.plot.title), png, dpi=ctx.cfg.plot.dpi)
+    return [png]
+
+
+def show(res, ctx):
+    _echo(res.stats.summary, err=True)
+    for w in res.warnings:
+        _echo(f"warning: {w}", err=True)
+    report_check(res.check)
+    if res.problem.adaptive:
+        import numpy as np
+
+        _echo(f"adaptive horizon: {int(np.count_nonzero(res.converged == 1))}/"
+              f"{len(res.converged)} phases settled to {res.problem.settle_tol:g} rad; "
+              f"horizon used median {np.nanmedian(res.horizon_used):.6g}, max "
+              f"{np.nanmax(res.horizon_used):.6g}")
+    _echo(f"omega0 = {res.problem.omega0:.10g} ({res.omega0_source}); on-cycle check: "
+          f"max |Theta(x(theta)) - theta| = {res.check_error:.2e} rad over "
+          f"{len(res.check_theta)} points; Z relative to "
+          f"{'theta' if res.reference_kind == 'theta' else 'the computed Theta(x(theta))'}")
+    ref = (f"1 + beta = {1 + res.beta:.3f} (beta from {res.beta_source})"
+           if res.beta is not None else "no beta to compare (set prc.beta or prc.psc_result)")
+    for curve, name in ((res.full, "full cycle"), (res.closeup, "close-up")):
+        if curve is None:
+            continue
+        for k, a in enumerate(res.amplitudes):
+            b = curve.box[k]
+            dim = f"{b.dimension:.3f} +- {b.stderr:.3f}" if b is not None else "n/a"
+            _echo(f"{name} [{curve.window[0]:.4g}, {curve.window[1]:.4g}], |e| = {a:g}: "
+                  f"{int(curve.status[k].size - (curve.status[k] != 0).sum())}/"
+                  f"{curve.status[k].size} phases; box-counting dimension {dim}")
+    _echo(ref)
+
+
+def rows(job, result, attrs, section):
+    a = attrs
+    dim = float(a["box_dimension"][0])
+    return [Row(job.id, section, "Fig. 12: box-counting dimension of the PRC graph, ML (E)",
+                dim, stderr=float(a["box_dimension_stderr"][0]), paper=FIG12_DIMENSION,
+                target=float(a["one_plus_beta"]), tol_abs=0.1, settings=settings_of(a),
+                note=f"target 1 + β with β from {a['beta_source']}; the paper: 1 + 0.31")]
+
+
+COMMAND = Command(
+    name="prc", suffix=".prc.h5", requires=requires, run=run, write=write, draw=draw,
+    show=show, rows=rows,
+    help="Finite phase response curve Z_e(theta) = Theta(x(theta) + e) - theta on the cycle "
+         "(Fig. 12) and the box-counting dimension of its graph; write <name>.prc.h5 and "
+         "<name>.prc.png (checkpointed and resumable like phase).")
