@@ -22,9 +22,9 @@ import time
 from pathlib import Path
 
 from fractaliso_cli.config import load_config
+from fractaliso_cli.config.network import NetworkRun, load_network
 from fractaliso_cli.execution.chunks import resolve_workers
 from fractaliso_cli.experiments import network, prc
-from fractaliso_cli.suite import NetworkRun, load_network
 
 ROOT = Path(__file__).resolve().parents[1]
 

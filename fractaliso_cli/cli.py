@@ -630,7 +630,7 @@ def network_cmd(config: ConfigArg, quick: QuickOpt = False, profile: ProfileOpt 
     import json
 
     from .config import ConfigError, resolved_json
-    from .suite import load_network
+    from .config.network import load_network
 
     chosen = _profile_name(quick, profile)
     try:

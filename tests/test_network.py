@@ -13,6 +13,7 @@ import pytest
 from typer.testing import CliRunner
 
 from fractaliso_cli.cli import app
+from fractaliso_cli.config.network import load_network
 from fractaliso_cli.experiments import network
 from fractaliso_cli.paper import (
     BETA,
@@ -22,7 +23,6 @@ from fractaliso_cli.paper import (
     PULSE_FRACTIONS,
     paper_row,
 )
-from fractaliso_cli.suite import load_network
 
 runner = CliRunner()
 

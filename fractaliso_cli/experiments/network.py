@@ -31,13 +31,13 @@ from ..analysis.cycle import CycleResult
 from ..analysis.phase import PhaseProblem, geodesic_distance
 from ..analysis.prc import cycle_states
 from ..config import Config, resolved_json
+from ..config.network import NetworkRun, member_label
 from ..execution.engine import RunStats, run_chunked
 from ..execution.runner import PHASE_FIELDS, phase_arrays
 from ..integrate.api import Integrator
-from ..suite import NetworkRun, member_label
+from ..paper import BETA, NETWORK_MAX, NETWORK_MEAN, paper_row
 from .check import ConvergenceCheck, convergence_check
 from .common import find_cycle, phase_problem, resolve_model
-from ..paper import BETA, NETWORK_MAX, NETWORK_MEAN, paper_row
 
 TWO_PI = 2.0 * math.pi
 

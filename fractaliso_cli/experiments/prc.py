@@ -26,9 +26,9 @@ from ..config import Config, ConfigError, resolved_json
 from ..execution.engine import RunStats
 from ..execution.runner import run_phases
 from ..integrate.api import Integrator
+from ..paper import BETA
 from .check import ConvergenceCheck, convergence_check
 from .common import find_cycle, phase_problem, resolve_model
-from ..paper import BETA
 from .psc import direction_vector
 
 TWO_PI = 2.0 * math.pi

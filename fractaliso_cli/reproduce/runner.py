@@ -67,7 +67,7 @@ def _profile(job: Job, quick: bool) -> str | None:
 
 def _result_path(job: Job, out: Path, quick: bool) -> Path:
     if job.command == "network":
-        from ..suite import load_network
+        from ..config.network import load_network
 
         run, _ = load_network(job.config, _profile(job, quick))
         return out / f"{run.name}{job.suffix}"

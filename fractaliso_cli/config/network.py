@@ -1,5 +1,6 @@
-"""Configs of `fractaliso network`: one model (a usual config with a [network] table) or a
-suite of several models in one file (Fig. 13 and Appendix D compare six bursting neurons).
+"""The network suite loader: configs of `fractaliso network`, one model (a usual config
+with a [network] table) or a suite of several models in one
+file (Fig. 13 and Appendix D compare six bursting neurons).
 
 A suite holds the shared tables at top level and one ``[[members]]`` entry per model::
 
@@ -18,7 +19,7 @@ A suite holds the shared tables at top level and one ``[[members]]`` entry per m
 A profile changes shared tables as usual; its ``members`` is a list (replacing the members)
 or a table keyed by label patching single members: ``[profiles.paper.members."ML (E)".phase]``.
 
-Each member becomes an ordinary :class:`~fractaliso_cli.config.Config` (validated against its
+Each member becomes an ordinary :class:`~fractaliso_cli.config.schema.Config` (validated against its
 model like any config), so a member behaves exactly as the same model's one-model config.
 """
 
@@ -30,7 +31,15 @@ from typing import Any
 
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
-from .config import (
+from .loading import (
+    _format_validation_error,
+    apply_profiles,
+    deep_merge,
+    load_config,
+    read_config_text,
+    validate_config,
+)
+from .schema import (
     CheckSpec,
     Config,
     ConfigError,
@@ -40,11 +49,6 @@ from .config import (
     NetworkSpec,
     PhaseSpec,
     PlotSpec,
-    _deep_merge,
-    _format_validation_error,
-    load_config,
-    read_config_text,
-    validate_config,
 )
 
 
@@ -103,47 +107,14 @@ def _validate_part(cls, data: dict, prefix: str, path: str):
         raise _prefixed(_format_validation_error(err, path), prefix, path) from None
 
 
-def _merge_profile(data: dict, over: dict, name: str, path: str) -> dict:
-    """Deep-merge a profile; its ``members`` is either a list (replaces the members) or a
-    table keyed by member label whose entries are deep-merged into those members."""
-    over = dict(over)
-    patches = over.pop("members", None)
-    data = _deep_merge(data, over)
-    if isinstance(patches, list):
-        data["members"] = patches
-    elif isinstance(patches, dict):
-        members = [dict(m) for m in data.get("members") or []]
-        by_label = {}
-        for i, m in enumerate(members):
-            label = m.get("label") or _default_label((m.get("model") or {}).get("name", ""))
-            by_label[label] = i
-        for label, patch in patches.items():
-            if label not in by_label:
-                raise ConfigError(f"profiles.{name}.members.{label}", f"no member labelled "
-                                  f"{label!r} (labels: {', '.join(by_label)})", path)
-            if not isinstance(patch, dict):
-                raise ConfigError(f"profiles.{name}.members.{label}", "give a table of the "
-                                  "member's fields to change", path)
-            members[by_label[label]] = _deep_merge(members[by_label[label]], patch)
-        data["members"] = members
-    elif patches is not None:
-        raise ConfigError(f"profiles.{name}.members", "give a list of members (replacing "
-                          "them) or a table keyed by member label", path)
-    return data
+def _raw_label(member) -> str:
+    """A member's label before validation: its own, else the paper's, else the model name."""
+    return member.get("label") or _default_label((member.get("model") or {}).get("name", ""))
 
 
 def _suite(raw: dict, profile: str | None, path: str) -> NetworkRun:
     """Validate a suite with ``profile`` merged over it ("paper+quick": paper, then quick)."""
-    data = raw
-    profiles = raw.get("profiles") or {}
-    for name in (profile.split("+") if profile else []):
-        if name not in profiles:
-            known = ", ".join(sorted(profiles)) or "none"
-            raise ConfigError("profiles", f"no profile '{name}' (this config has: {known})",
-                              path)
-        if not isinstance(profiles[name], dict):
-            raise ConfigError(f"profiles.{name}", "a profile is a table of fields", path)
-        data = _merge_profile(data, profiles[name], name, path)
+    data = apply_profiles(raw, profile, path, keyed={"members": _raw_label})
     if "model" in data:
         raise ConfigError("model", "a suite (a config with [[members]]) gives each member its "
                           "own model: move [model] into the members", path)
@@ -162,8 +133,8 @@ def _suite(raw: dict, profile: str | None, path: str) -> NetworkRun:
             if getattr(m, key) is not None:
                 network[key] = getattr(m, key)
         member = {"name": suite.name, "description": suite.description, "seed": suite.seed,
-                  "model": m_raw["model"], "phase": _deep_merge(suite.phase, m.phase),
-                  "cycle": _deep_merge(suite.cycle, m.cycle), "check": suite.check,
+                  "model": m_raw["model"], "phase": deep_merge(suite.phase, m.phase),
+                  "cycle": deep_merge(suite.cycle, m.cycle), "check": suite.check,
                   "network": network,
                   "execution": data.get("execution", {})}
         try:
@@ -181,7 +152,7 @@ def _suite(raw: dict, profile: str | None, path: str) -> NetworkRun:
 
 
 def _default_label(model_name: str) -> str:
-    from .paper import LABELS
+    from ..paper import LABELS
 
     return LABELS.get(model_name, model_name)
 
@@ -195,7 +166,7 @@ def member_label(cfg: Config) -> str:
 def load_network(path: str | Path, profile: str | None = None) -> tuple[NetworkRun, str]:
     """A one-model config with [network], or a suite with [[members]]; (run, file text).
 
-    Every profile of a suite is validated up front, as :func:`config.load_config` does.
+    Every profile of a suite is validated up front, as :func:`config.loading.load_config` does.
     """
     text, raw = read_config_text(path)
     path = str(path)

@@ -1,0 +1,206 @@
+"""Cross-field checks of a validated config and checks against its model (variables,
+dimensions, parameters): what Pydantic alone cannot say."""
+
+from __future__ import annotations
+
+from .schema import Config, ConfigError, GridSpec, SegmentSpec
+
+
+def check_against_model(cfg: Config, path: str) -> None:
+    from ..models import get_model
+    from ..models.user import USER_FIELDS, UserModelError, check_user_config, user_model
+
+    if cfg.model.kind is not None:
+        try:
+            model = user_model(cfg.model)
+        except UserModelError as exc:
+            raise ConfigError(exc.field, exc.message, path) from None
+    else:
+        for name in USER_FIELDS:
+            if getattr(cfg.model, name) is not None:
+                raise ConfigError(f"model.{name}", "only a user-defined model has this field: "
+                                  "add kind = \"ode\" or \"map\" to [model] to define one, or "
+                                  "remove it to use the built-in model", path)
+        try:
+            model = get_model(cfg.model.name)
+        except KeyError as exc:
+            raise ConfigError("model.name", exc.args[0], path) from None
+        unknown = sorted(set(cfg.model.parameters) - set(model.parameters))
+        if unknown:
+            raise ConfigError("model.parameters", f"unknown parameter {unknown[0]!r}; model "
+                              f"'{model.name}' has {', '.join(model.parameters)}", path)
+    allowed = ", ".join(model.variables)
+    for field, var in (("phase.observable", cfg.phase.observable),
+                       ("cycle.section_variable", cfg.cycle.section_variable)):
+        if var is not None and var not in model.variables:
+            raise ConfigError(field, f"unknown variable {var!r}; allowed: {allowed}", path)
+    if cfg.cycle.start is not None and len(cfg.cycle.start) != model.dim:
+        raise ConfigError("cycle.start", f"needs {model.dim} values ({allowed}), "
+                          f"got {len(cfg.cycle.start)}", path)
+    if model.kind == "map" and cfg.phase.horizon is not None and cfg.phase.horizon != int(
+            cfg.phase.horizon):
+        raise ConfigError("phase.horizon", "a map's horizon is a whole number of iterations",
+                          path)
+    if cfg.phase.adaptive and (model.kind != "ode" or (cfg.phase.window or model.window)
+                               != "last_period"):
+        raise ConfigError("phase.adaptive", "the adaptive horizon needs an ODE model and "
+                          "window = \"last_period\"", path)
+    if cfg.psc is not None:
+        _check_psc(cfg, model, path)
+    if cfg.prc is not None or cfg.network is not None:
+        _check_prc_network(cfg, model, path)
+    if cfg.ftle is not None and model.kind == "map" and cfg.ftle.horizon != int(
+            cfg.ftle.horizon):
+        raise ConfigError("ftle.horizon", "a map's horizon is a whole number of iterations",
+                          path)
+    if cfg.trajectories is not None:
+        tr = cfg.trajectories
+        for k, x in enumerate(tr.initial):
+            if len(x) != model.dim:
+                raise ConfigError(f"trajectories.initial.{k}", f"needs {model.dim} values "
+                                  f"({allowed}), got {len(x)}", path)
+        if tr.labels and len(tr.labels) != len(tr.initial):
+            raise ConfigError("trajectories.labels", f"give one label per initial condition "
+                              f"({len(tr.initial)}), not {len(tr.labels)}", path)
+        if tr.variable is not None and tr.variable not in model.variables:
+            raise ConfigError("trajectories.variable", f"unknown variable {tr.variable!r}; "
+                              f"allowed: {allowed}", path)
+    if cfg.grid is not None:
+        _check_grid(cfg.grid, model, "grid", path)
+    if cfg.study is not None:
+        _check_study(cfg, model, path)
+    if cfg.model.kind is not None:
+        try:
+            check_user_config(cfg, model)
+        except UserModelError as exc:
+            raise ConfigError(exc.field, exc.message, path) from None
+
+
+def _check_segment(seg: SegmentSpec, model, field: str, path: str) -> None:
+    allowed = ", ".join(model.variables)
+    if seg.variable not in model.variables:
+        raise ConfigError(f"{field}.variable", f"unknown variable {seg.variable!r}; allowed: "
+                          f"{allowed}", path)
+    for var in seg.fixed:
+        if var not in model.variables:
+            raise ConfigError(f"{field}.fixed.{var}", f"unknown variable {var!r}; allowed: "
+                              f"{allowed}", path)
+    missing = [v for v in model.variables if v != seg.variable and v not in seg.fixed]
+    if missing:
+        raise ConfigError(f"{field}.fixed", f"give a value for {', '.join(missing)}", path)
+
+
+def _check_grid(grid: GridSpec, model, field: str, path: str) -> None:
+    allowed = ", ".join(model.variables)
+    for table in ("axes", "fixed"):
+        for var in getattr(grid, table):
+            if var not in model.variables:
+                raise ConfigError(f"{field}.{table}.{var}", f"unknown variable {var!r}; "
+                                  f"allowed: {allowed}", path)
+    both = set(grid.axes) & set(grid.fixed)
+    if both:
+        raise ConfigError(f"{field}.fixed", f"{sorted(both)[0]!r} is also a varied axis", path)
+    missing = [v for v in model.variables if v not in grid.axes and v not in grid.fixed]
+    if missing:
+        raise ConfigError(f"{field}.fixed", f"give a value for {', '.join(missing)} (every "
+                          "variable is either a varied axis or fixed)", path)
+
+
+def _check_psc(cfg: Config, model, path: str) -> None:
+    ps = cfg.psc
+    allowed = ", ".join(model.variables)
+    if ps.segment is None:
+        if cfg.study is None or cfg.study.kind != "segments":
+            raise ConfigError("psc.segment", "required: give [psc.segment] (variable, start, "
+                              "stop, num, fixed) or segment = \"auto\" with [psc.placement]",
+                              path)
+    elif ps.segment == "auto":
+        if ps.placement is None:
+            raise ConfigError("psc.placement", "segment = \"auto\" needs a [psc.placement] "
+                              "table with a coarse 2-D [psc.placement.grid]", path)
+    else:
+        _check_segment(ps.segment, model, "psc.segment", path)
+    if ps.placement is not None:
+        pl = ps.placement
+        _check_grid(pl.grid, model, "psc.placement.grid", path)
+        if len(pl.grid.axes) != 2:
+            raise ConfigError("psc.placement.grid.axes", "placement needs a 2-D grid (two "
+                              "varied axes)", path)
+        for var, axis in pl.grid.axes.items():
+            if axis.num < 2:
+                raise ConfigError(f"psc.placement.grid.axes.{var}.num", "a placement axis "
+                                  "needs at least 2 points", path)
+        if pl.variable is not None and pl.variable not in pl.grid.axes:
+            raise ConfigError("psc.placement.variable", f"must be one of the grid's axes: "
+                              f"{', '.join(pl.grid.axes)}", path)
+    if isinstance(ps.direction, str):
+        if ps.direction not in model.variables:
+            raise ConfigError("psc.direction", f"unknown variable {ps.direction!r}; give one of "
+                              f"{allowed} or a vector of {model.dim} numbers", path)
+    else:
+        if len(ps.direction) != model.dim:
+            raise ConfigError("psc.direction", f"a vector needs {model.dim} components "
+                              f"({allowed}), got {len(ps.direction)}", path)
+        if not any(v != 0.0 for v in ps.direction):
+            raise ConfigError("psc.direction", "the direction has zero length", path)
+
+
+def _check_study(cfg: Config, model, path: str) -> None:
+    from ..analysis.study import nested_sizes_valid
+
+    st = cfg.study
+    if cfg.psc is None:
+        raise ConfigError("study", "a study runs psc at several settings: add a [psc] table",
+                          path)
+    if st.kind == "horizon":
+        h = st.horizons
+        if len(h) < 2 or any(b <= a for a, b in zip(h, h[1:])):
+            raise ConfigError("study.horizons", "give at least two increasing horizons, e.g. "
+                              "[4000, 8000, 12000, 24000]", path)
+        if model.kind == "map" and any(v != int(v) for v in h):
+            raise ConfigError("study.horizons", "a map's horizons are whole numbers of "
+                              "iterations", path)
+    elif st.kind == "rtol":
+        r = st.rtols
+        if len(r) < 2 or any(b >= a for a, b in zip(r, r[1:])):
+            raise ConfigError("study.rtols", "give at least two decreasing tolerances, e.g. "
+                              "[1e-6, 1e-8, 1e-10]", path)
+        if model.kind == "map":
+            raise ConfigError("study.kind", "a map has no integration tolerance: use "
+                              "\"horizon\", \"sample_size\" or \"segments\"", path)
+    elif st.kind == "sample_size":
+        why = nested_sizes_valid(st.sizes)
+        if why:
+            raise ConfigError("study.sizes", f"{why} (e.g. [1250, 2500, 5000, 10000])", path)
+        if cfg.psc.segment == "auto":
+            raise ConfigError("psc.segment", "a sample-size study needs a given segment, not "
+                              "\"auto\"", path)
+    else:
+        if len(st.segments) + st.auto_segments < 2:
+            raise ConfigError("study.segments", "give at least two segments, or auto_segments "
+                              "with [psc.placement]", path)
+        if st.auto_segments and cfg.psc.placement is None:
+            raise ConfigError("study.auto_segments", "automatic segments need a "
+                              "[psc.placement] table", path)
+        for k, seg in enumerate(st.segments):
+            _check_segment(seg, model, f"study.segments.{k}", path)
+
+
+def _check_prc_network(cfg: Config, model, path: str) -> None:
+    allowed = ", ".join(model.variables)
+    if cfg.prc is not None:
+        d = cfg.prc.direction
+        if isinstance(d, str):
+            if d not in model.variables:
+                raise ConfigError("prc.direction", f"unknown variable {d!r}; give one of "
+                                  f"{allowed} or a vector of {model.dim} numbers", path)
+        elif len(d) != model.dim:
+            raise ConfigError("prc.direction", f"a vector needs {model.dim} components "
+                              f"({allowed}), got {len(d)}", path)
+        elif not any(v != 0.0 for v in d):
+            raise ConfigError("prc.direction", "the direction has zero length", path)
+    if cfg.network is not None:
+        d = cfg.network.direction
+        if d is not None and d not in model.variables:
+            raise ConfigError("network.direction", f"unknown variable {d!r}; allowed: "
+                              f"{allowed}", path)

@@ -1,0 +1,368 @@
+"""Experiment configs: the Pydantic schemas (every table of a config) and ConfigError.
+
+Every problem is reported as :class:`ConfigError` naming the field and the allowed values.
+"""
+
+from __future__ import annotations
+
+from typing import Any, Literal
+
+from pydantic import (
+    BaseModel,
+    ConfigDict,
+    Field,
+    NonNegativeFloat,
+    PositiveFloat,
+    PositiveInt,
+    field_validator,
+)
+
+
+class ConfigError(ValueError):
+    """A config problem; ``field`` is the dotted path of the offending entry."""
+
+    def __init__(self, field: str, message: str, path: str | None = None):
+        self.field = field
+        self.path = path
+        where = f" in {path}" if path else ""
+        super().__init__(f"config error{where}: field '{field}': {message}")
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class ModelSpec(_Strict):
+    """A built-in model by ``name`` (``parameters`` override its defaults), or, with ``kind``,
+    a user-defined model whose ``parameters`` are its own (fractaliso_cli/models/user.py)."""
+
+    name: str = Field(description="a registered model (see `fractaliso models`), or the name "
+                                  "of a user-defined model")
+    parameters: dict[str, float] = Field(default_factory=dict)
+    # User-defined models only (issue 4); defaults are documented in models/user.py.
+    kind: Literal["ode", "map"] | None = None
+    title: str | None = None
+    variables: list[str] | None = None
+    equations: dict[str, str | float] | None = None
+    auxiliary: dict[str, str | float] | None = None
+    moduli: dict[str, PositiveFloat] | None = None
+    observable: str | None = None
+    omega0: PositiveFloat | None = None
+    horizon: PositiveFloat | None = None
+    rtol: PositiveFloat | None = None
+    atol: PositiveFloat | None = None
+    window: Literal["full", "last_period"] | None = None
+    start: list[float] | None = None
+    domain_radius: PositiveFloat | None = None
+
+
+class PhaseSpec(_Strict):
+    """How Θ is computed; unset fields take the model's paper defaults."""
+
+    observable: str | None = None
+    omega0: Literal["paper", "computed"] | PositiveFloat = "paper"
+    horizon: PositiveFloat | None = None
+    window: Literal["full", "last_period"] | None = None
+    method: Literal["RK45", "DOP853"] = "DOP853"
+    rtol: PositiveFloat | None = None
+    atol: PositiveFloat | None = None
+    max_steps: PositiveInt = 50_000_000
+    first_step: NonNegativeFloat = 0.0
+    max_step: PositiveFloat | None = None
+    domain_radius: PositiveFloat | None = None
+    adaptive: bool = Field(False, description="last-period window only: stop each trajectory "
+                                              "once its per-period phase has settled; horizon "
+                                              "is then the maximum T_max")
+    settle_tol: PositiveFloat = 1e-8
+    settle_periods: PositiveInt = 2
+    min_horizon: NonNegativeFloat = 0.0
+
+
+class CheckSpec(_Strict):
+    """Convergence check: re-run a random sample at a tighter tolerance and a longer horizon."""
+
+    sample: int = Field(0, ge=0, description="points to re-run (0: no check)")
+    rtol_factor: PositiveFloat = Field(0.01, description="the check's rtol = rtol x this")
+    horizon_factor: PositiveFloat = Field(2.0, description="the check's T = T x this")
+    threshold: PositiveFloat = Field(1e-3, description="rad: a point moved by more fails")
+    max_fraction: float = Field(0.01, ge=0, le=1, description="warn above this failed share")
+
+
+def _stop_after_start(cls, stop, info):
+    start = info.data.get("start")
+    if start is not None and not stop > start:
+        raise ValueError(f"stop ({stop}) must be greater than start ({start})")
+    return stop
+
+
+class Axis(_Strict):
+    start: float
+    stop: float
+    num: PositiveInt
+
+    _increasing = field_validator("stop")(classmethod(_stop_after_start))
+
+
+class GridSpec(_Strict):
+    """A uniform 1-D line or 2-D cross-section: varied axes by variable, the others fixed."""
+
+    axes: dict[str, Axis]
+    fixed: dict[str, float] = Field(default_factory=dict)
+
+    @field_validator("axes")
+    @classmethod
+    def _one_or_two(cls, axes):
+        if not 1 <= len(axes) <= 2:
+            raise ValueError(f"give 1 or 2 varied axes, not {len(axes)}")
+        return axes
+
+
+class SegmentSpec(_Strict):
+    """The set A of the sensitivity study: n_pt equally spaced points of a segment along one
+    variable, the others fixed (Table table_simu2)."""
+
+    variable: str
+    start: float
+    stop: float
+    num: int = Field(ge=2, description="n_pt, the number of sample points")
+    fixed: dict[str, float] = Field(default_factory=dict)
+
+    _increasing = field_validator("stop")(classmethod(_stop_after_start))
+
+
+class EpsilonRange(_Strict):
+    """Log-spaced ε from ``start`` to ``stop`` (both > 0), ``num`` values."""
+
+    start: PositiveFloat
+    stop: PositiveFloat
+    num: int = Field(ge=4)
+
+
+class PlacementSpec(_Strict):
+    """Automatic placement of the set A: a coarse 2-D phase field on ``grid``, its
+    high-phase-variation set (neighbouring phases more than ``delta_theta`` apart), and the
+    segments of ``length`` (a fraction of the varied axis) along either grid axis that run
+    closest to that set, ranked by the fraction of their points within ``radius`` cells of it."""
+
+    grid: GridSpec
+    num: int = Field(2500, ge=2, description="n_pt of the chosen segment")
+    length: float = Field(0.5, gt=0.0, le=1.0, description="segment length / axis range")
+    delta_theta: PositiveFloat = 0.5
+    radius: int = Field(1, ge=0, description="cells; distance counted as 'near' the set")
+    variable: str | None = Field(None, description="only segments along this axis")
+    rank: int = Field(1, ge=1, description="use the rank-th proposal (1 = the best)")
+    candidates: int = Field(5, ge=1, description="how many proposals to report")
+
+
+class PscSpec(_Strict):
+    """Phase sensitivity coefficient (Sec. IV, Appendix C)."""
+
+    segment: SegmentSpec | Literal["auto"] | None = Field(
+        None, description="the set A; \"auto\" places it ([psc.placement]); a segments study "
+                          "gives its own")
+    placement: PlacementSpec | None = None
+    direction: str | list[float] = Field(description="a variable name or a vector")
+    epsilon: list[PositiveFloat] | EpsilonRange = EpsilonRange(start=1e-9, stop=1e-1, num=17)
+    delta_theta: list[PositiveFloat] = Field(default_factory=lambda: [0.5])
+    fit_range: Literal["auto"] | list[PositiveFloat] = "auto"
+    fit_tolerance: PositiveFloat = Field(0.15, description="max spread of the local slope "
+                                                           "within the automatic fit range")
+    bootstrap: int = Field(200, ge=0, description="bootstrap resamples of the sample points")
+    reference: float | None = Field(None, description="the paper's beta, shown beside ours")
+
+    @field_validator("epsilon")
+    @classmethod
+    def _enough_eps(cls, eps):
+        if isinstance(eps, list):
+            if len(eps) < 4:
+                raise ValueError(f"give at least 4 values of epsilon, not {len(eps)}")
+            if len(set(eps)) != len(eps):
+                raise ValueError("epsilon values must be distinct")
+        elif not eps.stop > eps.start:
+            raise ValueError("epsilon.stop must be greater than epsilon.start")
+        return eps
+
+    @field_validator("fit_range")
+    @classmethod
+    def _fit_pair(cls, fr):
+        if isinstance(fr, list) and (len(fr) != 2 or not fr[1] > fr[0]):
+            raise ValueError("fit_range is \"auto\" or [epsilon_min, epsilon_max] increasing")
+        return fr
+
+    @property
+    def epsilons(self) -> list[float]:
+        import numpy as np
+
+        if isinstance(self.epsilon, list):
+            return sorted(self.epsilon)
+        return list(np.geomspace(self.epsilon.start, self.epsilon.stop, self.epsilon.num))
+
+
+class StudySpec(_Strict):
+    """β at several settings (issue 10): ``horizon`` (T continued from stored end states),
+    ``rtol`` (integration tolerance), ``sample_size`` (nested n_pt on the segment), or
+    ``segments`` (several sets A: the paper's claim that β does not depend on A)."""
+
+    kind: Literal["horizon", "rtol", "sample_size", "segments"]
+    horizons: list[PositiveFloat] = Field(default_factory=list)
+    rtols: list[PositiveFloat] = Field(default_factory=list)
+    sizes: list[int] = Field(default_factory=list)
+    segments: list[SegmentSpec] = Field(default_factory=list)
+    auto_segments: int = Field(0, ge=0, description="add this many placed segments "
+                                                    "(needs [psc.placement])")
+    sigma: PositiveFloat = Field(2.0, description="agreement within this many standard errors")
+
+
+
+class FtleSpec(_Strict):
+    """Largest finite-time Lyapunov exponent on cfg.grid (Sec. III, Figs. 4 and 7)."""
+
+    horizon: PositiveFloat
+    threshold: float | None = Field(None, description="draw FTLE above this in black")
+    rtol: PositiveFloat | None = None
+    compare_phase: str | None = Field(None, description="a phase result (.h5) of the same grid "
+                                                        "to draw beside the FTLE field")
+
+
+class TrajectorySpec(_Strict):
+    """A few named trajectories with their asymptotic phases (Fig. 3)."""
+
+    initial: list[list[float]] = Field(min_length=1)
+    labels: list[str] = Field(default_factory=list)
+    t_end: PositiveFloat
+    samples: int = Field(4000, ge=2)
+    variable: str | None = None
+
+
+class CycleSpec(_Strict):
+    """Settings of the limit-cycle search (``fractaliso cycle``, and ``omega0 = "computed"``)."""
+
+    start: list[float] | None = None
+    transient_periods: PositiveFloat = 100.0
+    returns: PositiveInt = 5
+    method: Literal["RK45", "DOP853"] = "DOP853"
+    rtol: PositiveFloat = 1e-11
+    atol: PositiveFloat = 1e-12
+    n_points: PositiveInt = 1000
+    section_variable: str | None = None
+
+
+class PrcWindow(_Strict):
+    """A close-up of the PRC (Fig. 12(b)): ``points`` phases evenly spaced on [start, stop]."""
+
+    start: float
+    stop: float
+    points: int = Field(10_000, ge=16)
+
+    @field_validator("stop")
+    @classmethod
+    def _increasing(cls, stop, info):
+        import math
+
+        start = info.data.get("start")
+        if start is not None and not stop > start:
+            raise ValueError(f"stop ({stop}) must be greater than start ({start})")
+        if start is not None and stop - start > 2 * math.pi:
+            raise ValueError("the close-up spans more than one turn (stop - start > 2 pi)")
+        return stop
+
+
+class PrcSpec(_Strict):
+    """Finite phase response curve Z_e(θ) = Θ(x^γ(θ) + e) − θ (eq. PRC, Fig. 12)."""
+
+    direction: str | list[float] = Field(description="a variable name or a vector")
+    amplitude: PositiveFloat | list[PositiveFloat] = Field(
+        1.0, description="‖e‖ in the state's units (the paper: 1 mV along V); a list gives "
+                         "one curve per value")
+    points: int = Field(10_000, ge=16, description="phases θ_k = 2πk/points on the cycle")
+    closeup: PrcWindow | None = None
+    reference: Literal["theta", "computed"] = Field(
+        "theta", description="subtract θ (eq. PRC) or the computed Θ(x^γ(θ)) (twice the work)")
+    check_points: int = Field(64, ge=0, description="cycle points whose computed phase is "
+                                                    "compared with θ (consistency check)")
+    beta: float | None = Field(None, description="β for the 1 + β shown beside the box-counting "
+                                                 "dimension (default: psc_result, else the "
+                                                 "paper's value for the model)")
+    psc_result: str | None = Field(None, description="a psc result file (.psc.h5) to take β from")
+
+    @property
+    def amplitudes(self) -> list[float]:
+        return list(self.amplitude) if isinstance(self.amplitude, list) else [self.amplitude]
+
+    @field_validator("amplitude")
+    @classmethod
+    def _some(cls, amp):
+        if isinstance(amp, list) and not amp:
+            raise ValueError("give at least one amplitude")
+        return amp
+
+
+class NetworkSpec(_Strict):
+    """The network reliability experiment (Sec. V, Fig. 13, Appendix D) for one model."""
+
+    neurons: PositiveInt = 100
+    pulse_fractions: list[PositiveFloat] = Field(
+        default_factory=lambda: [0.01, 0.05, 0.1, 0.15, 0.2, 0.5],
+        min_length=1, description="pulse sizes ‖e‖ in units of the direction's range on the "
+                                  "cycle (V_range)")
+    noise: NonNegativeFloat = Field(1e-6, description="standard deviation of ξ_k in units of "
+                                                      "V_range")
+    direction: str | None = Field(None, description="the pulse's variable (default: the first)")
+    thresholds: list[PositiveFloat] = Field(default_factory=lambda: [1e-5, 1e-4, 1e-3],
+                                            min_length=1)
+    repetitions: PositiveInt = Field(1, description="independent draws (seeds) of the network")
+    phases: Literal["shared", "per_pulse"] = Field(
+        "shared", description="one draw of the neurons' phases for every pulse size, or one "
+                              "per pulse size")
+    label: str | None = Field(None, description="column heading (default: the model name)")
+    beta: float | None = Field(None, description="the model's β (default: the paper's value)")
+    sort: Literal["beta", "config"] = "beta"
+
+
+class PlotSpec(_Strict):
+    isochrons: int = Field(5, ge=0, le=64)
+    show_cycle: bool = True
+    cmap: str = "hsv"
+    title: str | None = None
+    markers: list[float] = Field(default_factory=list)
+    dpi: PositiveInt = 150
+
+
+class ClusterSpec(_Strict):
+    """A batch-system Dask cluster started through dask-jobqueue; other keys go to its class."""
+
+    model_config = ConfigDict(extra="allow", frozen=True)
+    kind: Literal["slurm", "pbs", "sge", "lsf"]
+    jobs: PositiveInt = 1
+
+
+class ExecutionSpec(_Strict):
+    chunk_size: int = Field(0, ge=0, description="0 chooses automatically")
+    workers: int = Field(0, ge=0, description="0 uses every core")
+    progress: bool = True
+    scheduler: str | None = Field(None, description="address of a running dask scheduler")
+    cluster: ClusterSpec | None = None
+
+
+class Config(_Strict):
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
+    description: str = ""
+    seed: int = 0
+    model: ModelSpec
+    phase: PhaseSpec = PhaseSpec()
+    grid: GridSpec | None = None
+    psc: PscSpec | None = None
+    study: StudySpec | None = None
+    prc: PrcSpec | None = None
+    network: NetworkSpec | None = None
+    ftle: FtleSpec | None = None
+    trajectories: TrajectorySpec | None = None
+    cycle: CycleSpec = CycleSpec()
+    check: CheckSpec = CheckSpec()
+    plot: PlotSpec = PlotSpec()
+    execution: ExecutionSpec = ExecutionSpec()
+    profiles: dict[str, dict[str, Any]] = Field(default_factory=dict)
+
+
+_SCHEMA_CLASSES = {name for name, obj in list(globals().items())
+                   if isinstance(obj, type) and issubclass(obj, BaseModel)}
