@@ -22,7 +22,6 @@ LAYERS = {
     "experiments": 6,
     "io": 5, "plots": 5,
     "results": 4,
-    "suite": 3.5,
     "config": 3,
     "execution": 2.5,
     "analysis": 2,

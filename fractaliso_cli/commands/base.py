@@ -110,7 +110,7 @@ class Command:
 def load(command: Command, config: Path, profile: str | None):
     """(cfg, text) of ``config`` under ``profile``; ConfigError on bad input."""
     if command.loader == "network":
-        from ..suite import load_network
+        from ..config.network import load_network
 
         return load_network(config, profile)
     from ..config import load_config
