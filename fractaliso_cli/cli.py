@@ -168,49 +168,90 @@ for _name in ("ftle", "trajectories"):
     app.command(_name)(_typer_command(COMMANDS[_name]))
 
 
+def _project_root(root: Path | None) -> Path:
+    """--root, else the working directory when it holds configs/, else the project folder the
+    package was installed from (an editable install) when that holds configs/."""
+    if root is not None:
+        if not (root / "configs").is_dir():
+            _fail(f"option --root: no configs/ folder in {root.resolve()}", 2)
+        return root.resolve()
+    for candidate in (Path.cwd(), Path(__file__).resolve().parents[1]):
+        if (candidate / "configs").is_dir():
+            return candidate
+    _fail("no configs/ folder here nor in the project the package was installed from: run "
+          "from the project folder (the checkout holding configs/) or give --root DIR", 2)
+    raise AssertionError  # unreachable
+
+
 @app.command("reproduce")
 def reproduce_cmd(
         quick: QuickOpt = False,
         only: Annotated[list[str] | None, typer.Option(
-            "--only", help="sections to run: II, III, IV, V, D (repeatable)")] = None,
+            "--only", help="sections to run: II, III, IV, V, D (repeatable); their rows are "
+                           "updated within the existing report")] = None,
         out: Annotated[Path | None, typer.Option(
             "--out", help="folder for results and report (default outputs/reproduce[-quick])")
         ] = None,
-        root: Annotated[Path, typer.Option(help="the project folder holding configs/")] = Path("."),
-        record_expectations: Annotated[bool, typer.Option(
-            "--record-expectations", hidden=True,
-            help="store this --quick run's values as the expectations CI checks")] = False,
+        root: Annotated[Path | None, typer.Option(
+            help="the project folder holding configs/ (default: the working directory if it "
+                 "holds configs/, else the project the package was installed from)")] = None,
+        record: Annotated[bool, typer.Option(
+            "--record", help="with --quick: store this run's values as the expectations CI "
+                             "checks (fractaliso_cli/reproduce/quick_expected.json), printing "
+                             "a diff per row; a row that moved beyond its quick tolerance, "
+                             "appeared or vanished is refused unless named with --accept")
+        ] = False,
+        accept: Annotated[list[str] | None, typer.Option(
+            "--accept", help="with --record: row ids (or patterns such as 'psc:*') whose "
+                             "change beyond the limit is accepted (repeatable)")] = None,
         report_only: Annotated[bool, typer.Option(
             "--report-only", help="run nothing: report from the results already in --out "
-                                  "(absent ones are rows marked missing)")] = False,
+                                  "(absent ones are rows marked missing); exit 2, leaving the "
+                                  "reports as they are, when --out holds none for this "
+                                  "size")] = False,
         workers: WorkersOpt = None,
         scheduler: SchedulerOpt = None,
 ) -> None:
     """Run every shipped paper config and write report.md, report.html and report.json
-    (paper vs fractaliso); exit 1 if a row is outside its tolerance.  Results already in
-    --out for the same config and profile are reused."""
+    (report.quick.* with --quick): every quantity beside the paper's value, with the band its
+    method allows and the evidence for it; exit 1 if a row is outside its band (or a figure
+    fails a check).  Results already in --out for the same config and profile are reused."""
     import json
     import signal
     import time
     from dataclasses import asdict
 
-    from .reproduce import runner
-    from .reproduce.catalog import SECTIONS
+    from .reproduce import evidence, runner
+    from .reproduce.catalog import JOBS, SECTIONS
     from .reproduce.ledger import Ledger
-    from .reproduce.report import SectionCost, judge_all, to_html, to_json, to_markdown
+    from .reproduce.report import (
+        SectionCost,
+        judge_all,
+        merge,
+        report_stem,
+        summary,
+        to_html,
+        to_json,
+        to_markdown,
+    )
 
-    if not (root / "configs").is_dir():
-        _fail(f"no configs/ folder in {root.resolve()}: run from the project folder or give "
-              "--root", 2)
+    if record and not quick:
+        _fail("option --record: expectations are recorded from a --quick run", 2)
+    if accept and not record:
+        _fail("option --accept: only with --record", 2)
+    root = _project_root(root)
     try:
         jobs = runner.select(only)
     except ValueError as exc:
         _fail(f"option --only: {exc}", 2)
-    out = out or Path("outputs") / ("reproduce-quick" if quick else "reproduce")
+    out = (out or Path("outputs") / ("reproduce-quick" if quick else "reproduce")).resolve()
+    stem = report_stem(quick)
+    if report_only and not out.is_dir():
+        _fail(f"--report-only: no folder {out}", 2)
     out.mkdir(parents=True, exist_ok=True)
     ledger = Ledger(out)
     t0 = time.perf_counter()
-    rows, figures, costs = [], [], {}
+    runs, rows, figures, costs = [], [], [], {}
     for k, job in enumerate(jobs, 1):
         try:
             run = runner.run_job(job, out, quick, root, dry=report_only, ledger=ledger,
@@ -225,9 +266,22 @@ def reproduce_cmd(
                        f"compute time ({ledger.path}) are kept in {out}; run the same command "
                        "again to resume", err=True)
             raise typer.Exit(code) from None
+        runs.append(run)
+        if report_only and run.skipped:
+            continue
         state = ("reused" if run.reused else "not computed" if run.skipped else
                  "ok" if run.ok else f"FAILED (log: {run.log})")
         typer.echo(f"[{k}/{len(jobs)}] {job.id}: {state} {run.seconds:.1f} s", err=True)
+    if report_only and all(r.skipped for r in runs):
+        other = "a quick run (give --quick)" if not quick else "a full-size run (leave out " \
+            "--quick)"
+        hint = f"; it holds the results of {other}" if any(
+            not r.skipped for r in (runner.run_job(j, out, not quick, root, dry=True,
+                                                   ledger=ledger) for j in jobs)) else ""
+        _fail(f"--report-only: {out} holds no {'quick' if quick else 'full-size'} results of "
+              f"the selected jobs{hint}; the reports there are left as they are", 2)
+    for run in runs:
+        job = run.job
         c = costs.setdefault(job.section, SectionCost(job.section))
         c.this_run_s += run.seconds
         c.jobs += 1
@@ -238,15 +292,38 @@ def reproduce_cmd(
         r, f = runner.rows_for(run)
         rows += r
         figures += f
-    if record_expectations and quick:
-        # before the expectations replace the rows' targets and standard errors
-        runner.record_expectations(rows)
-        typer.echo(f"recorded expectations in {runner.EXPECTATIONS}", err=True)
+    if record:
+        # before the expectations replace the rows' bands
+        diff, refused = runner.record_expectations(rows, accept=accept,
+                                                   jobs_run={j.id for j in jobs})
+        for line in diff:
+            typer.echo(line, err=True)
+        if refused:
+            _fail(f"not recorded: {len(refused)} rows changed beyond their limit (above); "
+                  "check them and name them with --accept ROW (or a pattern) to record", 1)
+        typer.echo(f"recorded {len(rows)} rows in {runner.EXPECTATIONS} ({len(diff)} changed)",
+                   err=True)
     if quick:
         expected = json.loads(runner.EXPECTATIONS.read_text()) \
             if runner.EXPECTATIONS.exists() else {}
         runner.apply_expectations(rows, expected)
+    else:
+        evidence.apply(rows, evidence.load())
     judge_all(rows)
+    previous_json = out / f"{stem}.json"
+    previous = {}
+    if only and previous_json.exists():
+        try:
+            previous = json.loads(previous_json.read_text())
+        except ValueError:
+            previous = {}
+        rows, figures = merge(previous, rows, figures, {j.id for j in jobs},
+                              [j.id for j in JOBS])
+        for sec, d in (previous.get("section_costs") or {}).items():
+            if sec not in costs:
+                costs[sec] = SectionCost(**d)
+                costs[sec].this_run_s = 0.0
+        costs = {s: costs[s] for s in SECTIONS if s in costs}
     wall = time.perf_counter() - t0
     cost_list = list(costs.values())
     title = "fractaliso: Mauroy & Mezić, \"Extreme phase sensitivity in systems with fractal " \
@@ -260,26 +337,28 @@ def reproduce_cmd(
                    f" ({n_recorded} of {n_jobs} jobs have a record)")
                 + " (Compute time, below). "
                 + ("Quick rows are judged against stored expectations "
-                   "(fractaliso_cli/reproduce/quick_expected.json), not the paper."
-                   if quick else "Rows are judged against the paper's value or an independent "
-                   "reference, within the tolerance the method allows."))
-    (out / "report.md").write_text(to_markdown(rows, figures, title=title, preamble=preamble,
-                                               costs=cost_list))
-    (out / "report.html").write_text(to_html(rows, figures, title=title, preamble=preamble,
-                                             root=out, costs=cost_list))
-    (out / "report.json").write_text(to_json(
+                   "(fractaliso_cli/reproduce/quick_expected.json) within the quick tolerance "
+                   "(quick runs are deterministic); the paper's value is shown beside them."
+                   if quick else "Each row is judged against its band: the paper's value or "
+                   "an independent reference within the tolerance the method allows, or where "
+                   "the tool is known to differ from the paper, a stored measurement of the "
+                   "project (evidence.json); the evidence column says which.")
+                + (f" Sections {', '.join(only)} were updated in this run; the other rows "
+                   "are those of the previous report." if only and previous else ""))
+    (out / f"{stem}.md").write_text(to_markdown(rows, figures, title=title, preamble=preamble,
+                                                costs=cost_list, quick=quick))
+    (out / f"{stem}.html").write_text(to_html(rows, figures, title=title, preamble=preamble,
+                                              root=out, costs=cost_list, quick=quick))
+    (out / f"{stem}.json").write_text(to_json(
         rows, figures, quick=quick, wall_s=wall, sections={c.section: SECTIONS[c.section]
                                                            for c in cost_list},
         section_seconds={c.section: c.this_run_s for c in cost_list},
         section_costs={c.section: asdict(c) for c in cost_list}))
     failed = [r for r in rows if r.failed]
-    typer.echo(f"{len(rows)} rows: {sum(r.verdict == 'ok' for r in rows)} ok, "
-               f"{sum(r.verdict == 'explained' for r in rows)} explained, "
-               f"{sum(r.verdict == 'info' for r in rows)} info, "
-               f"{sum(r.verdict == 'n/a' for r in rows)} n/a, {len(failed)} failed; "
-               f"wrote {out / 'report.md'}, report.html, report.json ({wall:.0f} s)")
+    typer.echo(f"{summary(rows)}; wrote {out / (stem + '.md')}, {stem}.html, {stem}.json "
+               f"({wall:.0f} s)")
     if failed:
-        typer.echo("outside tolerance: " + ", ".join(r.id for r in failed), err=True)
+        typer.echo("outside their band: " + ", ".join(r.id for r in failed), err=True)
         raise typer.Exit(1)
 
 

@@ -185,3 +185,32 @@ def test_prc_command_without_prc_table_exits_2(tmp_path):
     cfg.write_text('name = "x"\n[model]\nname = "vdp"\n')
     r = runner.invoke(app, ["prc", str(cfg), "--out", str(tmp_path)])
     assert r.exit_code == 2 and "field 'prc'" in r.output
+
+
+def _fake_psc(path, beta):
+    import json
+
+    with h5py.File(path, "w") as f:
+        f.attrs.update({"config_resolved": json.dumps({"description": "fake"}), "model": "vdp",
+                        "alpha": 1 - beta, "alpha_stderr": 0.01, "beta": beta,
+                        "fit_range": np.array([1e-6, 1e-2])})
+        f["epsilon"] = np.geomspace(1e-6, 1e-2, 5)
+        f["mean_f"] = np.geomspace(1e-6, 1e-2, 5)
+
+
+def test_prc_reads_beta_from_the_psc_result_in_out_and_fails_naming_a_missing_one(tmp_path):
+    """The psc input is looked for in --out (not a fixed path); missing, it is an error, never
+    the paper's value in its place."""
+    cfg = _write(tmp_path, extra='psc_result = "fake.psc.h5"')
+    out = tmp_path / "out"
+    r = runner.invoke(app, ["prc", str(cfg), "--out", str(out), "--no-progress"])
+    assert r.exit_code == 2, r.output
+    assert "prc.psc_result" in r.output and "fake.psc.h5 is missing" in r.output
+    assert not (out / "t_prc.prc.h5").exists()
+    out.mkdir(exist_ok=True)
+    _fake_psc(out / "fake.psc.h5", 0.25)
+    r = runner.invoke(app, ["prc", str(cfg), "--out", str(out), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    with h5py.File(out / "t_prc.prc.h5") as f:
+        assert f.attrs["beta"] == 0.25 and str(out) in f.attrs["beta_source"]
+        assert f.attrs["one_plus_beta"] == 1.25

@@ -3,69 +3,267 @@
 import json
 import math
 import os
+import re
 import signal
 import sys
 import threading
 from pathlib import Path
 
+import h5py
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
 from fractaliso_cli.cli import app
+from fractaliso_cli.io.hdf5 import read_attrs
+from fractaliso_cli.reproduce import evidence
 from fractaliso_cli.reproduce import runner as job_runner
-from fractaliso_cli.reproduce.catalog import JOBS
+from fractaliso_cli.reproduce.catalog import BY_ID, JOBS
 from fractaliso_cli.reproduce.ledger import Ledger, fingerprint
-from fractaliso_cli.reproduce.report import Figure, Row, judge_all, to_html, to_json, to_markdown
+from fractaliso_cli.reproduce.report import (
+    Check,
+    Figure,
+    Row,
+    judge_all,
+    merge,
+    to_json,
+    to_markdown,
+)
 from fractaliso_cli.reproduce.runner import apply_expectations
+from fractaliso_cli.results.rows import band_around
 
 ROOT = Path(__file__).resolve().parents[1]
 runner = CliRunner()
 
 
-def test_verdicts_within_outside_missing_explained_info():
+def test_verdicts_inside_outside_missing_info_na_and_figures():
     rows = judge_all([
-        Row("a", "S", "within", 0.66, stderr=0.01, target=0.65, tol_abs=0.0),  # 0.01 <= 2σ
-        Row("b", "S", "outside", 0.80, stderr=0.01, target=0.65, tol_abs=0.05),
-        Row("c", "S", "missing", None, target=1.0),
-        Row("d", "S", "nan", math.nan, target=1.0),
-        Row("e", "S", "explained", 0.80, target=0.62, tol_abs=0.05, explained=True),
-        Row("f", "S", "relative", 1.0 + 4e-8, target=1.0, tol_rel=5e-8),
-        Row("g", "S", "no target", 3.0),
+        Row("a", "S", "inside", 0.66, stderr=0.01, band=band_around(0.65, 0.0, stderr=0.01)),
+        Row("b", "S", "outside", 0.80, stderr=0.01, band=band_around(0.65, 0.05, stderr=0.01)),
+        Row("c", "S", "missing", None, band=(0.0, 1.0)),
+        Row("d", "S", "nan", math.nan, band=(0.0, 1.0)),
+        Row("f", "S", "relative", 1.0 + 4e-8, band=band_around(1.0, tol_rel=5e-8)),
+        Row("g", "S", "not printed by the paper", 3.0, stderr=0.1),
         Row("h", "S", "estimator undefined here", None, optional=True),
+        Row("i", "S", "figure", 0.9, kind="figure", checks=[Check("written", True)]),
+        Row("j", "S", "figure", 0.9, kind="figure", checks=[Check("written", False)]),
     ])
-    assert [r.verdict for r in rows] == ["ok", "off", "missing", "missing", "explained", "ok",
-                                         "info", "n/a"]
-    assert [r.id for r in rows if r.failed] == ["b", "c", "d"]
+    assert [r.verdict for r in rows] == ["ok", "failed", "missing", "missing", "ok", "info",
+                                         "n/a", "ok", "failed"]
+    assert [r.id for r in rows if r.failed] == ["b", "c", "d", "j"]
     md = to_markdown(rows, [Figure("S", "Fig. X", "x.png")], title="T", preamble="P")
-    assert "**off**" in md and "3 failed (b, c, d)" in md and "![Fig. X](x.png)" in md
+    assert "**failed**" in md and "4 failed (b, c, d, j)" in md and "![Fig. X](x.png)" in md
+    assert "| band |" in md and "[0.58, 0.72]" in md
     data = json.loads(to_json(rows, [], quick=False))
-    assert data["failed"] == ["b", "c", "d"]
+    assert data["failed"] == ["b", "c", "d", "j"] and data["rows"][1]["band"] == pytest.approx([0.58, 0.72])
 
 
-def test_html_embeds_figures(tmp_path):
-    (tmp_path / "x.png").write_bytes(b"\x89PNG fake")
-    page = to_html([Row("a", "S", "q", 1.0)], [Figure("S", "cap", "x.png")], title="T",
-                   preamble="P", root=tmp_path)
-    assert "data:image/png;base64," in page and "<figcaption>cap</figcaption>" in page
+def test_a_row_outside_its_band_fails_whatever_its_note_says():
+    """No verdict lets a number far from its band pass: a known disagreement with the paper is
+    a band from the project's own measurement, and the tool's number must stay in it."""
+    row = Row("psc:fitzhugh_rinzel", "V", "β FR (E)", 0.5, stderr=0.006, paper=0.62,
+              note="the paper's T = 4000 does not converge the phases")
+    evidence.apply([row], {"psc:fitzhugh_rinzel": {
+        "quantity": "beta", "value": 0.782, "error": 0.006, "config": "c", "profile": "default",
+        "revision": "r", "date": "d", "command": "x", "why": "horizon"}})
+    assert row.judge() == "failed" and row.failed
+    assert row.band == pytest.approx((0.782 - 2 * 0.006 * 2 ** 0.5, 0.782 + 2 * 0.006 * 2 ** 0.5))
+    assert "evidence.json[psc:fitzhugh_rinzel]" in row.evidence
+    assert row.note.startswith("differs from the paper: 0.62 vs 0.5")
+    row.value = 0.78
+    assert row.judge() == "ok"
 
 
-def test_quick_rows_use_expectations_unless_an_independent_reference_exists():
-    rows = [Row("psc:x", "S", "β", 0.4, stderr=0.1, paper=0.62, target=0.62, tol_abs=0.1),
-            Row("cycle:y", "S", "ω0", 1.0, reference=1.0, target=1.0, tol_rel=1e-8),
-            Row("psc:new", "S", "β", 0.3, target=0.5)]
-    apply_expectations(rows, {"psc:x": {"value": 0.45, "tol_abs": 0.1}})
+def test_every_full_size_row_with_stored_evidence_names_its_provenance():
+    stored = evidence.load()
+    assert stored, "evidence.json is empty"
+    for key, e in stored.items():
+        assert {"value", "error", "config", "profile", "revision", "date", "command",
+                "why"} <= set(e), key
+        assert (ROOT / e["config"]).exists(), key
+
+
+def _fake_psc_result(path: Path, beta=0.6, counts=(0, 10, 100, 400, 900)):
+    eps = np.geomspace(1e-5, 1e-1, len(counts))
+    with h5py.File(path, "w") as f:
+        f.attrs.update({"beta": beta, "alpha_stderr": 0.01, "alpha_mdelta": np.array([0.35]),
+                        "alpha_mdelta_stderr": np.array([0.02]), "delta_theta": np.array([0.5]),
+                        "n_valid": 1000, "horizon": 50.0, "rtol": 1e-9,
+                        "config_resolved": json.dumps({"psc": {"fit_range": [1e-4, 1e-1]}})})
+        f["epsilon"] = eps
+        f["frac_above"] = np.array([counts], dtype=float) / 1000
+
+
+def test_changing_a_paper_value_in_the_one_declaration_changes_every_row_and_figure(
+        tmp_path, monkeypatch):
+    """One edit of paper.PAPER: the psc rows, the study rows and the config's reference (the
+    figure's "paper β") all follow."""
+    from fractaliso_cli import paper
+    from fractaliso_cli.commands import COMMANDS
+    from fractaliso_cli.config import load_config
+
+    monkeypatch.setitem(paper.PAPER, "beta:lorenz", paper.Value(0.5, "edited"))
+    monkeypatch.setitem(paper.PAPER, "D:lorenz", paper.Value(2.5, "edited"))
+    res = tmp_path / "lorenz.psc.h5"
+    _fake_psc_result(res, beta=0.62)
+    job = BY_ID["psc:lorenz"]
+    rows = {r.id: r for r in COMMANDS["psc"].rows(job, res, read_attrs(res), "IV")}
+    assert rows["psc:lorenz"].paper == 0.5 and "0.5" not in rows["psc:lorenz"].quantity
+    assert rows["psc:lorenz"].band == pytest.approx((0.5 - 0.05 - 0.02, 0.5 + 0.05 + 0.02))
+    assert rows["psc:lorenz:D"].paper == 2.5
+    cfg, _ = load_config(ROOT / "configs/lorenz.toml")
+    assert cfg.psc.reference == 0.5  # what plots/psc.py and psc's summary show as "paper"
+    cfg, _ = load_config(ROOT / "configs/study_lorenz_segments.toml")
+    assert cfg.psc.reference == 0.5
+
+
+def test_no_paper_number_is_typed_outside_paper_py():
+    from fractaliso_cli import paper
+
+    numbers = {repr(v.value) for k, v in paper.PAPER.items()
+               if not k.startswith("beta:") and v.value not in (0.0, 1.0)}
+    numbers |= {"0.34573", "0.34623", "0.24482525", "0.2448251956"}
+    offenders = []
+    for path in (ROOT / "fractaliso_cli").rglob("*.py"):
+        if path.name == "paper.py" or path.name.startswith("user"):  # a user model's example
+            continue
+        text = path.read_text()
+        offenders += [f"{path.name}: {n}" for n in numbers
+                      if re.search(rf"(?<![\d.]){re.escape(n)}(?!\d)", text)]
+    for path in (ROOT / "configs").glob("*.toml"):
+        offenders += [f"{path.name}: {line}" for line in path.read_text().splitlines()
+                      if re.match(r"\s*reference\s*=\s*[-\d.]", line)]
+    assert not offenders, offenders
+
+
+def test_second_estimator_on_few_counted_points_is_na_with_the_count(tmp_path):
+    from fractaliso_cli.commands import COMMANDS
+
+    res = tmp_path / "x.psc.h5"
+    _fake_psc_result(res, counts=(0, 1, 2, 8, 30))  # 41 points over the fitted epsilon
+    rows = {r.id: r for r in COMMANDS["psc"].rows(BY_ID["psc:vdp"], res, read_attrs(res),
+                                                  "IV")}
+    r = rows["psc:vdp:beta2"]
+    assert r.value is None and r.count == 41 and r.judge() == "n/a"
+    assert "rests on 41 counted points" in r.note
+    _fake_psc_result(res, counts=(0, 10, 100, 400, 900))
+    rows = {r.id: r for r in COMMANDS["psc"].rows(BY_ID["psc:vdp"], res, read_attrs(res),
+                                                  "IV")}
+    assert rows["psc:vdp:beta2"].value == pytest.approx(0.65) and rows["psc:vdp:beta2"].count \
+        == 1410
+
+
+def test_quick_rows_are_judged_against_expectations_and_a_row_without_one_fails():
+    rows = [Row("psc:x", "S", "β", 0.4, stderr=0.1, paper=0.62, band=(0.5, 0.7)),
+            Row("psc:y", "S", "β", 0.4 + 1e-6),
+            Row("psc:new", "S", "β", 0.3),
+            Row("psc:x:beta2", "S", "β2", None, optional=True),
+            Row("psc:z:beta2", "S", "β2", 0.2, optional=True)]
+    apply_expectations(rows, {"psc:x": {"value": 0.4}, "psc:y": {"value": 0.4},
+                              "psc:x:beta2": {"value": None, "count": 9},
+                              "psc:z:beta2": {"value": None, "count": 9}})
     judge_all(rows)
-    assert rows[0].target == 0.45 and rows[0].verdict == "ok"
-    assert rows[1].target == 1.0 and rows[1].verdict == "ok"
-    assert rows[2].verdict == "info"  # no stored expectation: reported, not judged
+    assert rows[0].band == pytest.approx((0.4, 0.4), abs=1e-9) and rows[0].verdict == "ok"
+    assert rows[0].paper == 0.62 and rows[0].expected == 0.4  # the paper stays in the report
+    assert rows[1].verdict == "failed"  # 1e-6 is far beyond a deterministic rerun
+    assert rows[2].verdict == "missing" and "no stored expectation" in rows[2].note
+    assert rows[3].verdict == "n/a"
+    assert rows[4].verdict == "failed"  # was n/a, now a value: a change to look at
+
+
+def test_recording_prints_a_diff_and_refuses_a_change_beyond_the_limit(tmp_path):
+    path = tmp_path / "expected.json"
+    first = [Row("psc:a", "S", "β", 0.5, job="psc:a"), Row("cycle:b", "S", "ω0", 1.0,
+                                                             job="cycle:b")]
+    diff, refused = job_runner.record_expectations(first, path, accept=["*"])
+    assert refused == [] and len(diff) == 2 and all(d.startswith("+") for d in diff)
+    stored = path.read_text()
+    moved = [Row("psc:a", "S", "β", 0.52, job="psc:a"), Row("cycle:b", "S", "ω0",
+                                                              1.0 + 1e-13, job="cycle:b")]
+    diff, refused = job_runner.record_expectations(moved, path)
+    assert refused == ["psc:a"] and path.read_text() == stored  # nothing written
+    assert any("psc:a: 0.5 -> 0.52" in d and "REFUSED" in d for d in diff)
+    assert any("cycle:b" in d and "REFUSED" not in d for d in diff)
+    diff, refused = job_runner.record_expectations(moved, path, accept=["psc:a"])
+    assert refused == [] and json.loads(path.read_text())["psc:a"]["value"] == 0.52
+    # a new row is a change too: refused unless named
+    diff, refused = job_runner.record_expectations(
+        moved + [Row("psc:c", "S", "β", 0.1, job="psc:c")], path)
+    assert refused == ["psc:c"]
+
+
+def test_the_quick_gate_fails_a_new_row_without_expectation(tmp_path, monkeypatch):
+    """A job whose row has no stored expectation makes `reproduce --quick` exit 1."""
+    expected = json.loads(job_runner.EXPECTATIONS.read_text())
+    path = tmp_path / "expected.json"
+    path.write_text(json.dumps({k: v for k, v in expected.items() if k != "cycle:vdp"}))
+    monkeypatch.setattr(job_runner, "EXPECTATIONS", path)
+    out = tmp_path / "out"
+    r = runner.invoke(app, ["cycle", str(ROOT / "configs/vdp.toml"), "--quick", "--out",
+                            str(out)])
+    assert r.exit_code == 0, r.output
+    monkeypatch.setattr(job_runner, "select", lambda only: [BY_ID["cycle:vdp"]])
+    r = runner.invoke(app, ["reproduce", "--quick", "--report-only", "--out", str(out),
+                            "--root", str(ROOT)])
+    assert r.exit_code == 1, r.output
+    row = json.loads((out / "report.quick.json").read_text())["rows"][0]
+    assert row["verdict"] == "missing" and "no stored expectation" in row["note"]
+
+
+def test_report_only_without_matching_results_exits_2_and_keeps_the_reports(tmp_path):
+    out = tmp_path / "quick"
+    r = runner.invoke(app, ["cycle", str(ROOT / "configs/vdp.toml"), "--quick", "--out",
+                            str(out)])
+    assert r.exit_code == 0, r.output
+    reports = {}
+    for name in ("report.md", "report.html", "report.json", "report.quick.md"):
+        (out / name).write_bytes(f"previous {name}".encode())
+        reports[name] = (out / name).read_bytes()
+    r = runner.invoke(app, ["reproduce", "--report-only", "--out", str(out), "--root",
+                            str(ROOT)])
+    assert r.exit_code == 2, r.output
+    assert "holds no full-size results" in r.output and "give --quick" in r.output
+    assert {n: (out / n).read_bytes() for n in reports} == reports
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    (empty / "report.md").write_text("kept")
+    r = runner.invoke(app, ["reproduce", "--quick", "--report-only", "--out", str(empty),
+                            "--root", str(ROOT)])
+    assert r.exit_code == 2 and "holds no quick results" in r.output
+    assert (empty / "report.md").read_text() == "kept"
+    assert sorted(p.name for p in empty.iterdir() if p.is_file()) == ["report.md"]
+
+
+def test_only_updates_its_rows_within_the_existing_report():
+    previous = json.loads(to_json([Row("cycle:vdp", "II", "ω0", 1.0, job="cycle:vdp"),
+                                   Row("psc:vdp", "IV", "β", 0.0, band=(-0.1, 0.1),
+                                       job="psc:vdp")], [Figure("IV", "f", "f.png", "psc:vdp")]))
+    now = [Row("cycle:vdp", "II", "ω0", 2.0, job="cycle:vdp")]
+    rows, figures = merge(previous, now, [], {"cycle:vdp"}, [j.id for j in JOBS])
+    assert [(r.id, r.value) for r in rows] == [("cycle:vdp", 2.0), ("psc:vdp", 0.0)]
+    assert rows[1].band == (-0.1, 0.1) and [f.path for f in figures] == ["f.png"]
+
+
+def test_prc_needs_the_psc_job_first_and_reruns_when_it_changes(tmp_path):
+    ids = [j.id for j in job_runner.select(["V"])]
+    assert ids.index("psc:ml_elliptic") < ids.index("prc:fig12")
+    assert BY_ID["prc:fig12"].needs == ("psc:ml_elliptic",)
+    older, newer = tmp_path / "a", tmp_path / "b"
+    older.write_text("x")
+    newer.write_text("y")
+    os.utime(older, (1, 1))
+    assert not job_runner._reusable(older, "", None, (newer,))
 
 
 def test_reproduce_quick_section_two_end_to_end(tmp_path):
     r = runner.invoke(app, ["reproduce", "--quick", "--only", "II", "--out", str(tmp_path),
                             "--root", str(ROOT)])
     assert r.exit_code == 0, r.output
-    report = json.loads((tmp_path / "report.json").read_text())
+    report = json.loads((tmp_path / "report.quick.json").read_text())
+    assert not (tmp_path / "report.json").exists()  # the full-size report has its own name
     ids = {row["id"]: row for row in report["rows"]}
+    assert all(row["band"] is not None or row["verdict"] == "n/a" for row in report["rows"])
+    assert ids["cycle:mezic_map"]["paper"] is not None and ids["cycle:mezic_map"]["expected"]
     assert ids["cycle:lorenz"]["verdict"] == "ok"
     assert ids["cycle:mezic_map"]["verdict"] == "ok"
     assert ids["cycle:ml_square_wave"]["value"] == pytest.approx(0.008906246616, rel=5e-8)
@@ -150,20 +348,6 @@ def test_reproduce_rejects_unknown_section(tmp_path):
     r = runner.invoke(app, ["reproduce", "--only", "VII", "--out", str(tmp_path), "--root",
                             str(ROOT)])
     assert r.exit_code == 2 and "unknown section 'VII'" in r.output
-
-
-def test_recorded_tolerances_follow_the_quantity(tmp_path):
-    rows = [Row("phase:fig6:delta_star", "S", "Δ*", 2e-5),
-            Row("network:fig13:frac1e-04:ML (E)", "S", "fraction", 0.03),
-            Row("psc:x:beta2", "S", "β₂", 0.2, stderr=0.1),
-            Row("psc:y:beta2", "S", "β₂ undefined", None, optional=True)]
-    path = tmp_path / "expected.json"
-    job_runner.record_expectations(rows, path)
-    got = json.loads(path.read_text())
-    assert got["phase:fig6:delta_star"]["tol_abs"] == pytest.approx(2e-6)
-    assert got["network:fig13:frac1e-04:ML (E)"]["tol_abs"] == 0.05
-    assert got["psc:x:beta2"]["tol_abs"] == 0.05  # not 3 bootstrap errors: runs are seeded
-    assert "psc:y:beta2" not in got
 
 
 def test_workers_and_scheduler_reach_the_batch_commands_only(tmp_path):

@@ -321,13 +321,14 @@ def test_study_rows_put_the_paper_value_beside_its_setting(tmp_path):
     cfg = _study_cfg(tmp_path, 'kind = "horizon"\nhorizons = [20.0, 40.0]')
     r = runner.invoke(app, ["study", str(cfg), "--out", str(tmp_path), "--no-progress"])
     assert r.exit_code == 0, r.output
-    job = Job("study:vdp", "IV", "study", str(cfg), beta_paper=0.0, beta_tol=0.05,
+    job = Job("study:vdp", "IV", "study", str(cfg), paper="beta:vdp", tol=0.05,
               paper_setting=40.0)
     rows, _ = rows_for(JobRun(job, tmp_path / "st.study.h5", False, 0.0, True, tmp_path / "l"))
     judge_all(rows)
-    assert [r.id for r in rows] == ["study:vdp:0", "study:vdp:1", "study:vdp:verdict"]
+    assert [r.id for r in rows] == ["study:vdp:20", "study:vdp:40", "study:vdp:verdict"]
     assert rows[0].paper is None and rows[0].verdict == "info"
     assert rows[1].paper == 0.0 and rows[1].verdict == "ok"  # Van der Pol: β = 0 at T = 40
+    assert rows[1].band[0] < 0.0 < rows[1].band[1] and "beta:vdp" in rows[1].evidence
     assert rows[2].verdict == "info" and rows[2].note
 
 

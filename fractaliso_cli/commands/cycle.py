@@ -48,24 +48,42 @@ def show(res, ctx):
     _echo(f"  point on cycle: ({', '.join(f'{v:.10g}' for v in cyc.point)})")
 
 
+# The digits the reference values carry (paper.REFERENCE): ω0 to 10 significant digits, ν0 of
+# the maps to 12; the cycle search reaches them (a relative tolerance of about 1e-12).
+OMEGA0_RTOL = 5e-8
+NU0_ATOL = 1e-10
+
+
 def rows(job, result, attrs, section):
     from ..models import get_model
+    from ..paper import REFERENCE
 
     model = get_model(str(attrs["model"]))
     ref = model.reference.omega0 if model.reference else None
     if model.kind == "map":
         nu = 1.0 / float(attrs["period"])
-        return [Row(job.id, section, f"ν0 {model.title}", nu,
-                    paper=model.omega0_paper / (2 * math.pi),
-                    reference=ref / (2 * math.pi) if ref else None,
-                    target=ref / (2 * math.pi) if ref else None, tol_abs=1e-9,
-                    note="9 digits; the paper's 0.24482525 is off in the 8th"
-                    if model.name == "mezic_map" else "")]
-    return [Row(job.id, section, f"ω0 {model.title}", float(attrs["omega0"]),
-                paper=model.omega0_paper, reference=ref, target=ref, tol_rel=5e-8,
-                note="7 significant digits against the accurate value"
-                + ("; the printed parameters do not give the paper's ω0 (+0.41%)"
-                   if model.name == "ml_square_wave" else ""))]
+        nu_paper = model.omega0_paper / (2 * math.pi)
+        key = f"nu0:{model.name}"
+        nu_ref = REFERENCE[key].value if key in REFERENCE else None
+        row = Row(job.id, section, f"ν0 {model.title}", nu, paper=nu_paper, reference=nu_ref)
+        if nu_ref is not None:
+            row.band = (nu_ref - NU0_ATOL, nu_ref + NU0_ATOL)
+            row.evidence = f"reference {key} ± {NU0_ATOL:g} ({REFERENCE[key].source})"
+            if abs(nu_paper - nu_ref) > NU0_ATOL:
+                row.note = (f"the paper's ν0 {nu_paper:.10g} is {nu_paper - nu_ref:+.1e} from "
+                            "the reference")
+        return [row]
+    value = float(attrs["omega0"])
+    row = Row(job.id, section, f"ω0 {model.title}", value, paper=model.omega0_paper,
+              reference=ref)
+    if ref is not None:
+        row.band = (ref * (1 - OMEGA0_RTOL), ref * (1 + OMEGA0_RTOL))
+        row.evidence = (f"reference omega0:{model.name} × (1 ± {OMEGA0_RTOL:g}) "
+                        f"({model.reference.source})")
+        off = (model.omega0_paper - ref) / ref
+        if abs(off) > OMEGA0_RTOL:
+            row.note = f"the paper's ω0 is {off:+.2e} (relative) from the reference"
+    return [row]
 
 
 COMMAND = Command(

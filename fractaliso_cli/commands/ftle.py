@@ -8,7 +8,7 @@ from typing import Annotated
 
 import typer
 
-from ..results.rows import Row, settings_of
+from ..results.rows import Check, Row, settings_of
 from .base import Command, CommandError, Option, _echo
 
 
@@ -82,15 +82,22 @@ def show(res, ctx):
 
 
 def rows(job, result, attrs, section):
+    """A figure row: the FTLE field drawn, finite on the grid; its share above the threshold
+    (the paper draws it black and prints no number)."""
     import numpy as np
 
     from ..io.hdf5 import read_datasets
 
-    ftle = read_datasets(result, "ftle")["ftle"]
+    ftle = np.asarray(read_datasets(result, "ftle")["ftle"], float)
     thr = float(attrs.get("threshold", math.nan))
-    frac = float(np.nanmean(ftle > thr))
+    finite = np.isfinite(ftle)
+    frac = float(np.mean(ftle[finite] > thr)) if finite.any() else None
+    png = result.with_suffix(".png")
+    checks = [Check("figure written", png.exists(), png.name),
+              Check("FTLE finite on the whole grid", bool(finite.all()),
+                    f"{int((~finite).sum())} of {ftle.size} not finite")]
     return [Row(job.id, section, f"{job.caption.split(':')[0]}: share of the grid with FTLE "
-                f"> {thr:g}", frac, settings=settings_of(attrs))]
+                f"> {thr:g}", frac, kind="figure", checks=checks, settings=settings_of(attrs))]
 
 
 COMMAND = Command(

@@ -63,34 +63,44 @@ def show(res, ctx):
 
 
 def rows(job, result, attrs, section):
+    """log10 of the mean and maximum phase errors against Tables III-IV (within
+    NETWORK_DECADES), and the Fig. 13(b) fractions (the paper draws bars and prints no
+    number: info, with their binomial standard error)."""
     import numpy as np
 
     from ..io.hdf5 import read_datasets
+    from ..paper import LABELS, NETWORK_MAX, NETWORK_MEAN, paper_row
 
+    model_of = {v: k for k, v in LABELS.items()}
     labels = json.loads(attrs["labels"])
-    d = read_datasets(result, "overall_mean", "overall_max", "paper_overall_mean",
-                      "paper_overall_max", "overall_frac_above", "threshold")
+    d = read_datasets(result, "overall_mean", "overall_max", "overall_frac_above", "threshold",
+                      "pulse_fraction")
     ours_mean, ours_max = d["overall_mean"][:, 0], d["overall_max"][:, 0]
-    paper_mean, paper_max = d["paper_overall_mean"], d["paper_overall_max"]
     fractions, thresholds = d["overall_frac_above"][:, 0, :], d["threshold"]
+    n = int(attrs["neurons"]) * len(d["pulse_fraction"])
     out = []
     for k, label in enumerate(labels):
-        out += [Row(f"{job.id}:frac{thr:.0e}:{label}", section,
-                    f"Fig. 13(b): fraction of neurons with Δθ > {thr:.0e}, {label}",
-                    float(fractions[k, j]),
-                    note="the paper gives this as a bar chart, not numbers")
-                for j, thr in enumerate(thresholds)]
-        for what, ours, paper in (("mean", ours_mean, paper_mean),
-                                  ("max", ours_max, paper_max)):
-            ok = ours[k] > 0 and np.isfinite(paper[k])
-            out.append(Row(f"{job.id}:{what}:{label}", section,
-                           f"log10 {what} phase error, {label}",
-                           float(np.log10(ours[k])) if ours[k] > 0 else None,
-                           paper=float(np.log10(paper[k])) if ok else None,
-                           target=float(np.log10(paper[k])) if ok else None,
-                           tol_abs=NETWORK_DECADES,
-                           note="one draw of 100 neurons; paper value "
-                                f"{paper[k]:.2e}, ours {ours[k]:.2e}"))
+        for j, thr in enumerate(thresholds):
+            p = float(fractions[k, j])
+            out.append(Row(f"{job.id}:frac{thr:.0e}:{label}", section,
+                           f"Fig. 13(b): fraction of neurons with Δθ > {thr:.0e}, {label}", p,
+                           stderr=float(np.sqrt(p * (1 - p) / n)) if n else None,
+                           note=f"the paper gives this as a bar chart, not numbers; {n} "
+                                "neuron-pulses"))
+        for what, ours, table in (("mean", ours_mean, NETWORK_MEAN),
+                                  ("max", ours_max, NETWORK_MAX)):
+            theirs = paper_row(table, model_of.get(label, label), None)
+            row = Row(f"{job.id}:{what}:{label}", section, f"log10 {what} phase error, {label}",
+                      float(np.log10(ours[k])) if ours[k] > 0 else None,
+                      note=f"one draw of {attrs['neurons']} neurons")
+            if theirs is not None and theirs > 0:
+                row.paper = float(np.log10(theirs))
+                row.band = (row.paper - NETWORK_DECADES, row.paper + NETWORK_DECADES)
+                row.evidence = (f"Appendix D, table_network_{what} ({theirs:.2e}), ± "
+                                f"{NETWORK_DECADES:g} decade: one draw of 100 neurons is noisy "
+                                "(over 5 draws the mean error of one model spans a factor 2 to "
+                                "25)")
+            out.append(row)
     return out
 
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
-from ..paper import FIG6_DELTA_STAR
-from ..results.rows import Row, settings_of
+from ..paper import paper, source
+from ..results.rows import Check, Row, band_around, settings_of
 from .base import Command, _echo, report_check
 
 
@@ -57,13 +57,43 @@ def show(res, ctx):
           f"{n - res.n_failed}/{n} phases, {res.n_failed} outside the basin or failed")
 
 
+def figure_checks(result, png, min_share: float) -> tuple[float, list[Check]]:
+    """The share of the grid with a phase and the checks of a phase figure: written, at least
+    ``min_share`` valid, and no NaN phase where the status says the integration succeeded."""
+    import numpy as np
+
+    from ..io.hdf5 import read_datasets
+
+    d = read_datasets(result, "phase", "status")
+    phase, status = np.asarray(d["phase"], float), np.asarray(d["status"])
+    share = float(np.isfinite(phase).mean())
+    unexplained = int((np.isnan(phase) & (status == 0)).sum())
+    return share, [
+        Check("figure written", png.exists(), png.name),
+        Check(f"share of valid points >= {min_share:g}", share >= min_share,
+              f"{np.isfinite(phase).sum()} of {phase.size}"),
+        Check("no NaN phase with a successful status", unexplained == 0,
+              f"{unexplained} unexplained NaN"),
+    ]
+
+
+# A phase portrait must give a phase to this share of its grid (points outside the basin or
+# failed are drawn white).
+MIN_VALID_SHARE = 0.95
+
+
 def rows(job, result, attrs, section):
-    n, bad = int(attrs["n_total"]), int(attrs["n_failed"])
-    out = [Row(job.id, section, f"{job.caption.split(':')[0]}: phases in the basin",
-               float(n - bad), settings=settings_of(attrs), note=f"{n} initial conditions")]
+    share, checks = figure_checks(result, result.with_suffix(".png"), MIN_VALID_SHARE)
+    out = [Row(job.id, section, f"{job.caption.split(':')[0]}: share of the grid with a phase",
+               share, kind="figure", checks=checks, settings=settings_of(attrs),
+               note=f"{int(attrs['n_total'])} initial conditions")]
     if job.id == "phase:fig6":
         out.append(_delta_star_row(job, result, attrs, section))
     return out
+
+
+# Δ*: the paper says "of the order of" its value: within a factor 1.5 either way.
+DELTA_STAR_RTOL = 0.5
 
 
 def _delta_star_row(job, result, attrs, section) -> Row:
@@ -74,13 +104,16 @@ def _delta_star_row(job, result, attrs, section) -> Row:
     axis = next(k for k in ("y", "x") if k in dataset_names(result))
     data = read_datasets(result, axis, "phase")
     delta, resolution, widths = smallest_pattern(data[axis], data["phase"])
+    key = job.paper
+    target = paper(key)
     return Row(f"{job.id}:delta_star", section, "Fig. 6: Δ*, the smallest self-similar "
                "pattern on x = 2", delta if math.isfinite(delta) else None,
-               paper=FIG6_DELTA_STAR, target=FIG6_DELTA_STAR, tol_rel=0.5,
+               paper=target, band=band_around(target, tol_rel=DELTA_STAR_RTOL),
+               evidence=f"the paper's {key} ({source(key)}) × (1 ± {DELTA_STAR_RTOL:g})",
                settings=settings_of(attrs),
                note=f"{len(widths)} complete patterns between the wraps of Θ through 0, "
                     f"widths {widths.min():.2g} to {widths.max():.2g}; resolution "
-                    f"{resolution:.2g}; the paper: \"of the order of 3e-5\""
+                    f"{resolution:.2g}"
                if len(widths) else "fewer than two wraps of Θ through 0 on the line")
 
 

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
-from ..paper import FIG12_DIMENSION
-from ..results.rows import Row, settings_of
+import math
+
+from ..paper import paper
+from ..results.rows import N_SIGMA, Row, band_around, settings_of
 from .base import Command, _echo, report_check
 
 
@@ -18,7 +20,7 @@ def run(ctx, path):
     from ..experiments import prc
 
     return prc.run(ctx.cfg, checkpoint_for=path, config_dir=ctx.config_path.parent,
-                   **ctx.run_options())
+                   out=ctx.out, **ctx.run_options())
 
 
 def write(path, res, ctx):
@@ -67,12 +69,20 @@ def show(res, ctx):
 
 
 def rows(job, result, attrs, section):
+    """The box-counting dimension against 1 + β, β from the psc result this run read (the
+    paper's 1 + β shown beside it)."""
     a = attrs
-    dim = float(a["box_dimension"][0])
-    return [Row(job.id, section, "Fig. 12: box-counting dimension of the PRC graph, ML (E)",
-                dim, stderr=float(a["box_dimension_stderr"][0]), paper=FIG12_DIMENSION,
-                target=float(a["one_plus_beta"]), tol_abs=0.1, settings=settings_of(a),
-                note=f"target 1 + β with β from {a['beta_source']}; the paper: 1 + 0.31")]
+    dim, se = float(a["box_dimension"][0]), float(a["box_dimension_stderr"][0])
+    target = float(a["one_plus_beta"]) if "one_plus_beta" in a else None
+    row = Row(job.id, section, "Fig. 12: box-counting dimension of the PRC graph, ML (E)", dim,
+              stderr=se, paper=paper(job.paper), settings=settings_of(a))
+    if target is not None and math.isfinite(target):
+        row.band = band_around(target, job.tol, stderr=se)
+        row.evidence = (f"1 + β = {target:.4g} with β from {a['beta_source']}, ± ({job.tol:g} "
+                        f"+ {N_SIGMA:g} σ)")
+    else:
+        row.note = "no β to compare with (prc.beta or prc.psc_result)"
+    return row and [row]
 
 
 COMMAND = Command(

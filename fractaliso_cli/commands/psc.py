@@ -4,8 +4,8 @@ from __future__ import annotations
 
 import math
 
-from ..paper import LORENZ_ALPHA, LORENZ_D
-from ..results.rows import Row, settings_of
+from ..paper import paper, source
+from ..results.rows import N_SIGMA, Row, band_around, settings_of
 from .base import Command, _echo, report_check
 from .place import write_placement
 
@@ -66,39 +66,81 @@ def show(res, ctx):
         _echo(f"warning: {w}; the estimate may not be trustworthy", err=True)
 
 
+# The second estimator rests on the points it counts (f > δθ) over its fit range: below this
+# many, its slope is a ratio of a few integers and the row is n/a, with the count shown.
+MIN_COUNTED = 50
+
+
+def _paper_row(row_id, section, quantity, value, stderr, key, tol, settings) -> Row:
+    """A row compared with the paper's ``key`` within ``tol`` + N_SIGMA standard errors."""
+    target = paper(key)
+    return Row(row_id, section, quantity, value, stderr=stderr, paper=target,
+               band=band_around(target, tol, stderr=stderr), settings=settings,
+               evidence=f"the paper's {key} ({source(key)}) ± ({tol:g} + {N_SIGMA:g} σ)")
+
+
+def counted_points(result, attrs) -> int:
+    """Points with f > δθ (the first δθ) summed over the ε of the second estimator's fit."""
+    import json
+
+    import numpy as np
+
+    from ..analysis.sensitivity import LargestLinearRegion, fit_power_law
+    from ..io.hdf5 import read_datasets
+
+    d = read_datasets(result, "epsilon", "frac_above")
+    eps, frac = np.asarray(d["epsilon"], float), np.asarray(d["frac_above"][0], float)
+    counts = np.rint(np.nan_to_num(frac) * int(attrs["n_valid"])).astype(int)
+    cfg = json.loads(attrs["config_resolved"]).get("psc", {})
+    if cfg.get("fit_range", "auto") == "auto":
+        fm = fit_power_law(eps, frac, region=LargestLinearRegion(cfg.get("fit_tolerance", 0.15)))
+        lo, hi = fm.lo, fm.hi
+    else:
+        lo = int(np.searchsorted(eps, cfg["fit_range"][0] * (1 - 1e-9)))
+        hi = int(np.searchsorted(eps, cfg["fit_range"][1] * (1 + 1e-9), side="right") - 1)
+    return int(counts[lo:hi + 1].sum())
+
+
 def rows(job, result, attrs, section):
     a = attrs
     beta, se = float(a["beta"]), float(a["alpha_stderr"])
     label = job.caption.split(": ", 1)[-1] if job.caption else job.id
     if job.profile:
         label = f"{label} (paper settings)"
-    out = [Row(job.id, section, f"β {label}", beta, stderr=se, paper=job.beta_paper,
-               target=job.beta_paper, tol_abs=job.beta_tol, settings=settings_of(a),
-               explained=bool(job.explained), note=job.explained
-               or str(a.get("fit_warnings", "")))]
+    warn = str(a.get("fit_warnings", ""))
+    main = _paper_row(job.id, section, f"β {label}", beta, se, job.paper, job.tol,
+                      settings_of(a))
+    main.note = warn
+    out = [main]
     alpha2 = float(a["alpha_mdelta"][0])
     se2 = float(a["alpha_mdelta_stderr"][0])
+    se2 = se2 if math.isfinite(se2) else None
+    delta = float(a["delta_theta"][0])
+    n = counted_points(result, a)
+    enough = math.isfinite(alpha2) and n >= MIN_COUNTED
+    why = "" if enough else (
+        f"undefined: no sample point has a phase jump above {delta:g} rad at the fitted "
+        "epsilon" if n == 0 else
+        f"n/a: rests on {n} counted points (f > {delta:g}) over its fit range, fewer than "
+        f"{MIN_COUNTED}")
     if job.id == "psc:lorenz":  # the paper's α pair and D
+        s = settings_of(a)
         out += [
-            Row("psc:lorenz:alpha1", section, "α Lorenz, first estimator", 1 - beta, stderr=se,
-                paper=LORENZ_ALPHA[0], target=LORENZ_ALPHA[0], tol_abs=0.05,
-                settings=settings_of(a)),
-            Row("psc:lorenz:alpha2", section, "α Lorenz, second estimator (δθ = 0.5)", alpha2,
-                stderr=se2, paper=LORENZ_ALPHA[1], target=LORENZ_ALPHA[1], tol_abs=0.05,
-                settings=settings_of(a)),
-            Row("psc:lorenz:D", section, "D Lorenz = N − α", 3 - (1 - beta), stderr=se,
-                paper=LORENZ_D, target=LORENZ_D, tol_abs=0.05, settings=settings_of(a)),
+            _paper_row("psc:lorenz:alpha1", section, "α Lorenz, first estimator", 1 - beta, se,
+                       "alpha1:lorenz", job.tol, s),
+            _paper_row("psc:lorenz:alpha2", section, f"α Lorenz, second estimator (δθ = "
+                       f"{delta:g})", alpha2 if enough else None, se2, "alpha2:lorenz",
+                       job.tol, s),
+            _paper_row("psc:lorenz:D", section, "D Lorenz = N − α", 3 - (1 - beta), se,
+                       "D:lorenz", job.tol, s),
         ]
+        out[2].optional, out[2].count, out[2].note = True, n, why or f"{n} counted points"
     else:
-        delta = float(a["delta_theta"][0])
         out.append(Row(f"{job.id}:beta2", section, f"β {label}, second estimator "
-                       f"(1 − N + D, δθ = {delta:g})",
-                       1 - alpha2 if math.isfinite(alpha2) else None,
-                       stderr=se2 if math.isfinite(se2) else None, settings=settings_of(a),
-                       optional=True,
-                       note="" if math.isfinite(alpha2) else
-                       f"undefined: no sample point has a phase jump above {delta:g} rad"
-                       " at the fitted epsilon"))
+                       f"(1 − N + D, δθ = {delta:g})", 1 - alpha2 if enough else None,
+                       stderr=se2, settings=settings_of(a), optional=True, count=n,
+                       note=why or f"{n} counted points; the paper prints this estimator "
+                       "only for Lorenz"))
     return out
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 
-from ..results.rows import Row, settings_of
+from ..results.rows import N_SIGMA, Row, band_around, settings_of
 from .base import Command, _echo
 from .place import write_placement
 
@@ -63,9 +63,11 @@ def show(res, ctx):
 
 
 def rows(job, result, attrs, section):
-    """One row per level of a study (the paper's value beside the level it applies to) and
-    one for the verdict."""
+    """One row per level of a study, keyed by its setting: the paper's β at the level it
+    applies to (every level when ``job.paper_setting`` is None: the paper's claim holds for all
+    of them), and one for the study's verdict (info: the paper prints none)."""
     from ..io.hdf5 import read_datasets
+    from ..paper import paper, source
 
     a = attrs
     d = read_datasets(result, "setting", "beta", "beta_stderr", "beta_subset_stderr")
@@ -74,26 +76,29 @@ def rows(job, result, attrs, section):
     title = job.caption.split(":")[0]
     out = []
     for k, label in enumerate(labels):
-        at_paper = job.paper_setting is not None and float(setting[k]) == job.paper_setting
-        out.append(Row(f"{job.id}:{k}", section, f"β {title}, {label}", float(beta[k]),
-                       stderr=float(err[k]), paper=job.beta_paper if at_paper else None,
-                       target=job.beta_paper if at_paper else None,
-                       tol_abs=job.beta_tol, settings=settings_of(a),
-                       explained=bool(job.explained),
-                       note=f"error from 4 subsets of A: {sub[k]:.3f}"
-                            + (f"; {job.explained}" if at_paper and job.explained else "")))
+        at_paper = job.paper is not None and (job.paper_setting is None
+                                              or float(setting[k]) == job.paper_setting)
+        se = float(err[k])
+        row = Row(f"{job.id}:{float(setting[k]):g}", section, f"β {title}, {label}",
+                  float(beta[k]), stderr=se, settings=settings_of(a),
+                  note=f"error from 4 subsets of A: {sub[k]:.3f}")
+        if job.paper is not None:
+            row.paper = paper(job.paper) if at_paper else None
+        if at_paper:
+            row.band = band_around(paper(job.paper), job.tol, stderr=se)
+            row.evidence = (f"the paper's {job.paper} ({source(job.paper)}) ± ({job.tol:g} + "
+                            f"{N_SIGMA:g} σ)")
+        out.append(row)
     spread = json.loads(a.get("spread", "{}") or "{}")
     if a["kind"] == "segments":  # the sets A together: their weighted mean
         value, se = spread.get("weighted_mean", float("nan")), None
     else:  # the last (largest) setting
         value, se = float(beta[-1]), float(err[-1])
-    matched = job.paper_setting is not None and job.paper_setting in set(map(float, setting))
     note = str(a["verdict_text"])
-    if job.beta_paper is not None and not matched:
-        note += f"; the paper's beta is at {job.paper_setting:g}, not among the levels"
+    if job.paper_setting is not None and job.paper_setting not in set(map(float, setting)):
+        note += f"; the paper's β is at {job.paper_setting:g}, not among the levels"
     out.append(Row(f"{job.id}:verdict", section, f"{title}: verdict ({a['verdict']})", value,
-                   stderr=se, settings=settings_of(a), note=note,
-                   paper=None if matched else job.beta_paper))
+                   stderr=se, settings=settings_of(a), note=note))
     return out
 
 

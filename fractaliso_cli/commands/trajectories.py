@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ..paper import FIG3_PHASES
+from ..paper import REFERENCE
 from ..results.rows import Row, settings_of
 from .base import Command, _echo
 
@@ -40,16 +40,28 @@ def show(res, ctx):
         _echo(f"{label}: asymptotic phase {th:.6f} rad")
 
 
+# The reference phases of Fig. 3 (paper.REFERENCE, 6 decimals) within the accuracy of a
+# Fourier average at T = 50 and rtol 1e-9.
+PHASE_ATOL = 2e-3
+
+
 def rows(job, result, attrs, section):
     from ..io.hdf5 import read_datasets
 
     phase = read_datasets(result, "phase")["phase"]
     labels = str(attrs["labels"]).split(",")
-    return [Row(f"{job.id}:{k}", section, f"Fig. 3 Θ, {label}", float(phase[k]),
-                reference=FIG3_PHASES.get(label), target=FIG3_PHASES.get(label),
-                tol_abs=2e-3, settings=settings_of(attrs),
-                note="scipy DOP853 rtol 1e-11 reference")
-            for k, label in enumerate(labels)]
+    out = []
+    for k, label in enumerate(labels):
+        key = f"fig3:{label}"
+        ref = REFERENCE[key] if key in REFERENCE else None
+        row = Row(f"{job.id}:{k}", section, f"Fig. 3 Θ, {label}", float(phase[k]),
+                  settings=settings_of(attrs))
+        if ref is not None:
+            row.reference = ref.value
+            row.band = (ref.value - PHASE_ATOL, ref.value + PHASE_ATOL)
+            row.evidence = f"reference {key} ± {PHASE_ATOL:g} ({ref.source})"
+        out.append(row)
+    return out
 
 
 COMMAND = Command(

@@ -15,6 +15,7 @@ from pydantic import (
     PositiveFloat,
     PositiveInt,
     field_validator,
+    model_validator,
 )
 
 
@@ -168,7 +169,9 @@ class PscSpec(_Strict):
     fit_tolerance: PositiveFloat = Field(0.15, description="max spread of the local slope "
                                                            "within the automatic fit range")
     bootstrap: int = Field(200, ge=0, description="bootstrap resamples of the sample points")
-    reference: float | None = Field(None, description="the paper's beta, shown beside ours")
+    reference: float | None = Field(
+        None, description="the paper's beta, shown beside ours: \"paper\" (its value for this "
+                          "model, from fractaliso_cli/paper.py) or a number")
 
     @field_validator("epsilon")
     @classmethod
@@ -281,9 +284,10 @@ class PrcSpec(_Strict):
     check_points: int = Field(64, ge=0, description="cycle points whose computed phase is "
                                                     "compared with θ (consistency check)")
     beta: float | None = Field(None, description="β for the 1 + β shown beside the box-counting "
-                                                 "dimension (default: psc_result, else the "
-                                                 "paper's value for the model)")
-    psc_result: str | None = Field(None, description="a psc result file (.psc.h5) to take β from")
+                                                 "dimension (default: from psc_result)")
+    psc_result: str | None = Field(None, description="a psc result file (.psc.h5) to take β "
+                                                     "from, looked for in --out first; a "
+                                                     "missing one is an error")
 
     @property
     def amplitudes(self) -> list[float]:
@@ -362,6 +366,21 @@ class Config(_Strict):
     plot: PlotSpec = PlotSpec()
     execution: ExecutionSpec = ExecutionSpec()
     profiles: dict[str, dict[str, Any]] = Field(default_factory=dict)
+
+    @model_validator(mode="before")
+    @classmethod
+    def _paper_reference(cls, data):
+        """``psc.reference = "paper"``: the paper's β of the config's model (paper.py)."""
+        psc = data.get("psc") if isinstance(data, dict) else None
+        if isinstance(psc, dict) and psc.get("reference") == "paper":
+            from ..paper import BETA
+
+            name = (data.get("model") or {}).get("name")
+            if name not in BETA:
+                raise ValueError(f"psc.reference = \"paper\": the paper gives no beta for "
+                                 f"model {name!r} (it does for {', '.join(BETA)})")
+            data = {**data, "psc": {**psc, "reference": BETA[name]}}
+        return data
 
 
 _SCHEMA_CLASSES = {name for name, obj in list(globals().items())

@@ -23,7 +23,6 @@ from ..analysis.prc import BoxCount, cycle_states, finite_prc, graph_box_dimensi
 from ..config import Config, ConfigError, resolved_json
 from ..execution.phases import run_phases
 from ..integrate.api import Integrator
-from ..paper import BETA
 from ..results import PrcCurve, PrcResult
 from .check import convergence_check
 from .common import execution_of, find_cycle, phase_problem, resolve_model
@@ -39,41 +38,53 @@ def _box(theta, z, window) -> BoxCount | None:
         return None
 
 
-def resolve_beta(cfg: Config, model_name: str, base: Path | None = None) -> tuple[float | None,
-                                                                                   str]:
-    """β for the 1 + β comparison: the config's; else a psc result file's when it exists
-    (relative paths: from the working directory, then from the config's folder); else the
-    paper's value for the model."""
+def psc_input(cfg: Config, out: Path | None = None, base: Path | None = None) -> Path | None:
+    """The psc result ``prc.psc_result`` names, looked for by its file name in the output
+    folder ``out`` first (where ``fractaliso psc ... --out`` put it), then as given (relative
+    to the working directory), then beside the config (``base``); ConfigError naming the
+    missing input when it is in none of them, None when the config names none."""
+    pr = cfg.prc
+    if not pr.psc_result:
+        return None
+    given = Path(pr.psc_result)
+    places = ([out / given.name] if out is not None else []) + [given]
+    if not given.is_absolute() and base is not None:
+        places.append(base / given)
+    for path in places:
+        if path.exists():
+            return path
+    raise ConfigError("prc.psc_result", f"the input psc result {given.name} is missing (looked "
+                      f"in {', '.join(str(p) for p in places)}): run `fractaliso psc` on its "
+                      "config with the same --out first, or give prc.beta")
+
+
+def resolve_beta(cfg: Config, model_name: str, base: Path | None = None,
+                 out: Path | None = None) -> tuple[float | None, str]:
+    """β for the 1 + β comparison: the config's; else the psc result's (:func:`psc_input`: a
+    missing one is an error, never replaced by the paper's value); else none."""
     pr = cfg.prc
     if pr.beta is not None:
         return float(pr.beta), "config"
-    missing = ""
-    if pr.psc_result:
-        from ..io.results import read_psc_curve
+    path = psc_input(cfg, out, base)
+    if path is None:
+        return None, "none"
+    from ..io.results import read_psc_curve
 
-        path = Path(pr.psc_result)
-        if not path.is_absolute() and not path.exists() and base is not None:
-            path = base / path
-        if path.exists():
-            try:
-                return float(read_psc_curve(path)["beta"]), f"psc result {path}"
-            except (OSError, KeyError) as exc:
-                raise ConfigError("prc.psc_result", f"{path} is not a readable psc result "
-                                  f"file ({exc})") from None
-        missing = f"; {pr.psc_result} not found"
-    if model_name in BETA:
-        return BETA[model_name], f"paper (Fig. 11){missing}"
-    return None, f"none{missing}"
+    try:
+        return float(read_psc_curve(path)["beta"]), f"psc result {path}"
+    except (OSError, KeyError) as exc:
+        raise ConfigError("prc.psc_result", f"{path} is not a readable psc result "
+                          f"file ({exc})") from None
 
 
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
         checkpoint_for: Path | None = None, fresh: bool = False, progress: bool = True,
-        config_dir: Path | None = None) -> PrcResult:
+        config_dir: Path | None = None, out: Path | None = None) -> PrcResult:
     pr = cfg.prc
     if pr is None:
         raise ValueError("the prc command needs a [prc] table")
     model, params = resolve_model(cfg)
-    beta, beta_source = resolve_beta(cfg, model.name, config_dir)
+    beta, beta_source = resolve_beta(cfg, model.name, config_dir, out)
     cycle = find_cycle(cfg, model, params)
     problem, source = phase_problem(cfg, model, params, cycle)
     notes = []

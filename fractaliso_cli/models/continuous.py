@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from numba import njit
 
+from ..paper import OMEGA0, REFERENCE
 from .base import Model, ReferenceCycle
 from .registry import register
 
@@ -40,11 +41,12 @@ register(
         rhs_name="vdp_rhs",
         jac_name="vdp_jac",
         observable="y",
-        omega0_paper=0.942958,
+        omega0_paper=OMEGA0["vdp"],
         horizon=100.0,
         rtol=1e-6,
         atol=1e-50,
-        reference=ReferenceCycle(0.9429558474, 6.6632868593, (0.0, 2.1727137), _ERRATA),
+        reference=ReferenceCycle(REFERENCE["omega0:vdp"].value, 6.6632868593, (0.0, 2.1727137),
+                                 _ERRATA),
     )
 )
 
@@ -86,12 +88,12 @@ register(
         rhs_name="lorenz_rhs",
         jac_name="lorenz_jac",
         observable="x",
-        omega0_paper=15.4547,
+        omega0_paper=OMEGA0["lorenz"],
         horizon=50.0,
         rtol=1e-9,
         atol=1e-300,
         reference=ReferenceCycle(
-            15.45463607, 0.40655666544, (0.0, 38.113753, 270.79826), _ERRATA
+            REFERENCE["omega0:lorenz"].value, 0.40655666544, (0.0, 38.113753, 270.79826), _ERRATA
         ),
     )
 )

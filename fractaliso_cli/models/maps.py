@@ -6,6 +6,7 @@ import math
 
 from numba import njit
 
+from ..paper import OMEGA0, REFERENCE
 from .base import Model, ReferenceCycle
 from .registry import register
 
@@ -46,14 +47,14 @@ register(
         rhs_name="mezic_rhs",
         jac_name="mezic_jac",
         observable="y",
-        # The paper prints nu0 = 0.24482525 (omega0 = 1.53828241); the accurate rotation
-        # number is 0.2448251956 (project errata sheet, item 13).
-        omega0_paper=1.53828241,
+        # The paper's printed nu0 is off in the 8th digit; the accurate rotation number is
+        # paper.REFERENCE["nu0:mezic_map"] (project errata sheet, item 13).
+        omega0_paper=OMEGA0["mezic_map"],
         horizon=5000,
         moduli={"y": 1.0},
         reference=ReferenceCycle(
-            _TWO_PI * 0.2448251956,
-            1.0 / 0.2448251956,
+            _TWO_PI * REFERENCE["nu0:mezic_map"].value,
+            1.0 / REFERENCE["nu0:mezic_map"].value,
             (0.23959415, 0.69870337),
             "rotation number by long orbit averaging (project errata sheet, item 13)",
         ),
@@ -92,12 +93,12 @@ register(
         rhs_name="linear_circle_rhs",
         jac_name="linear_circle_jac",
         observable="y",
-        omega0_paper=3.52690624,
+        omega0_paper=OMEGA0["fig1b_map"],
         horizon=5000,
         moduli={"x": 1.0, "y": 1.0},
         reference=ReferenceCycle(
-            _TWO_PI * 0.5613245623,
-            1.0 / 0.5613245623,
+            _TWO_PI * REFERENCE["nu0:fig1b_map"].value,
+            1.0 / REFERENCE["nu0:fig1b_map"].value,
             (0.5613245623, 0.0),
             "exact: the attractor is x = nu0, on which y rotates by nu0 (errata item 14)",
         ),

@@ -13,6 +13,7 @@ import math
 
 from numba import njit
 
+from ..paper import OMEGA0, REFERENCE
 from .base import Model, ReferenceCycle
 from .registry import register
 
@@ -200,16 +201,17 @@ register(
         rhs_name="ml3_rhs",
         jac_name="ml3_jac",
         observable="n",
-        # errata 12: the printed parameters give omega0 = 0.008906246616 (T0 = 705.48), not the
-        # paper's 0.008870246 (+0.41%); we keep the printed parameters and the paper's value
-        # here, and the computed one in `reference`.
-        omega0_paper=0.008870246,
+        # errata 12: the printed parameters do not give the paper's omega0 (0.41% off); we keep
+        # the printed parameters and the paper's value here, and the computed one in
+        # `reference` (both declared in paper.py).
+        omega0_paper=OMEGA0["ml_square_wave"],
         horizon=3500.0,
         rtol=1e-6,
         atol=1e-300,
         window="last_period",
         reference=ReferenceCycle(
-            0.008906246616, 705.48072358, (-0.28706003, 0.35684003, 9.2778674), _ERRATA
+            REFERENCE["omega0:ml_square_wave"].value, 705.48072358,
+            (-0.28706003, 0.35684003, 9.2778674), _ERRATA
         ),
         domain_radius=1e4,
     )
@@ -227,13 +229,14 @@ register(
         rhs_name="ml3_rhs",
         jac_name="ml3_jac",
         observable="h",
-        omega0_paper=0.0037015,
+        omega0_paper=OMEGA0["ml_elliptic"],
         horizon=8500.0,
         rtol=1e-6,
         atol=1e-300,
         window="last_period",
         reference=ReferenceCycle(
-            0.003701192794, 1697.6109208, (28.880195, 0.30682884, 16.315367), _ERRATA
+            REFERENCE["omega0:ml_elliptic"].value, 1697.6109208,
+            (28.880195, 0.30682884, 16.315367), _ERRATA
         ),
         domain_radius=1e4,
     )
@@ -256,13 +259,13 @@ register(
         rhs_name="ml4_rhs",
         jac_name="ml4_jac",
         observable="n",
-        omega0_paper=0.075131,
+        omega0_paper=OMEGA0["ml_parabolic"],
         horizon=500.0,
         rtol=1e-6,
         atol=1e-300,
         window="last_period",
         reference=ReferenceCycle(
-            0.07513273223,
+            REFERENCE["omega0:ml_parabolic"].value,
             83.627802701,
             (7.6044143, 0.39470117, 1.5068971, 0.22902884),
             _ERRATA,
@@ -325,13 +328,14 @@ register(
         rhs_name="hr_rhs",
         jac_name="hr_jac",
         observable="n",
-        omega0_paper=0.014586,
+        omega0_paper=OMEGA0["hindmarsh_rose"],
         horizon=2000.0,
         rtol=1e-6,
         atol=1e-300,
         window="last_period",
         reference=ReferenceCycle(
-            0.01458574983, 430.77561173, (0.46002647, -5.3083631, 1.9283602), _ERRATA
+            REFERENCE["omega0:hindmarsh_rose"].value, 430.77561173,
+            (0.46002647, -5.3083631, 1.9283602), _ERRATA
         ),
         domain_radius=1e3,
     )
@@ -390,13 +394,14 @@ register(
         rhs_name="fr_rhs",
         jac_name="fr_jac",
         observable="y",
-        omega0_paper=0.008218,
+        omega0_paper=OMEGA0["fitzhugh_rinzel"],
         horizon=4000.0,
         rtol=1e-6,
         atol=1e-300,
         window="last_period",
         reference=ReferenceCycle(
-            0.008218037381, 764.56032215, (-1.0174352, -0.34358703, 0.0071473010), _ERRATA
+            REFERENCE["omega0:fitzhugh_rinzel"].value,
+            764.56032215, (-1.0174352, -0.34358703, 0.0071473010), _ERRATA
         ),
         domain_radius=1e3,
     )
@@ -568,13 +573,13 @@ register(
         rhs_name="plant_rhs",
         jac_name="plant_jac",
         observable="h",
-        omega0_paper=0.00058225,
+        omega0_paper=OMEGA0["plant"],
         horizon=30000.0,
         rtol=1e-6,
         atol=1e-300,
         window="last_period",
         reference=ReferenceCycle(
-            0.0005822172974,
+            REFERENCE["omega0:plant"].value,
             10791.821774,
             (-37.761858, 0.12622210, 0.47644017, 0.72489987, 0.60939708),
             _ERRATA,

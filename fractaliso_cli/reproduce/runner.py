@@ -16,9 +16,8 @@ from pathlib import Path
 import h5py
 
 from ..commands import COMMANDS, load
-from ..commands.network import NETWORK_DECADES
 from ..io.hdf5 import read_attrs
-from .catalog import JOBS, SECTIONS, Job
+from .catalog import BY_ID, JOBS, SECTIONS, Job
 from .ledger import Cost, Ledger, fingerprint
 from .report import Figure, Row
 
@@ -61,8 +60,12 @@ def _result_path(job: Job, out: Path, quick: bool) -> Path:
     return out / f"{cfg.name}{command.suffix}"
 
 
-def _reusable(path: Path, config_text: str, profile: str | None) -> bool:
+def _reusable(path: Path, config_text: str, profile: str | None,
+              inputs: tuple[Path, ...] = ()) -> bool:
+    """``path`` holds the result of this config and profile, newer than every input it read."""
     if not path.exists():
+        return False
+    if any(not p.exists() or p.stat().st_mtime > path.stat().st_mtime for p in inputs):
         return False
     try:
         with h5py.File(path, "r") as f:
@@ -127,7 +130,8 @@ def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
     text = (root / job.config).read_text()
     key = fingerprint(text, profile)
     figure_missing = bool(job.caption) and not result.with_suffix(".png").exists()
-    if _reusable(result, text, profile) and not figure_missing:
+    inputs = tuple(_result_path(BY_ID[n], out, quick) for n in job.needs)
+    if _reusable(result, text, profile, inputs) and not figure_missing:
         return JobRun(job, result, True, 0.0, True, log, cost=ledger.cost(job.id, key))
     if dry:
         return JobRun(job, result, False, 0.0, False, log, skipped=True)
@@ -158,64 +162,183 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
     job = run.job
     sec = SECTIONS[job.section]
     if run.skipped:
-        return [Row(job.id, sec, f"{job.id} (not computed: no result for this config in the "
-                    "output folder)", None)], []
-    if not run.ok or not run.result.exists():
-        return [Row(job.id, sec, f"{job.id} (run failed: see {run.log})", None)], []
-    figures = []
-    png = run.result.with_suffix(".png")
-    if job.caption and png.exists():
-        figures.append(Figure(sec, job.caption, png.name))
-    rows = COMMANDS[job.command].rows
-    return (rows(job, run.result, read_attrs(run.result), sec) if rows else []), figures
+        rows = [Row(job.id, sec, f"{job.id} (not computed: no result for this config in the "
+                    "output folder)", None)]
+        figures = []
+    elif not run.ok or not run.result.exists():
+        rows = [Row(job.id, sec, f"{job.id} (run failed: see {run.log})", None)]
+        figures = []
+    else:
+        figures = []
+        png = run.result.with_suffix(".png")
+        if job.caption and png.exists():
+            figures.append(Figure(sec, job.caption, png.name))
+        declared = COMMANDS[job.command].rows
+        rows = declared(job, run.result, read_attrs(run.result), sec) if declared else []
+    for r in rows:
+        r.job = job.id
+    for f in figures:
+        f.job = job.id
+    return rows, figures
+
+
+# --quick: the runs are seeded and independent of the chunking and the number of cores, so
+# the same platform reproduces every quick number to the last few bits.  A row may move by
+# rtol |expected| + atol (per row kind: the command, or "beta2" for the second estimator);
+# widen a kind here, in one place, where float order genuinely differs (e.g. vectorised
+# kernels of transcendental models).
+QUICK_TOLERANCE: dict[str, tuple[float, float]] = {
+    "default": (1e-9, 1e-12),
+    "cycle": (1e-9, 1e-12),
+    "phase": (1e-9, 1e-12),
+    "trajectories": (1e-9, 1e-12),
+    "ftle": (1e-9, 1e-12),
+    "psc": (1e-9, 1e-12),
+    "beta2": (1e-9, 1e-12),
+    "study": (1e-9, 1e-12),
+    "prc": (1e-9, 1e-12),
+    "network": (1e-9, 1e-12),
+}
+
+
+def row_kind(row_id: str) -> str:
+    if row_id.endswith(":beta2") or row_id == "psc:lorenz:alpha2":
+        return "beta2"
+    kind = row_id.split(":", 1)[0]
+    return kind if kind in QUICK_TOLERANCE else "default"
+
+
+def quick_tolerance(row_id: str, expected: float) -> float:
+    rtol, atol = QUICK_TOLERANCE[row_kind(row_id)]
+    return rtol * abs(expected) + atol
+
+
+def _value(v):
+    return None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
 
 
 def apply_expectations(rows: list[Row], expected: dict) -> None:
-    """--quick: judge against stored expectations instead of the paper (reduced sizes cannot
-    reproduce the paper's numbers, but must not regress)."""
+    """--quick: the band of every row is its stored expectation within the quick tolerance
+    (reduced sizes cannot reproduce the paper's numbers, but must not move).  A row without an
+    expectation fails; an n/a row is expected to stay n/a (and a value to stay a value)."""
     for r in rows:
-        if r.reference is not None:
-            continue  # an independent reference does not depend on the run's size
+        r.band, r.evidence, r.expected = None, "", None
         e = expected.get(r.id)
+        v = _value(r.value)
         if e is None:
-            r.target = None
+            r.optional = False
+            r.required = True
+            r.note = ("no stored expectation: record one with `fractaliso reproduce --quick "
+                      "--record`" + (f"; {r.note}" if r.note else ""))
             continue
-        r.target, r.tol_abs, r.tol_rel, r.explained = e["value"], e["tol_abs"], 0.0, False
-        r.stderr = None
+        ev = e.get("value")
+        if ev is None:  # stored as n/a
+            if v is not None:
+                r.band, r.required = (math.nan, math.nan), True  # no value is inside
+                r.note = f"expected n/a (count {e.get('count')}), got a value; {r.note}"
+            continue
+        r.expected = ev
+        tol = quick_tolerance(r.id, ev)
+        r.band = (ev - tol, ev + tol)
+        rtol, atol = QUICK_TOLERANCE[row_kind(r.id)]
+        r.evidence = (f"quick_expected.json[{r.id}] ± ({rtol:g} rel + {atol:g}), kind "
+                      f"{row_kind(r.id)!r}")
+        r.optional = False  # a value that was there must stay
 
 
-def record_expectations(rows: list[Row], path: Path = EXPECTATIONS) -> None:
-    """Store these rows' values as expectations, keeping those of rows not run now."""
-    out = json.loads(path.read_text()) if path.exists() else {}
+def expectation_of(r: Row) -> dict:
+    v = _value(r.value)
+    return {"value": v, "job": r.job, **({"count": r.count} if r.count is not None else {})}
+
+
+def record_expectations(rows: list[Row], path: Path = EXPECTATIONS,
+                        accept: list[str] | None = None,
+                        jobs_run: set[str] | None = None) -> tuple[list[str], list[str]]:
+    """Diff these rows against the stored expectations and store them unless a row moved
+    beyond its quick tolerance (or appeared, vanished, or changed between a value and n/a)
+    and is not named in ``accept`` (row ids or fnmatch patterns such as ``psc:*``).
+
+    Returns (the diff, one line per row that changed; the ids refused).  Nothing is written
+    when a change is refused.  Rows of jobs not run now are kept as stored; rows of jobs run now
+    that no longer exist are removed (a change that needs accepting too)."""
+    import fnmatch
+
+    accept = accept or []
+    old = json.loads(path.read_text()) if path.exists() else {}
+    new = dict(old)
+    jobs_run = jobs_run if jobs_run is not None else {r.job for r in rows}
+    diff, refused = [], []
+
+    def named(row_id):
+        return any(fnmatch.fnmatchcase(row_id, p) for p in accept)
+
+    seen = set()
     for r in rows:
-        if r.value is None or (isinstance(r.value, float) and math.isnan(r.value)):
-            continue
-        if r.id.endswith(":delta_star"):
-            tol = 0.1 * abs(r.value)
-        elif ":frac" in r.id:  # a fraction of the neurons
-            tol = 0.05
-        elif r.id.startswith(("psc:", "study:")):
-            # A quick run is deterministic (seeded, independent of the chunking), so this
-            # guards the numerics; the bootstrap error of 100-200 points would not.
-            tol = 0.05
-        elif r.id.startswith("cycle:"):
-            tol = 1e-7 * abs(r.value)
-        elif r.id.startswith("trajectories:"):
-            tol = 2e-3
-        elif r.id.startswith(("ftle:", "prc:")):
-            tol = 0.05 if r.id.startswith("ftle:") else 0.1
-        elif r.id.startswith("network:"):
-            tol = NETWORK_DECADES
+        seen.add(r.id)
+        e = expectation_of(r)
+        o = old.get(r.id)
+        if o is None:
+            line, beyond = f"+ {r.id}: {e['value']!r} (new row)", True
+        elif o.get("value") is None or e["value"] is None:
+            if o.get("value") == e["value"] and o.get("job") == e["job"]:
+                new[r.id] = e
+                continue
+            line, beyond = f"~ {r.id}: {o.get('value')!r} -> {e['value']!r}", True
         else:
-            tol = max(1.0, 0.01 * abs(r.value))
-        out[r.id] = {"value": r.value, "tol_abs": tol}
-    path.write_text(json.dumps(out, indent=1, sort_keys=True) + "\n")
+            delta = e["value"] - o["value"]
+            if delta == 0 and o.get("job") == e["job"]:
+                new[r.id] = e
+                continue
+            tol = quick_tolerance(r.id, o["value"])
+            beyond = abs(delta) > tol
+            line = (f"~ {r.id}: {o['value']!r} -> {e['value']!r} (change {delta:+.3g}, limit "
+                    f"{tol:.2g})")
+        if beyond and not named(r.id):
+            refused.append(r.id)
+            line += "  REFUSED: beyond the limit; name it with --accept to record"
+        new[r.id] = e
+        diff.append(line)
+    for rid in sorted(old):
+        if rid not in seen and old[rid].get("job") in jobs_run:
+            line = f"- {rid}: {old[rid].get('value')!r} (row gone)"
+            if named(rid):
+                new.pop(rid)
+            else:
+                refused.append(rid)
+                line += "  REFUSED: name it with --accept to remove"
+            diff.append(line)
+    if not refused:
+        path.write_text(json.dumps(new, indent=1, sort_keys=True) + "\n")
+    return diff, refused
 
 
 def select(only: list[str] | None) -> list[Job]:
-    if not only:
-        return list(JOBS)
-    unknown = [s for s in only if s not in SECTIONS]
-    if unknown:
-        raise ValueError(f"unknown section {unknown[0]!r}; choose from {', '.join(SECTIONS)}")
-    return [j for j in JOBS if j.section in only]
+    """The jobs of the ``only`` sections (all without), with the jobs they need, each after
+    its inputs."""
+    if only:
+        unknown = [s for s in only if s not in SECTIONS]
+        if unknown:
+            raise ValueError(f"unknown section {unknown[0]!r}; choose from {', '.join(SECTIONS)}")
+        chosen = {j.id for j in JOBS if j.section in only}
+    else:
+        chosen = {j.id for j in JOBS}
+    stack = list(chosen)
+    while stack:
+        for n in BY_ID[stack.pop()].needs:
+            if n not in chosen:
+                chosen.add(n)
+                stack.append(n)
+    ordered, done = [], set()
+
+    def visit(job_id):
+        if job_id in done:
+            return
+        done.add(job_id)
+        for n in BY_ID[job_id].needs:
+            visit(n)
+        ordered.append(BY_ID[job_id])
+
+    for j in JOBS:
+        if j.id in chosen:
+            visit(j.id)
+    return ordered

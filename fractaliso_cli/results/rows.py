@@ -1,9 +1,19 @@
-"""Rows of the reproduction report: one quantity beside its target and tolerance, judged.
+"""Rows of the reproduction report: one quantity with the band its method allows, judged.
 
-A row compares one quantity with a target (the paper's value, an independent reference, or in
-``--quick`` mode a stored expectation) within a tolerance: |value − target| <=
-tol_abs + tol_rel |target| + n_sigma · stderr.  Rows marked ``explained`` differ from the paper
-for a documented reason: they are reported, with the reason, but do not fail the run.
+A *quantity* row has a value (with its error where the method gives one) and a ``band``
+[lo, hi] with the ``evidence`` it comes from: the paper's value widened by the tolerance the
+method allows (a fixed tolerance plus ``N_SIGMA`` standard errors), an independent reference
+within its digits, a stored measurement of the project (``reproduce/evidence.json``: value,
+error, config, profile, revision), or in ``--quick`` mode the stored expectation within the
+quick tolerance.  Inside the band: ``ok``; outside: ``failed``, whatever the note says.  A band
+that excludes the paper's value says so in the note ("differs from the paper: ...").
+
+A *figure* row is a figure with checks (the file written, the share of valid points, no NaN
+outside the expected set): ``ok`` when every check passes, else ``failed``.
+
+``info`` is left for quantities the paper does not print and no study of the project
+measures, shown with their error; ``n/a`` for an estimator that is undefined here (with the
+reason); ``missing`` (failed) for a quantity that should be there and is not.
 """
 
 from __future__ import annotations
@@ -12,6 +22,30 @@ import math
 from dataclasses import dataclass, field
 
 N_SIGMA = 2.0
+
+VERDICTS = ("ok", "failed", "info", "n/a", "missing")
+
+
+def band_around(target: float, tol_abs: float = 0.0, tol_rel: float = 0.0,
+                stderr: float | None = None) -> tuple[float, float]:
+    """[target − w, target + w], w = tol_abs + tol_rel |target| + N_SIGMA · stderr."""
+    w = tol_abs + tol_rel * abs(target)
+    if stderr is not None and math.isfinite(stderr):
+        w += N_SIGMA * stderr
+    return (target - w, target + w)
+
+
+def _finite(v) -> bool:
+    return v is not None and not (isinstance(v, float) and math.isnan(v))
+
+
+@dataclass
+class Check:
+    """One check of a figure row: ``what`` was checked, ``passed`` and the numbers behind it."""
+
+    what: str
+    passed: bool
+    detail: str = ""
 
 
 @dataclass
@@ -23,31 +57,42 @@ class Row:
     stderr: float | None = None
     paper: float | None = None
     reference: float | None = None
-    target: float | None = None
-    tol_abs: float = 0.0
-    tol_rel: float = 0.0
+    band: tuple[float, float] | None = None
+    evidence: str = ""
     settings: str = ""
     note: str = ""
-    explained: bool = False
     optional: bool = False  # a missing value is "n/a" (e.g. an estimator undefined here)
+    kind: str = "quantity"  # or "figure" (judged by its checks)
+    checks: list[Check] = field(default_factory=list)
+    job: str = ""  # the catalog job that produced it
+    expected: float | None = None  # --quick: the stored expectation the band is around
+    count: int | None = None  # the counted points an estimate rests on, where it matters
+    required: bool = False  # a band is required (--quick): without one the row is "missing"
     verdict: str = field(default="", init=False)
 
     def judge(self) -> str:
-        if self.value is None or (isinstance(self.value, float) and math.isnan(self.value)):
+        if self.kind == "figure":
+            inside = self.band is None or (_finite(self.value)
+                                           and self.band[0] <= self.value <= self.band[1])
+            missing = self.required and self.band is None
+            self.verdict = "ok" if self.checks and all(c.passed for c in self.checks) and \
+                inside and not missing else "failed"
+        elif not _finite(self.value):
             self.verdict = "n/a" if self.optional else "missing"
-        elif self.target is None:
-            self.verdict = "info"
+        elif self.band is None:
+            self.verdict = "missing" if self.required else "info"
         else:
-            allowed = self.tol_abs + self.tol_rel * abs(self.target)
-            if self.stderr is not None and math.isfinite(self.stderr):
-                allowed += N_SIGMA * self.stderr
-            ok = abs(self.value - self.target) <= allowed
-            self.verdict = "ok" if ok else ("explained" if self.explained else "off")
+            lo, hi = self.band
+            self.verdict = "ok" if lo <= self.value <= hi else "failed"
         return self.verdict
 
     @property
     def failed(self) -> bool:
-        return self.verdict in ("off", "missing")
+        return self.verdict in ("failed", "missing")
+
+    def differs_from_paper(self) -> bool:
+        return self.band is not None and self.paper is not None and \
+            not self.band[0] <= self.paper <= self.band[1]
 
 
 @dataclass
@@ -55,6 +100,7 @@ class Figure:
     section: str
     caption: str
     path: str
+    job: str = ""
 
 
 def settings_of(attrs: dict) -> str:
