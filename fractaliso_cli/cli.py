@@ -39,6 +39,23 @@ FreshOpt = Annotated[bool, typer.Option(
     "--fresh", help="discard an existing checkpoint instead of resuming from it")]
 
 
+def _version(value: bool) -> None:
+    if value:
+        from . import __version__
+        from .io.provenance import git_revision
+
+        typer.echo(f"fractaliso {__version__} (revision {git_revision()})")
+        raise typer.Exit(0)
+
+
+@app.callback()
+def _main(version: Annotated[bool, typer.Option(
+        "--version", callback=_version, is_eager=True,
+        help="print the version and the revision, and exit")] = False) -> None:
+    """Asymptotic phases, fractal isochrons and phase sensitivity of limit-cycle systems
+    (Mauroy & Mezić)."""
+
+
 def _fail(message: str, code: int) -> None:
     typer.echo(f"fractaliso: {message}", err=True)
     raise typer.Exit(code)
@@ -132,7 +149,7 @@ def models_cmd(
                    + (f"   (mod: {', '.join(f'{k} mod {v:g}' for k, v in m.moduli.items())})"
                       if m.moduli else ""))
         typer.echo("    parameters: " + ", ".join(f"{k}={v:g}" for k, v in m.parameters.items()))
-        typer.echo(f"    observable g = {m.observable}, omega0 (paper) = {m.omega0_paper:g}, "
+        typer.echo(f"    observable g = {m.observable}, omega0 (paper) = {m.omega0_paper:.12g}, "
                    f"horizon T = {m.horizon:g}, window = {m.window}, rtol = {m.rtol:g}")
 
 
@@ -162,6 +179,17 @@ def overlay_cmd(output: Annotated[Path, typer.Argument(help="the PNG to write")]
         typer.echo(f"{c['label']}: beta = {c['beta']:.3f} +- {c['alpha_stderr']:.3f}"
                    + (f" (paper {c['beta_paper']:.2f})" if c["beta_paper"] is not None else ""))
     typer.echo(f"wrote {output}")
+
+
+@app.command("schema")
+def schema_cmd() -> None:
+    """Print the JSON Schema of experiment configs (for editor completion and checking of TOML
+    and YAML configs)."""
+    import json
+
+    from .config import Config
+
+    typer.echo(json.dumps(Config.model_json_schema(), indent=1))
 
 
 for _name in ("ftle", "trajectories"):

@@ -16,7 +16,7 @@ PKG = Path(__file__).resolve().parents[1] / "fractaliso_cli"
 # Higher layers may import lower ones; packages on the same layer may not import each other.
 LAYERS = {
     "__main__": 10,
-    "cli": 9,
+    "cli": 9, "api": 9,
     "reproduce": 8,
     "commands": 7,
     "experiments": 6,

@@ -8,6 +8,7 @@ The Typer commands (``cli.py``) and ``fractaliso reproduce`` are built from the 
 from __future__ import annotations
 
 from collections.abc import Callable
+from contextvars import ContextVar
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -142,10 +143,16 @@ def _join(paths) -> str:
     return names[0] if len(names) == 1 else ", ".join(names[:-1]) + " and " + names[-1]
 
 
-def _echo(text: str, err: bool = False) -> None:
+QUIET: ContextVar[bool] = ContextVar("quiet", default=False)
+"""True while the Python API runs a command: its summary is not printed."""
+
+
+def _echo(text: str, err: bool = False, nl: bool = True) -> None:
+    if QUIET.get():
+        return
     import typer
 
-    typer.echo(text, err=err)
+    typer.echo(text, err=err, nl=nl)
 
 
 def _guarded(compute: Callable, ctx: Context):

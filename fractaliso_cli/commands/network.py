@@ -51,9 +51,7 @@ def show(res, ctx):
     _echo(res.stats.summary, err=True)
     for m in res.members:
         if m.check is not None:
-            import typer
-
-            typer.echo(f"{m.label}: ", nl=False, err=not m.check.passed)
+            _echo(f"{m.label}: ", nl=False, err=not m.check.passed)
             report_check(m.check)
     failed = sum(m.n_failed for m in res.members)
     if failed:

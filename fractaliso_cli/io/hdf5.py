@@ -3,7 +3,8 @@
 Root attributes: ``config`` (the config text as run), ``config_resolved`` (validated, defaults
 filled, JSON), ``profile``, ``fractaliso_version``, ``git_revision``, ``command``, ``created``,
 ``model``, ``omega0`` and whatever the command adds.  Coordinates are HDF5 dimension scales, so
-xarray (engine="h5netcdf") sees named coordinates.
+xarray (engine="h5netcdf") sees named coordinates; every dataset carries ``long_name`` and
+``units`` (:mod:`.variables`).  :func:`.dataset.open_result` reads any result as a Dataset.
 """
 
 from __future__ import annotations
@@ -13,6 +14,8 @@ from pathlib import Path
 
 import h5py
 import numpy as np
+
+from .variables import describe
 
 
 def write_result(path: str | Path, *, attrs: dict, coords: dict[str, np.ndarray],
@@ -35,6 +38,7 @@ def write_result(path: str | Path, *, attrs: dict, coords: dict[str, np.ndarray]
             for name, values in coords.items():
                 ds = f.create_dataset(name, data=np.asarray(values))
                 ds.make_scale(name)
+                ds.attrs.update(describe(name, attrs))
                 scales[name] = ds
             for name, (dims, values) in data.items():
                 values = np.asarray(values)
@@ -46,6 +50,7 @@ def write_result(path: str | Path, *, attrs: dict, coords: dict[str, np.ndarray]
                 for i, dim in enumerate(dims):
                     ds.dims[i].attach_scale(scales[dim])
                     ds.dims[i].label = dim
+                ds.attrs.update(describe(name, attrs))
             for gname, members in (groups or {}).items():
                 g = f.require_group(gname)
                 for name, values in members.items():

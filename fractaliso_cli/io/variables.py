@@ -1,0 +1,44 @@
+"""What the variables of a result file mean: ``long_name`` and ``units`` (CF conventions), and
+the integration status codes as ``flag_values``/``flag_meanings``.
+
+State coordinates are in the model's own units (the paper's: mV and ms for the neurons,
+dimensionless otherwise), recorded as units "1" where the model gives none.
+"""
+
+from __future__ import annotations
+
+_KNOWN = {
+    "phase": ("asymptotic phase Θ", "rad"),
+    "phase_center": ("asymptotic phase Θ at the sample points", "rad"),
+    "phase_minus": ("Θ at x − ε e", "rad"),
+    "phase_plus": ("Θ at x + ε e", "rad"),
+    "status": ("integration status", "1"),
+    "nfev": ("right-hand-side evaluations", "1"),
+    "horizon_used": ("horizon T used", "model time units"),
+    "converged": ("phase settled (1), not by T_max (0), fixed horizon (-1)", "1"),
+    "ftle": ("largest finite-time Lyapunov exponent", "1/model time unit"),
+    "epsilon": ("perturbation size ε", "model units"),
+    "f_mean": ("mean phase difference ⟨f⟩(ε)", "rad"),
+    "cycle_phase": ("phase on the cycle", "rad"),
+    "theta": ("phase θ on the cycle", "rad"),
+    "z": ("finite phase response Z_e(θ)", "rad"),
+    "error": ("phase error Δθ", "rad"),
+    "time": ("time", "model time units"),
+}
+
+
+def describe(name: str, attrs: dict) -> dict:
+    """CF attributes of the variable ``name`` of a result file with root ``attrs``."""
+    if name in _KNOWN:
+        long_name, units = _KNOWN[name]
+        out = {"long_name": long_name, "units": units}
+    else:
+        variables = str(attrs.get("variables", "")).split(",")
+        what = "state variable" if name in variables else name.replace("_", " ")
+        out = {"long_name": f"{what} {name}" if name in variables else what, "units": "1"}
+    if name == "status":
+        from ..integrate.api import STATUS_NAMES
+
+        out["flag_values"] = list(STATUS_NAMES)
+        out["flag_meanings"] = " ".join(STATUS_NAMES.values())
+    return out
