@@ -30,3 +30,24 @@ def test_compute_layer_imports(package):
             local = name.split(".")[0] if level == 2 else (
                 name.split(".")[1] if name.startswith("fractaliso_cli.") else "")
             assert local not in FORBIDDEN_LOCAL, f"{path.name} imports {name}"
+
+
+def _absolute(path: Path, name: str, level: int) -> str:
+    """The absolute module name of an import in ``path`` (resolving ``from ..x import``)."""
+    if level == 0:
+        return name
+    package = list(path.relative_to(PKG.parent).with_suffix("").parts[:-1])
+    base = package[:len(package) - (level - 1)]
+    return ".".join([*base, name] if name else base)
+
+
+def test_models_import_nothing_above_them():
+    """models is the bottom layer: it never imports integrate (which imports models) nor
+    anything above it, at any depth of its sub-packages."""
+    above = {"integrate", "analysis", "execution", "experiments", "commands", "cli", "config",
+             "io", "plots", "reproduce"}
+    for path in (PKG / "models").rglob("*.py"):
+        for name, level in _imports(path):
+            parts = _absolute(path, name, level).split(".")
+            if parts[0] == "fractaliso_cli" and len(parts) > 1:
+                assert parts[1] not in above, f"{path.relative_to(PKG)} imports {name}"

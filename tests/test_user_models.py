@@ -303,6 +303,10 @@ BAD = {
                                    "model.equations.y", "a condition must be a comparison"),
     "wrong arity": (dict(equations=_eq_y("arctan2(x)")), "model.equations.y",
                     "arctan2() takes 2 arguments, got 1"),
+    "modulo in an equation": (dict(equations=_eq_y("x + y % 1")), "model.equations.y",
+                              "drop the '% 1' and set model.moduli = { y = 1 }"),
+    "Jacobian divides by zero": (dict(equations=_eq_y("mu * y - x / (y - y)")),
+                                 "model.equations.y", "divides by zero"),
 }
 
 
@@ -375,3 +379,27 @@ def test_pathological_but_harmless_expressions_are_fast():
     m = user_mod.user_model(dict(name="t_long", kind="ode", variables=["x"], parameters={},
                                  equations={"x": long_sum}, start=[1.0]))
     assert "_dx[0] = 0.0 * x + 1.0 * x + 2.0 * x" in m.source
+
+
+def test_modulo_message_quotes_the_expression_once_and_names_moduli():
+    with pytest.raises(UserModelError) as exc:
+        parse_expression("model.equations.y", "x + y % 1", {"x": "variable", "y": "variable"})
+    assert exc.value.field == "model.equations.y"
+    assert str(exc.value).count("'x + y % 1'") == 1 and "model.moduli" in str(exc.value)
+    assert "\n" not in str(exc.value)
+
+
+def test_jacobian_division_by_zero_names_the_equation():
+    """x / (y - y) is x/0 to sympy: its derivative is complex infinity.  The error names the
+    field of the equation that divides, not the model."""
+    spec = dict(name="t_div0", kind="ode", variables=["x", "y"], parameters={},
+                auxiliary={"s": "x + 1"}, equations={"x": "s", "y": "x / (y - y)"},
+                start=[1.0, 0.0])
+    with pytest.raises(UserModelError) as exc:
+        user_mod.user_model(spec)
+    assert exc.value.field == "model.equations.y"
+    assert "'x / (y - y)' divides by zero" in str(exc.value)
+    spec["auxiliary"], spec["equations"] = {"s": "y + x / (x - x)"}, {"x": "s", "y": "x"}
+    with pytest.raises(UserModelError) as exc:
+        user_mod.user_model(spec)
+    assert exc.value.field == "model.auxiliary.s"

@@ -4,22 +4,26 @@ numba recompiles a kernel that receives a compiled function as an argument in ev
 process.  Instead, for each model we write a small module (the template with its placeholder
 line replaced by an import of that model's ``rhs``/``jac``) into a cache folder and import it;
 its ``cache=True`` kernels then compile once per model and load from numba's cache afterwards.
-The file name carries a hash of the template, the model's function location and the numba
-version, so a changed template or model gives a fresh module.
+The file name carries a hash of what the kernels compute: the template and its generators,
+the model's own source (the module defining ``rhs``/``jac`` and the package modules it imports),
+the package and numba versions.  numba's cache sees only the kernel file, so without the model's
+source in the name an edited model would run with its old compiled code.
 """
 
 from __future__ import annotations
 
 import hashlib
-import importlib.util
-import os
+import re
 import sys
-import threading
+from importlib import import_module
+from importlib.util import resolve_name
 from pathlib import Path
 from types import ModuleType
 
 import numba
 
+from .. import __version__
+from ..models.generated import cache_dir, load_generated  # noqa: F401  (cache_dir: re-export)
 from . import kernel_template
 
 _PLACEHOLDER = "rhs = jac = None  # CODEGEN: model functions are imported here"
@@ -28,19 +32,11 @@ _UNROLLED = {
     "DOP853": "_attempt_dop853 = _error_terms_dop853 = _quad_dop853 = None  "
               "# CODEGEN: unrolled DOP853",
 }
-_LOCK = threading.Lock()
-_LOADED: dict[str, ModuleType] = {}
 _BY_MODEL: dict[tuple[str, str, str, str], ModuleType] = {}
-
-
-def cache_dir() -> Path:
-    """Folder for generated kernel modules: $FRACTALISO_CACHE_DIR or ~/.cache/fractaliso."""
-    root = os.environ.get("FRACTALISO_CACHE_DIR") or os.path.join(
-        os.environ.get("XDG_CACHE_HOME") or os.path.expanduser("~/.cache"), "fractaliso"
-    )
-    path = Path(root) / "kernels"
-    path.mkdir(parents=True, exist_ok=True)
-    return path
+_PACKAGE = __name__.split(".")[0]
+_TOP_LEVEL_IMPORT = re.compile(
+    r"^(?:from\s+(?P<base>[.\w]+)\s+import\s+(?P<names>\([^)]*\)|[^\n]*)|"
+    r"import\s+(?P<modules>[^\n]*))", re.M)
 
 
 def _template_source() -> str:
@@ -63,6 +59,52 @@ def module_source(rhs_module: str, rhs_name: str, jac_name: str) -> str:
     return header + source
 
 
+def _package_imports(module: ModuleType, text: str) -> list[str]:
+    """Names of the modules of this package that ``module`` (source ``text``) imports at its
+    top level."""
+    package = module.__spec__.parent if module.__spec__ else ""
+    found = []
+    for m in _TOP_LEVEL_IMPORT.finditer(text):
+        if m["modules"]:
+            candidates = [part.split(" as ")[0].strip() for part in m["modules"].split(",")]
+        else:
+            base = resolve_name(m["base"], package) if m["base"].startswith(".") else m["base"]
+            names = m["names"].strip("() \n").replace("\n", " ").split(",")
+            candidates = [base, *(f"{base}.{n.split(' as ')[0].strip()}" for n in names)]
+        found += [c for c in candidates if c.split(".")[0] == _PACKAGE and c in sys.modules]
+    return found
+
+
+def model_sources(rhs_module: str) -> dict[str, str]:
+    """Module name -> source text: the module defining the model functions and, transitively,
+    the package modules it imports (whose functions and constants numba compiles in)."""
+    sources: dict[str, str] = {}
+    todo = [rhs_module]
+    while todo:
+        name = todo.pop()
+        module = sys.modules.get(name) or import_module(name)
+        if name in sources or not getattr(module, "__file__", None):
+            continue
+        sources[name] = text = Path(module.__file__).read_text()
+        todo += [dep for dep in _package_imports(module, text) if dep not in sources]
+    return dict(sorted(sources.items()))
+
+
+def kernel_key(rhs_module: str, rhs_name: str, jac_name: str, extra_key: str = "") -> str:
+    """Hash of what the kernel module computes: its generators, the model's source, versions.
+
+    It hashes the inputs of the generated source (not the source itself), so a warm start
+    neither imports scipy for the tableaus nor regenerates the text.
+    """
+    generator_files = (kernel_template.__file__, Path(__file__).with_name("tableaus.py"),
+                       __file__)
+    parts = [*(Path(f).read_text() for f in generator_files)]
+    for name, text in model_sources(rhs_module).items():
+        parts += [name, text]
+    parts += [rhs_module, rhs_name, jac_name, numba.__version__, __version__, extra_key]
+    return hashlib.sha256("\n".join(parts).encode()).hexdigest()[:16]
+
+
 def kernels_for(rhs_module: str, rhs_name: str, jac_name: str, extra_key: str = "") -> ModuleType:
     """Import (writing it first if needed) the kernel module for one model's functions.
 
@@ -70,29 +112,9 @@ def kernels_for(rhs_module: str, rhs_name: str, jac_name: str, extra_key: str = 
     """
     ident = (rhs_module, rhs_name, jac_name, extra_key)
     module = _BY_MODEL.get(ident)
-    if module is not None:
-        return module
-    # The key hashes the inputs of the generated source (not the source itself), so a warm
-    # start neither imports scipy for the tableaus nor regenerates the text.
-    generator_files = (kernel_template.__file__, Path(__file__).with_name("tableaus.py"),
-                       __file__)
-    key = hashlib.sha256("\n".join(
-        [*(Path(f).read_text() for f in generator_files), rhs_module, rhs_name, jac_name,
-         numba.__version__, extra_key]).encode()).hexdigest()[:16]
-    mod_name = f"_fractaliso_kernels_{rhs_name}_{key}"
-    with _LOCK:
-        if mod_name in _LOADED:
-            return _LOADED[mod_name]
-        path = cache_dir() / f"{mod_name}.py"
-        if not path.exists():
-            source = module_source(rhs_module, rhs_name, jac_name)
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(source)
-            os.replace(tmp, path)
-        spec = importlib.util.spec_from_file_location(mod_name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[mod_name] = module
-        spec.loader.exec_module(module)
-        _LOADED[mod_name] = module
+    if module is None:
+        key = kernel_key(rhs_module, rhs_name, jac_name, extra_key)
+        module = load_generated(f"_fractaliso_kernels_{rhs_name}_{key}",
+                                lambda: module_source(rhs_module, rhs_name, jac_name))
         _BY_MODEL[ident] = module
-        return module
+    return module
