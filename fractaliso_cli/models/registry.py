@@ -16,8 +16,9 @@ def register(model: Model) -> Model:
 
 
 def _load_builtin() -> None:
-    if not _REGISTRY:
-        from . import continuous, maps, neurons  # noqa: F401  (register on import)
+    """Import every built-in family (each registers its models on import); importing one of
+    them directly first must not hide the others."""
+    from . import continuous, maps, neurons  # noqa: F401
 
 
 def get_model(name: str) -> Model:
