@@ -55,7 +55,8 @@ def test_verdicts_inside_outside_missing_info_na_and_figures():
     assert "**failed**" in md and "4 failed (b, c, d, j)" in md and "![Fig. X](x.png)" in md
     assert "| band |" in md and "[0.58, 0.72]" in md
     data = json.loads(to_json(rows, [], quick=False))
-    assert data["failed"] == ["b", "c", "d", "j"] and data["rows"][1]["band"] == pytest.approx([0.58, 0.72])
+    assert data["failed"] == ["b", "c", "d", "j"]
+    assert data["rows"][1]["band"] == pytest.approx([0.58, 0.72])
 
 
 def test_a_row_outside_its_band_fails_whatever_its_note_says():
@@ -208,6 +209,28 @@ def test_the_quick_gate_fails_a_new_row_without_expectation(tmp_path, monkeypatc
     assert r.exit_code == 1, r.output
     row = json.loads((out / "report.quick.json").read_text())["rows"][0]
     assert row["verdict"] == "missing" and "no stored expectation" in row["note"]
+
+
+def test_record_command_prints_the_diff_and_refuses_unless_the_row_is_named(tmp_path,
+                                                                           monkeypatch):
+    out = tmp_path / "out"
+    r = runner.invoke(app, ["cycle", str(ROOT / "configs/vdp.toml"), "--quick", "--out",
+                            str(out)])
+    assert r.exit_code == 0, r.output
+    path = tmp_path / "expected.json"
+    path.write_text(json.dumps({"cycle:vdp": {"value": 0.9, "job": "cycle:vdp"}}))
+    stored = path.read_text()
+    monkeypatch.setattr(job_runner, "EXPECTATIONS", path)
+    monkeypatch.setattr(job_runner, "select", lambda only: [BY_ID["cycle:vdp"]])
+    args = ["reproduce", "--quick", "--report-only", "--record", "--out", str(out), "--root",
+            str(ROOT)]
+    r = runner.invoke(app, args)
+    assert r.exit_code == 1, r.output
+    assert "~ cycle:vdp: 0.9 -> 0.94295" in r.output and "REFUSED" in r.output
+    assert path.read_text() == stored
+    r = runner.invoke(app, args + ["--accept", "cycle:vdp"])
+    assert r.exit_code == 0, r.output
+    assert json.loads(path.read_text())["cycle:vdp"]["value"] == pytest.approx(0.9429558, 1e-6)
 
 
 def test_report_only_without_matching_results_exits_2_and_keeps_the_reports(tmp_path):

@@ -169,7 +169,7 @@ class PscSpec(_Strict):
     fit_tolerance: PositiveFloat = Field(0.15, description="max spread of the local slope "
                                                            "within the automatic fit range")
     bootstrap: int = Field(200, ge=0, description="bootstrap resamples of the sample points")
-    reference: float | None = Field(
+    reference: float | Literal["paper"] | None = Field(
         None, description="the paper's beta, shown beside ours: \"paper\" (its value for this "
                           "model, from fractaliso_cli/paper.py) or a number")
 

@@ -251,7 +251,7 @@ def expectation_of(r: Row) -> dict:
     return {"value": v, "job": r.job, **({"count": r.count} if r.count is not None else {})}
 
 
-def record_expectations(rows: list[Row], path: Path = EXPECTATIONS,
+def record_expectations(rows: list[Row], path: Path | None = None,
                         accept: list[str] | None = None,
                         jobs_run: set[str] | None = None) -> tuple[list[str], list[str]]:
     """Diff these rows against the stored expectations and store them unless a row moved
@@ -263,6 +263,7 @@ def record_expectations(rows: list[Row], path: Path = EXPECTATIONS,
     that no longer exist are removed (a change that needs accepting too)."""
     import fnmatch
 
+    path = path or EXPECTATIONS
     accept = accept or []
     old = json.loads(path.read_text()) if path.exists() else {}
     new = dict(old)
