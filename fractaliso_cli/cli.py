@@ -321,6 +321,11 @@ def reproduce_cmd(
         rows += r
         figures += f
     if record:
+        incomplete = [r.job.id for r in runs if r.skipped or not r.ok]
+        if incomplete:
+            _fail(f"not recorded: {len(incomplete)} jobs have no result "
+                  f"({', '.join(incomplete)}); expectations are recorded from a complete run",
+                  1)
         # before the expectations replace the rows' bands
         diff, refused = runner.record_expectations(rows, accept=accept,
                                                    jobs_run={j.id for j in jobs})

@@ -31,6 +31,7 @@ def copied_vdp(tmp_path, monkeypatch):
     (tmp_path / PACKAGE / "__init__.py").write_text("")
     source = Path(continuous.__file__).read_text()
     source = source.replace("from .base import", "from fractaliso_cli.models.base import")
+    source = source.replace("from ..paper import", "from fractaliso_cli.paper import")
     source = source.replace("from .registry import register",
                             "def register(model):\n    return model")
     path = tmp_path / PACKAGE / "continuous.py"

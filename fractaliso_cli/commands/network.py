@@ -95,9 +95,8 @@ def rows(job, result, attrs, section):
                 row.paper = float(np.log10(theirs))
                 row.band = (row.paper - NETWORK_DECADES, row.paper + NETWORK_DECADES)
                 row.evidence = (f"Appendix D, table_network_{what} ({theirs:.2e}), ± "
-                                f"{NETWORK_DECADES:g} decade: one draw of 100 neurons is noisy "
-                                "(over 5 draws the mean error of one model spans a factor 2 to "
-                                "25)")
+                                f"{NETWORK_DECADES:g} decade (NETWORK_DECADES: the spread of "
+                                f"one draw of {attrs['neurons']} neurons)")
             out.append(row)
     return out
 
