@@ -9,7 +9,8 @@
 profiles' rule (a table merges key by key, anything else replaces).  The command runs exactly
 as on the command line (the same :func:`fractaliso_cli.commands.execute`): its result file and
 figures go to ``out`` (default: a temporary folder, removed afterwards), it is checkpointed
-and resumable there, and the Dataset is that file read back by :func:`open_result`.
+and resumable there, an up-to-date result there is reused (``force=True`` recomputes), and
+the Dataset is that file read back by :func:`open_result`.
 """
 
 from __future__ import annotations
@@ -58,7 +59,8 @@ def _config_file(config, profile: str | None, overrides: dict, folder: Path,
 
 def run_command(name: str, config, *, profile: str | None = None, out=None,
                 workers: int | None = None, scheduler: str | None = None,
-                fresh: bool = False, progress: bool = True, **overrides):
+                fresh: bool = False, progress: bool = True, force: bool = False,
+                **overrides):
     """Run the command ``name`` on ``config``; its result as an ``xarray.Dataset``."""
     from .commands import COMMANDS, Context, execute, load
     from .commands.base import QUIET
@@ -72,7 +74,7 @@ def run_command(name: str, config, *, profile: str | None = None, out=None,
         cfg, text = load(command, path, load_profile)
         reported = path if str(shown).startswith("<") else shown
         ctx = Context(reported, cfg, text, profile, folder, workers=workers,
-                      scheduler=scheduler, fresh=fresh, progress=progress)
+                      scheduler=scheduler, fresh=fresh, progress=progress, force=force)
         token = QUIET.set(True)
         try:
             execute(command, ctx)
@@ -85,9 +87,10 @@ def run_command(name: str, config, *, profile: str | None = None, out=None,
 def _command_function(name: str):
     def run(config, *, profile: str | None = None, out=None, workers: int | None = None,
             scheduler: str | None = None, fresh: bool = False, progress: bool = True,
-            **overrides):
+            force: bool = False, **overrides):
         return run_command(name, config, profile=profile, out=out, workers=workers,
-                           scheduler=scheduler, fresh=fresh, progress=progress, **overrides)
+                           scheduler=scheduler, fresh=fresh, progress=progress, force=force,
+                           **overrides)
 
     from .commands import COMMANDS
 

@@ -37,6 +37,9 @@ SchedulerOpt = Annotated[str | None, typer.Option(
     "--scheduler", help="send the chunks to the dask.distributed scheduler at this address")]
 FreshOpt = Annotated[bool, typer.Option(
     "--fresh", help="discard an existing checkpoint instead of resuming from it")]
+ForceOpt = Annotated[bool, typer.Option(
+    "--force", help="recompute even when the result in --out is up to date (the same resolved "
+                    "config, version and revision)")]
 
 
 def _version(value: bool) -> None:
@@ -84,12 +87,13 @@ def _load(config: Path, quick: bool, profile: str | None, command: Command | Non
 def _run_declared(command: Command, config: Path, quick: bool = False,
                   profile: str | None = None, out: Path = Path("outputs"),
                   workers: int | None = None, scheduler: str | None = None,
-                  fresh: bool = False, progress: bool = True, **options) -> None:
+                  fresh: bool = False, progress: bool = True, force: bool = False,
+                  **options) -> None:
     from .commands import CommandError, Context, Interrupted, execute
 
     cfg, text, chosen = _load(config, quick, profile, command)
     ctx = Context(config, cfg, text, chosen, out, workers=workers, scheduler=scheduler,
-                  fresh=fresh, progress=progress, options=options)
+                  fresh=fresh, progress=progress, options=options, force=force)
     try:
         execute(command, ctx)
     except CommandError as exc:
@@ -106,7 +110,8 @@ def _typer_command(command: Command):
     params = [P("config", P.POSITIONAL_OR_KEYWORD, annotation=ConfigArg),
               P("quick", P.KEYWORD_ONLY, annotation=QuickOpt, default=False),
               P("profile", P.KEYWORD_ONLY, annotation=ProfileOpt, default=None),
-              P("out", P.KEYWORD_ONLY, annotation=OutOpt, default=Path("outputs"))]
+              P("out", P.KEYWORD_ONLY, annotation=OutOpt, default=Path("outputs")),
+              P("force", P.KEYWORD_ONLY, annotation=ForceOpt, default=False)]
     if command.batch:
         params += [P("workers", P.KEYWORD_ONLY, annotation=WorkersOpt, default=None),
                    P("scheduler", P.KEYWORD_ONLY, annotation=SchedulerOpt, default=None),

@@ -129,3 +129,29 @@ def test_import_is_light():
     heavy = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                            check=True).stdout.strip()
     assert heavy == ""
+
+
+def test_a_finished_result_is_reused_and_force_recomputes(tmp_path, config, monkeypatch):
+    from fractaliso_cli.experiments import phase as phase_experiment
+
+    out = tmp_path / "out"
+    args = ["phase", str(config), "--out", str(out), "--workers", "1", "--no-progress"]
+    assert CliRunner().invoke(app, args).exit_code == 0
+    calls = []
+    real_run = phase_experiment.run
+    monkeypatch.setattr(phase_experiment, "run", lambda *a, **k: calls.append(1) or
+                        real_run(*a, **k))
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0 and "up to date" in r.output and calls == []
+    # a comment changes no number: still up to date, and the stored config text follows
+    config.write_text("# a comment\n" + config.read_text())
+    r = CliRunner().invoke(app, args)
+    assert "up to date" in r.output and calls == []
+    with h5py.File(out / "api_vdp.h5") as f:
+        assert f.attrs["config"].startswith("# a comment")
+    r = CliRunner().invoke(app, [*args, "--force"])
+    assert r.exit_code == 0 and "up to date" not in r.output and calls == [1]
+    # a changed setting recomputes
+    config.write_text(config.read_text().replace("horizon = 30.0", "horizon = 31.0"))
+    r = CliRunner().invoke(app, args)
+    assert "up to date" not in r.output and calls == [1, 1]

@@ -46,6 +46,7 @@ class Context:
     fresh: bool = False
     progress: bool = True
     options: dict = field(default_factory=dict)  # the command's own options (e.g. --compare)
+    force: bool = False  # recompute even if an up-to-date result is there
 
     @property
     def name(self) -> str:
@@ -106,6 +107,8 @@ class Command:
     batch: bool = True
     options: tuple[Option, ...] = ()
     loader: str = "config"  # "config" (load_config) or "network" (load_network)
+    figures: tuple[str, ...] = ()  # suffixes of the files ``draw`` writes
+    resolved: Callable | None = None  # ctx → the resolved config stored (default: the config's)
 
 
 def load(command: Command, config: Path, profile: str | None):
@@ -127,6 +130,11 @@ def execute(command: Command, ctx: Context) -> Any:
         if missing:
             raise CommandError(f"config error in {ctx.config_path}: {missing}", 2)
     path = ctx.out_path(command.suffix)
+    if not (ctx.force or ctx.fresh or any(v is not None for v in ctx.options.values())) \
+            and up_to_date(command, ctx, path):
+        _echo(f"up to date: {path} (the same resolved config, version and revision; --force "
+              "recomputes)")
+        return None
     if command.batch:
         res = _checkpointed(command, ctx, path)
     else:
@@ -136,6 +144,35 @@ def execute(command: Command, ctx: Context) -> Any:
     command.show(res, ctx)
     _echo("wrote " + _join([path, *figures]))
     return res
+
+
+def up_to_date(command: Command, ctx: Context, path: Path) -> bool:
+    """Whether ``path`` holds this run's result already: the same resolved config, package
+    version and revision, with every figure there.  The config text and profile recorded in
+    it are brought up to date (a comment edited in the config changes no number)."""
+    if not path.exists() or not all(ctx.out_path(s).exists() for s in command.figures):
+        return False
+    import h5py
+
+    from ..io.provenance import provenance
+
+    resolved = command.resolved(ctx) if command.resolved else ctx.config_json()
+    now = provenance(command.name)
+    try:
+        with h5py.File(path, "r") as f:
+            a = f.attrs
+            same = (a.get("config_resolved") == resolved
+                    and a.get("fractaliso_version") == now["fractaliso_version"]
+                    and str(a.get("git_revision", "")).removesuffix("-dirty")
+                    == now["git_revision"].removesuffix("-dirty"))
+            stale_text = a.get("config") != ctx.text or a.get("profile") != (
+                ctx.profile or "default")
+    except OSError:
+        return False
+    if same and stale_text:
+        with h5py.File(path, "a") as f:
+            f.attrs["config"], f.attrs["profile"] = ctx.text, ctx.profile or "default"
+    return same
 
 
 def _join(paths) -> str:

@@ -94,6 +94,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    figures=(".ftle.png",),
     name="ftle", suffix=".ftle.h5", requires=requires, run=run, write=write, draw=draw,
     show=show, rows=rows,
     options=(Option("compare", Annotated[Path | None, typer.Option(

@@ -93,6 +93,8 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    resolved=_config_json,
+    figures=(".network.md", ".network.csv", ".network.png"),
     name="network", suffix=".network.h5", loader="network", run=run, write=write, draw=draw,
     show=show, rows=rows,
     help="Network reliability under a common pulse with tiny noise (Fig. 13, Appendix D), for "

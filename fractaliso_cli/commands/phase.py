@@ -85,6 +85,7 @@ def _delta_star_row(job, result, attrs, section) -> Row:
 
 
 COMMAND = Command(
+    figures=(".png",),
     name="phase", suffix=".h5", requires=requires, run=run, write=write, draw=draw, show=show,
     rows=rows,
     help="Compute the asymptotic phase on a grid; write <name>.h5 and <name>.png.\n\n"

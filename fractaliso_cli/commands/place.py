@@ -46,6 +46,7 @@ def show(found, ctx):
 
 
 COMMAND = Command(
+    figures=(".place.png",),
     name="place", suffix=".place.h5", requires=requires, run=run, write=write, draw=draw,
     show=show,
     help="Propose sets A for psc: compute the coarse phase field of the config's "

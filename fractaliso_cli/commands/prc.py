@@ -76,6 +76,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    figures=(".prc.png",),
     name="prc", suffix=".prc.h5", requires=requires, run=run, write=write, draw=draw,
     show=show, rows=rows,
     help="Finite phase response curve Z_e(theta) = Theta(x(theta) + e) - theta on the cycle "

@@ -103,6 +103,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    figures=(".psc.png",),
     name="psc", suffix=".psc.h5", requires=requires, run=run, write=write, draw=draw,
     show=show, rows=rows,
     help="Phase sensitivity coefficient beta = 1 - alpha on the set A of the config's psc "

@@ -98,6 +98,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    figures=(".study.png",),
     name="study", suffix=".study.h5", requires=requires, run=run, write=write, draw=draw,
     show=show, rows=rows,
     help="beta at several settings (the config's study table: horizon, rtol, sample_size or "

@@ -53,6 +53,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    figures=(".traj.png",),
     name="trajectories", suffix=".traj.h5", batch=False, requires=requires, run=run,
     write=write, draw=draw, show=show, rows=rows,
     help="Integrate the initial conditions of the config's trajectories table, store them "
