@@ -7,6 +7,7 @@ must change with the model's source.
 
 import dataclasses
 import importlib
+import importlib.util
 import sys
 from pathlib import Path
 
@@ -16,9 +17,10 @@ import pytest
 from fractaliso_cli.analysis.phase import PhaseProblem, compute_phases
 from fractaliso_cli.integrate import codegen
 from fractaliso_cli.integrate.api import Integrator
-from fractaliso_cli.models import continuous, get_model
+from fractaliso_cli.models import get_model
 
 PACKAGE = "fi_copied_models"
+BUILTIN = "fractaliso_cli.models.continuous"  # not imported here: the registry loads it
 X0 = np.array([[1.0, 0.5], [-2.0, 1.5]])
 
 
@@ -29,7 +31,7 @@ def copied_vdp(tmp_path, monkeypatch):
     monkeypatch.setenv("FRACTALISO_CACHE_DIR", str(tmp_path / "cache"))
     (tmp_path / PACKAGE).mkdir()
     (tmp_path / PACKAGE / "__init__.py").write_text("")
-    source = Path(continuous.__file__).read_text()
+    source = Path(importlib.util.find_spec(BUILTIN).origin).read_text()
     source = source.replace("from .base import", "from fractaliso_cli.models.base import")
     source = source.replace("from .registry import register",
                             "def register(model):\n    return model")
