@@ -67,6 +67,9 @@ def _load(config: Path, quick: bool, profile: str | None):
 
 
 def _out_path(out: Path, name: str, suffix: str) -> Path:
+    from .config.options import check_out_dir
+
+    check_out_dir(out)
     out.mkdir(parents=True, exist_ok=True)
     return out / f"{name}{suffix}"
 

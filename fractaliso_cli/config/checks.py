@@ -74,6 +74,139 @@ def check_against_model(cfg: Config, path: str) -> None:
             check_user_config(cfg, model)
         except UserModelError as exc:
             raise ConfigError(exc.field, exc.message, path) from None
+    _check_window(cfg, model, path)
+    _check_plot(cfg, path)
+    if cfg.ftle is not None and cfg.ftle.compare_phase is not None:
+        _check_compare_phase(cfg.ftle.compare_phase, path)
+    check_sizes(cfg, model, path)
+
+
+def _check_window(cfg: Config, model, path: str) -> None:
+    if model.kind != "map":
+        return
+    for field, value in (("phase.window", cfg.phase.window), ("model.window", cfg.model.window)):
+        if value == "last_period":
+            raise ConfigError(field, "the last-period window is meaningless for a map (a map "
+                              "has no continuous period to average over: Θ is the average over "
+                              "every iteration); allowed: \"full\", or leave it unset", path)
+
+
+# Colormaps of matplotlib that need no look-up (the registry is checked for any other name).
+_KNOWN_CMAPS = {"hsv", "twilight", "twilight_shifted", "viridis", "plasma", "inferno",
+                "magma", "cividis", "gray", "grey", "jet", "turbo", "rainbow"}
+
+
+def _check_plot(cfg: Config, path: str) -> None:
+    name = cfg.plot.cmap
+    if name in _KNOWN_CMAPS or (name.endswith("_r") and name[:-2] in _KNOWN_CMAPS):
+        return
+    import matplotlib  # the registry only: pyplot (and a GUI backend) is not imported
+
+    names = set(matplotlib.colormaps)
+    if name not in names:
+        import difflib
+
+        close = difflib.get_close_matches(name, sorted(names), n=3)
+        hint = f"did you mean {', '.join(close)}? " if close else ""
+        raise ConfigError("plot.cmap", f"unknown colormap {name!r}; {hint}allowed: any "
+                          "matplotlib colormap name, e.g. hsv, twilight, viridis", path)
+
+
+def _check_compare_phase(value: str, path: str) -> None:
+    from pathlib import Path
+
+    p = Path(value)
+    if not value.strip() or p.suffix != ".h5":
+        raise ConfigError("ftle.compare_phase", f"give the path of a phase result (a .h5 file "
+                          f"written by `fractaliso phase`), not {value!r}", path)
+    if p.is_dir():
+        raise ConfigError("ftle.compare_phase", f"{value!r} is a folder; give the path of a "
+                          "phase result (.h5) written by `fractaliso phase`", path)
+    for parent in p.parents:
+        if parent.exists() and not parent.is_dir():
+            raise ConfigError("ftle.compare_phase", f"{str(parent)!r} is a file, so {value!r} "
+                              "cannot exist; give the path of a phase result (.h5)", path)
+
+
+def _bytes(n: float) -> str:
+    for unit in ("B", "kB", "MB", "GB", "TB", "PB"):
+        if n < 1000:
+            return f"{n:.0f} {unit}"
+        n /= 1000
+    return f"{n:.0e} EB"
+
+
+def _product(values) -> int:
+    out = 1
+    for v in values:
+        out *= int(v)
+    return out
+
+
+def check_sizes(cfg: Config, model, path: str) -> None:
+    """Refuse a run whose number of trajectories exceeds ``execution.max_points``, naming the
+    field and the estimated memory of its inputs and results."""
+    limit = cfg.execution.max_points
+    per_point = 8 * model.dim + 48  # initial state, phase, status, counts, horizon
+    counts: list[tuple[str, int, str]] = []
+    if cfg.grid is not None:
+        counts.append(("grid.axes", _product(a.num for a in cfg.grid.axes.values()),
+                       "the product of the axes' num"))
+    if cfg.psc is not None:
+        ps = cfg.psc
+        m = ps.epsilon.num if not isinstance(ps.epsilon, list) else len(ps.epsilon)
+        if isinstance(ps.segment, SegmentSpec):
+            counts.append(("psc.segment.num", ps.segment.num * (1 + 2 * m),
+                           f"num x (1 + 2 x {m} epsilon)"))
+        if ps.placement is not None:
+            pl = ps.placement
+            counts.append(("psc.placement.grid.axes",
+                           _product(a.num for a in pl.grid.axes.values()),
+                           "the product of the axes' num"))
+            counts.append(("psc.placement.num", pl.num * (1 + 2 * m),
+                           f"num x (1 + 2 x {m} epsilon)"))
+        if cfg.study is not None:
+            st = cfg.study
+            for k, seg in enumerate(st.segments):
+                counts.append((f"study.segments.{k}.num", seg.num * (1 + 2 * m),
+                               f"num x (1 + 2 x {m} epsilon)"))
+            if st.sizes:
+                counts.append(("study.sizes", max(st.sizes) * (1 + 2 * m),
+                               f"the largest size x (1 + 2 x {m} epsilon)"))
+    if cfg.ftle is not None and cfg.grid is not None:
+        counts.append(("grid.axes", _product(a.num for a in cfg.grid.axes.values())
+                       * (model.dim + 1), f"grid points x {model.dim + 1} (state and tangents)"))
+    if cfg.trajectories is not None:
+        tr = cfg.trajectories
+        counts.append(("trajectories.samples", tr.samples * len(tr.initial) * model.dim,
+                       "samples x initial conditions x variables"))
+    if cfg.prc is not None:
+        pr = cfg.prc
+        counts.append(("prc.points", pr.points * len(pr.amplitudes), "points x amplitudes"))
+        if pr.closeup is not None:
+            counts.append(("prc.closeup.points", pr.closeup.points * len(pr.amplitudes),
+                           "points x amplitudes"))
+    if cfg.network is not None:
+        nw = cfg.network
+        counts.append(("network.neurons", nw.neurons * len(nw.pulse_fractions)
+                       * nw.repetitions, "neurons x pulse_fractions x repetitions"))
+    counts.append(("check.sample", cfg.check.sample, "the sample"))
+    counts.append(("cycle.n_points", cfg.cycle.n_points * model.dim, "points x variables"))
+    for field, n, what in counts:
+        if n > limit:
+            raise ConfigError(field, f"{n:.3g} trajectories ({what}; about "
+                              f"{_bytes(float(n) * per_point)} of memory for their states and "
+                              f"results) exceed [execution] max_points = {limit:.3g}; reduce "
+                              "the size, or raise max_points in [execution] if the machine "
+                              "has the memory", path)
+    ps = cfg.psc
+    if ps is not None and isinstance(ps.segment, SegmentSpec):
+        draws = ps.bootstrap * ps.segment.num
+        if draws > 50 * limit:
+            raise ConfigError("psc.bootstrap", f"{ps.bootstrap} resamples of "
+                              f"{ps.segment.num} points draw {draws:.2g} indices (about "
+                              f"{_bytes(8.0 * draws)} of work); allowed: bootstrap x num up "
+                              f"to {50 * limit:.2g} ([execution] max_points x 50)", path)
 
 
 def _check_segment(seg: SegmentSpec, model, field: str, path: str) -> None:
@@ -85,6 +218,10 @@ def _check_segment(seg: SegmentSpec, model, field: str, path: str) -> None:
         if var not in model.variables:
             raise ConfigError(f"{field}.fixed.{var}", f"unknown variable {var!r}; allowed: "
                               f"{allowed}", path)
+    if seg.variable in seg.fixed:
+        raise ConfigError(f"{field}.fixed.{seg.variable}", f"{seg.variable!r} is the segment's "
+                          "own variable (it runs from start to stop): remove it from fixed, "
+                          "which holds the other variables", path)
     missing = [v for v in model.variables if v != seg.variable and v not in seg.fixed]
     if missing:
         raise ConfigError(f"{field}.fixed", f"give a value for {', '.join(missing)}", path)
@@ -133,6 +270,12 @@ def _check_psc(cfg: Config, model, path: str) -> None:
         if pl.variable is not None and pl.variable not in pl.grid.axes:
             raise ConfigError("psc.placement.variable", f"must be one of the grid's axes: "
                               f"{', '.join(pl.grid.axes)}", path)
+    eps = ps.epsilons
+    if isinstance(ps.fit_range, list) and not (
+            min(eps) * (1 - 1e-9) <= ps.fit_range[0] and ps.fit_range[1] <= max(eps) * (1 + 1e-9)):
+        raise ConfigError("psc.fit_range", f"[{ps.fit_range[0]:g}, {ps.fit_range[1]:g}] is not "
+                          f"inside the epsilon range [{min(eps):g}, {max(eps):g}]; allowed: "
+                          "\"auto\" or two increasing values within the epsilon range", path)
     if isinstance(ps.direction, str):
         if ps.direction not in model.variables:
             raise ConfigError("psc.direction", f"unknown variable {ps.direction!r}; give one of "

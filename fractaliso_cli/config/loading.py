@@ -86,7 +86,12 @@ _deep_merge = deep_merge  # the name used before the config became a package
 def _is_union_tag(part) -> bool:
     """pydantic names the member of a union it tried inside ``loc`` (e.g.
     'list[constrained-float]', 'EpsilonRange'): not a field of the config."""
-    return isinstance(part, str) and ("[" in part or part in _SCHEMA_CLASSES)
+    return isinstance(part, str) and ("[" in part or part in _SCHEMA_CLASSES
+                                      or part in _UNION_TAGS or part.startswith("function-"))
+
+
+_UNION_TAGS = {"constrained-float", "constrained-int", "constrained-str", "float", "int",
+               "str", "bool"}
 
 
 def _format_validation_error(err: ValidationError, path: str) -> ConfigError:
@@ -102,30 +107,119 @@ def _format_validation_error(err: ValidationError, path: str) -> ConfigError:
     elif first["type"] == "missing":
         msg = "required field is missing"
     elif "input" in first and first["type"] not in ("model_type", "dict_type"):
-        msg = f"{msg} (got {first['input']!r})"
+        got = repr(first["input"])
+        msg = f"{msg} (got {got if len(got) <= 80 else got[:77] + '...'})"
+        if first["type"] in ("int_type", "float_type", "bool_type") and isinstance(
+                first["input"], (str, bool)):
+            msg += ("; numbers are written without quotes, and true/false are not numbers"
+                    if first["type"] != "bool_type" else "; write true or false")
     more = len({tuple(p for p in e["loc"] if not _is_union_tag(p))[:2] for e in errors}) - 1
     if more > 0:
         msg += f"; and {more} more problem{'s' if more > 1 else ''}"
     return ConfigError(field, msg, path)
 
 
+MAX_FILE_BYTES = 1 << 20  # a config is a few kB
+MAX_DEPTH = 24  # tables and lists nested deeper than any config needs
+MAX_NODES = 200_000  # values after YAML aliases are expanded
+MAX_ALIASES = 100
+
+
+class _YamlLoader(yaml.SafeLoader):
+    """safe_load that refuses duplicate keys (the later would silently win) and counts
+    aliases (a few nested aliases can expand to billions of values)."""
+
+    def compose_node(self, parent, index):
+        if self.check_event(yaml.AliasEvent):
+            self._aliases = getattr(self, "_aliases", 0) + 1
+            if self._aliases > MAX_ALIASES:
+                event = self.peek_event()
+                raise yaml.YAMLError(f"more than {MAX_ALIASES} aliases (*name) "
+                                     f"{event.start_mark}")
+        return super().compose_node(parent, index)
+
+    def construct_mapping(self, node, deep=False):
+        seen = set()
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=True)
+            try:
+                duplicate = key in seen
+            except TypeError:  # an unhashable key: the base class reports it
+                break
+            if duplicate:
+                raise yaml.constructor.ConstructorError(
+                    None, None, f"duplicate key {key!r} (each key may appear once)",
+                    key_node.start_mark)
+            seen.add(key)
+        return super().construct_mapping(node, deep)
+
+
+def _check_shape(raw, p: Path) -> None:
+    """Refuse nesting deeper than MAX_DEPTH or more than MAX_NODES values (iteratively, so
+    a hostile file cannot exhaust the stack here or in the validation after)."""
+    stack, nodes = [(raw, 0)], 0
+    while stack:
+        value, depth = stack.pop()
+        nodes += 1
+        if depth > MAX_DEPTH:
+            raise ConfigError("file", f"{p} nests tables or lists more than {MAX_DEPTH} levels "
+                              "deep; a config needs a few", str(p))
+        if nodes > MAX_NODES:
+            raise ConfigError("file", f"{p} holds more than {MAX_NODES} values (after YAML "
+                              "aliases are expanded); a config needs a few hundred", str(p))
+        if isinstance(value, dict):
+            stack.extend((v, depth + 1) for v in value.values())
+        elif isinstance(value, list):
+            stack.extend((v, depth + 1) for v in value)
+
+
 def read_config_text(path: str | Path) -> tuple[str, dict]:
-    """The file's text and its parsed mapping (TOML by default, YAML for .yaml/.yml)."""
+    """The file's text and its parsed mapping (TOML by default, YAML for .yaml/.yml).
+
+    The file must be UTF-8 text of at most 1 MiB; YAML duplicate keys, many aliases and deep
+    nesting are refused (ConfigError, field 'file')."""
     p = Path(path)
+    kind = "YAML" if p.suffix.lower() in (".yaml", ".yml") else "TOML"
     try:
-        text = p.read_text()
+        if p.is_dir():
+            raise ConfigError("file", f"{p} is a folder; give a .toml, .yaml or .yml file",
+                              str(p))
+        if p.stat().st_size > MAX_FILE_BYTES:
+            raise ConfigError("file", f"{p} is larger than {MAX_FILE_BYTES >> 20} MiB; a "
+                              "config is a few kB of text", str(p))
+        data = p.read_bytes()
     except OSError as exc:
         raise ConfigError("file", f"cannot read {p}: {exc.strerror or exc}") from None
     try:
-        if p.suffix.lower() in (".yaml", ".yml"):
-            raw = yaml.safe_load(text)
+        text = data.decode("utf-8-sig" if data.startswith(b"\xef\xbb\xbf") else "utf-8")
+    except UnicodeDecodeError as exc:
+        utf16 = data[:2] in (b"\xff\xfe", b"\xfe\xff")
+        raise ConfigError("file", f"{p} is not UTF-8 text (byte 0x{data[exc.start]:02x} at "
+                          f"position {exc.start}{'; it looks like UTF-16' if utf16 else ''}); "
+                          "save it as UTF-8", str(p)) from None
+    if "\x00" in text:
+        raise ConfigError("file", f"{p} contains NUL bytes: it is not a text file; save the "
+                          "config as UTF-8 text", str(p))
+    try:
+        if kind == "YAML":
+            raw = yaml.load(text, Loader=_YamlLoader)  # noqa: S506 (a SafeLoader)
         else:
             raw = tomllib.loads(text)
     except (tomllib.TOMLDecodeError, yaml.YAMLError) as exc:
-        raise ConfigError("file", f"{p} is not valid {p.suffix.lstrip('.') or 'TOML'}: {exc}",
-                          str(p)) from None
+        mark = getattr(exc, "problem_mark", None)
+        if isinstance(exc, yaml.MarkedYAMLError) and exc.problem and mark is not None:
+            msg = f"{exc.problem} (line {mark.line + 1}, column {mark.column + 1})"
+        else:
+            msg = " ".join(str(exc).split())
+        raise ConfigError("file", f"{p} is not valid {kind}: {msg}", str(p)) from None
+    except RecursionError:
+        raise ConfigError("file", f"{p} nests tables or lists more than {MAX_DEPTH} levels "
+                          "deep; a config needs a few", str(p)) from None
+    except (ValueError, OverflowError) as exc:  # e.g. YAML dates or numbers out of range
+        raise ConfigError("file", f"{p} is not valid {kind}: {exc}", str(p)) from None
     if not isinstance(raw, dict):
         raise ConfigError("file", f"{p} must hold a table of fields at top level", str(p))
+    _check_shape(raw, p)
     return text, raw
 
 

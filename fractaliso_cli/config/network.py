@@ -29,7 +29,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import Field, ValidationError
 
 from .loading import (
     _format_validation_error,
@@ -40,6 +40,7 @@ from .loading import (
     validate_config,
 )
 from .schema import (
+    MAX_NAME,
     CheckSpec,
     Config,
     ConfigError,
@@ -49,11 +50,8 @@ from .schema import (
     NetworkSpec,
     PhaseSpec,
     PlotSpec,
+    _Strict,
 )
-
-
-class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
 
 
 class NetworkMember(_Strict):
@@ -67,9 +65,9 @@ class NetworkMember(_Strict):
 
 
 class NetworkSuite(_Strict):
-    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
-    description: str = ""
-    seed: int = 0
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", min_length=1, max_length=MAX_NAME)
+    description: str = Field("", max_length=10_000)
+    seed: int = Field(0, ge=0, le=2**63 - 1)
     network: dict[str, Any] = Field(default_factory=dict)
     phase: dict[str, Any] = Field(default_factory=dict)
     cycle: dict[str, Any] = Field(default_factory=dict)

@@ -13,8 +13,7 @@ from pydantic import (
     Field,
     NonNegativeFloat,
     PositiveFloat,
-    PositiveInt,
-    field_validator,
+        field_validator,
 )
 
 
@@ -28,8 +27,22 @@ class ConfigError(ValueError):
         super().__init__(f"config error{where}: field '{field}': {message}")
 
 
+# Bounds on sizes (a typo such as num = 10000000000 is refused at load time, not by a
+# MemoryError after the integration started); the number of trajectories a run integrates is
+# bounded by [execution] max_points (config/checks.py: check_sizes).
+MAX_STEPS = 10**12
+MAX_EPSILONS = 1000
+MAX_BOOTSTRAP = 100_000
+MAX_DPI = 1200
+MAX_NAME = 100
+DEFAULT_MAX_POINTS = 100_000_000
+
+
 class _Strict(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    """Unknown fields are refused; numbers are not coerced ("20" and true are not numbers);
+    every float is finite unless its field says that infinity means "no limit"."""
+
+    model_config = ConfigDict(extra="forbid", frozen=True, strict=True, allow_inf_nan=False)
 
 
 class ModelSpec(_Strict):
@@ -53,7 +66,8 @@ class ModelSpec(_Strict):
     atol: PositiveFloat | None = None
     window: Literal["full", "last_period"] | None = None
     start: list[float] | None = None
-    domain_radius: PositiveFloat | None = None
+    domain_radius: PositiveFloat | None = Field(None, allow_inf_nan=True,
+                                                description="inf: never escape")
 
 
 class PhaseSpec(_Strict):
@@ -66,15 +80,16 @@ class PhaseSpec(_Strict):
     method: Literal["RK45", "DOP853"] = "DOP853"
     rtol: PositiveFloat | None = None
     atol: PositiveFloat | None = None
-    max_steps: PositiveInt = 50_000_000
+    max_steps: int = Field(50_000_000, ge=1, le=MAX_STEPS)
     first_step: NonNegativeFloat = 0.0
-    max_step: PositiveFloat | None = None
-    domain_radius: PositiveFloat | None = None
+    max_step: PositiveFloat | None = Field(None, allow_inf_nan=True, description="inf: no limit")
+    domain_radius: PositiveFloat | None = Field(None, allow_inf_nan=True,
+                                                description="inf: never escape")
     adaptive: bool = Field(False, description="last-period window only: stop each trajectory "
                                               "once its per-period phase has settled; horizon "
                                               "is then the maximum T_max")
     settle_tol: PositiveFloat = 1e-8
-    settle_periods: PositiveInt = 2
+    settle_periods: int = Field(2, ge=1, le=10_000)
     min_horizon: NonNegativeFloat = 0.0
 
 
@@ -98,7 +113,7 @@ def _stop_after_start(cls, stop, info):
 class Axis(_Strict):
     start: float
     stop: float
-    num: PositiveInt
+    num: int = Field(ge=2, description="points along the axis (at least 2)")
 
     _increasing = field_validator("stop")(classmethod(_stop_after_start))
 
@@ -135,7 +150,7 @@ class EpsilonRange(_Strict):
 
     start: PositiveFloat
     stop: PositiveFloat
-    num: int = Field(ge=4)
+    num: int = Field(ge=4, le=MAX_EPSILONS)
 
 
 class PlacementSpec(_Strict):
@@ -167,7 +182,8 @@ class PscSpec(_Strict):
     fit_range: Literal["auto"] | list[PositiveFloat] = "auto"
     fit_tolerance: PositiveFloat = Field(0.15, description="max spread of the local slope "
                                                            "within the automatic fit range")
-    bootstrap: int = Field(200, ge=0, description="bootstrap resamples of the sample points")
+    bootstrap: int = Field(200, ge=0, le=MAX_BOOTSTRAP,
+                           description="bootstrap resamples of the sample points")
     reference: float | None = Field(None, description="the paper's beta, shown beside ours")
 
     @field_validator("epsilon")
@@ -176,6 +192,9 @@ class PscSpec(_Strict):
         if isinstance(eps, list):
             if len(eps) < 4:
                 raise ValueError(f"give at least 4 values of epsilon, not {len(eps)}")
+            if len(eps) > MAX_EPSILONS:
+                raise ValueError(f"give at most {MAX_EPSILONS} values of epsilon, not "
+                                 f"{len(eps)}")
             if len(set(eps)) != len(eps):
                 raise ValueError("epsilon values must be distinct")
         elif not eps.stop > eps.start:
@@ -230,7 +249,7 @@ class TrajectorySpec(_Strict):
     initial: list[list[float]] = Field(min_length=1)
     labels: list[str] = Field(default_factory=list)
     t_end: PositiveFloat
-    samples: int = Field(4000, ge=2)
+    samples: int = Field(4000, ge=2, le=10_000_000)
     variable: str | None = None
 
 
@@ -239,11 +258,11 @@ class CycleSpec(_Strict):
 
     start: list[float] | None = None
     transient_periods: PositiveFloat = 100.0
-    returns: PositiveInt = 5
+    returns: int = Field(5, ge=1, le=10_000)
     method: Literal["RK45", "DOP853"] = "DOP853"
     rtol: PositiveFloat = 1e-11
     atol: PositiveFloat = 1e-12
-    n_points: PositiveInt = 1000
+    n_points: int = Field(1000, ge=1, le=10_000_000)
     section_variable: str | None = None
 
 
@@ -300,7 +319,7 @@ class PrcSpec(_Strict):
 class NetworkSpec(_Strict):
     """The network reliability experiment (Sec. V, Fig. 13, Appendix D) for one model."""
 
-    neurons: PositiveInt = 100
+    neurons: int = Field(100, ge=1, le=10_000_000)
     pulse_fractions: list[PositiveFloat] = Field(
         default_factory=lambda: [0.01, 0.05, 0.1, 0.15, 0.2, 0.5],
         min_length=1, description="pulse sizes ‖e‖ in units of the direction's range on the "
@@ -310,7 +329,8 @@ class NetworkSpec(_Strict):
     direction: str | None = Field(None, description="the pulse's variable (default: the first)")
     thresholds: list[PositiveFloat] = Field(default_factory=lambda: [1e-5, 1e-4, 1e-3],
                                             min_length=1)
-    repetitions: PositiveInt = Field(1, description="independent draws (seeds) of the network")
+    repetitions: int = Field(1, ge=1, le=100_000,
+                             description="independent draws (seeds) of the network")
     phases: Literal["shared", "per_pulse"] = Field(
         "shared", description="one draw of the neurons' phases for every pulse size, or one "
                               "per pulse size")
@@ -325,7 +345,7 @@ class PlotSpec(_Strict):
     cmap: str = "hsv"
     title: str | None = None
     markers: list[float] = Field(default_factory=list)
-    dpi: PositiveInt = 150
+    dpi: int = Field(150, ge=10, le=MAX_DPI)
 
 
 class ClusterSpec(_Strict):
@@ -333,21 +353,24 @@ class ClusterSpec(_Strict):
 
     model_config = ConfigDict(extra="allow", frozen=True)
     kind: Literal["slurm", "pbs", "sge", "lsf"]
-    jobs: PositiveInt = 1
+    jobs: int = Field(1, ge=1, le=100_000)
 
 
 class ExecutionSpec(_Strict):
-    chunk_size: int = Field(0, ge=0, description="0 chooses automatically")
-    workers: int = Field(0, ge=0, description="0 uses every core")
+    chunk_size: int = Field(0, ge=0, le=100_000_000, description="0 chooses automatically")
+    workers: int = Field(0, ge=0, le=100_000, description="0 uses every core")
+    max_points: int = Field(DEFAULT_MAX_POINTS, ge=1, description="the most trajectories one "
+                            "run may integrate (a bound against typos in sizes); raise it for "
+                            "a larger run")
     progress: bool = True
     scheduler: str | None = Field(None, description="address of a running dask scheduler")
     cluster: ClusterSpec | None = None
 
 
 class Config(_Strict):
-    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$")
-    description: str = ""
-    seed: int = 0
+    name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", min_length=1, max_length=MAX_NAME)
+    description: str = Field("", max_length=10_000)
+    seed: int = Field(0, ge=0, le=2**63 - 1)
     model: ModelSpec
     phase: PhaseSpec = PhaseSpec()
     grid: GridSpec | None = None
