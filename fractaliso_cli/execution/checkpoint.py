@@ -1,22 +1,39 @@
 """Checkpoints: finished chunks saved as they arrive, so an interrupted run loses nothing.
 
 The checkpoint of ``outputs/<name>.h5`` is the folder ``outputs/.<name>.h5.chunks/``: a
-``manifest.json`` (the resolved config, its fingerprint, the chunking) and one ``<index>.npz``
-per finished chunk, each written to a temporary name and renamed, so a kill at any moment
-leaves only whole chunks.  The final result write folds the chunks in and removes the folder.
+``manifest.json`` (the resolved config, its fingerprint, the chunking, the package version)
+and one ``<index>.npz`` per finished chunk, each written to a temporary name and renamed, so a
+kill at any moment leaves only whole chunks.  The final result write folds the chunks in and
+removes the folder.
+
+Each chunk carries its index, the config fingerprint, the package version and a SHA-256 of its
+arrays: a truncated, corrupted or foreign chunk (another index, another config) is recomputed,
+with a warning naming the file.  The fingerprint covers what changes the numbers: ``plot`` and
+``description`` may change between an interrupted run and its resume.  ``outputs/.<name>.h5
+.lock`` (pid, host) keeps a second run from writing the same checkpoint concurrently; a lock
+left by a process that no longer runs is taken over.
 """
 
 from __future__ import annotations
 
+import datetime as _dt
 import hashlib
 import json
 import os
 import shutil
+import socket
+import sys
 from pathlib import Path
 
 import numpy as np
 
+from .. import __version__
+
 MANIFEST = "manifest.json"
+FORMAT = 2  # chunks with __meta__ (index, fingerprint, version, checksum); 1: bare arrays
+META = "__meta__"
+# Tables that do not change the numbers: a resume accepts edits to them.
+PRESENTATION = ("plot", "description")
 
 
 class CheckpointMismatch(ValueError):
@@ -30,8 +47,34 @@ class CheckpointMismatch(ValueError):
             f"config to resume")
 
 
+class CheckpointLocked(CheckpointMismatch):
+    """Another live run writes this checkpoint (the CLI exits with code 2)."""
+
+    def __init__(self, lock: Path, owner: dict):
+        self.field = "--out"
+        self.lock = lock
+        ValueError.__init__(
+            self, f"option '--out': another fractaliso run (pid {owner.get('pid')} on "
+            f"{owner.get('host')}, started {owner.get('started', '?')}) is computing into "
+            f"{lock.parent}; wait for it to finish, give another --out, or, if that run is no "
+            f"longer alive, delete {lock}")
+
+
 def fingerprint(resolved: dict) -> str:
     return hashlib.sha256(json.dumps(resolved, sort_keys=True).encode()).hexdigest()
+
+
+def _drop_unset(d):
+    if isinstance(d, dict):
+        return {k: _drop_unset(v) for k, v in d.items() if v is not None}
+    if isinstance(d, list):
+        return [_drop_unset(v) for v in d]
+    return d
+
+
+def computed_part(resolved: dict) -> dict:
+    """The config as far as it decides the numbers: unset fields and PRESENTATION dropped."""
+    return _drop_unset({k: v for k, v in resolved.items() if k not in PRESENTATION})
 
 
 def _flatten(d, prefix=""):
@@ -56,21 +99,101 @@ def checkpoint_folder(result_path: Path) -> Path:
     return result_path.with_name(f".{result_path.name}.chunks")
 
 
+def lock_path(result_path: Path) -> Path:
+    return Path(result_path).with_name(f".{Path(result_path).name}.lock")
+
+
 def remove_checkpoint(result_path: Path) -> None:
     """Drop the checkpoint of ``result_path`` once the result file holds its chunks."""
     shutil.rmtree(checkpoint_folder(Path(result_path)), ignore_errors=True)
 
 
+def _warn(message: str) -> None:
+    print(f"fractaliso: warning: {message}", file=sys.stderr, flush=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:  # someone else's live process
+        return True
+    except OSError:
+        return False
+    return True
+
+
+class RunLock:
+    """``.<result>.lock``: created exclusively; a lock whose process is gone is taken over."""
+
+    def __init__(self, path: Path):
+        self.path = path
+        self.held = False
+
+    def acquire(self) -> RunLock:
+        me = {"pid": os.getpid(), "host": socket.gethostname(),
+              "started": _dt.datetime.now(_dt.timezone.utc).isoformat(timespec="seconds")}
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        for _ in range(3):
+            try:
+                fd = os.open(self.path, os.O_CREAT | os.O_EXCL | os.O_WRONLY, 0o644)
+            except FileExistsError:
+                try:
+                    owner = json.loads(self.path.read_text() or "{}")
+                except (OSError, ValueError):
+                    owner = {}
+                pid, host = owner.get("pid"), owner.get("host")
+                stale = (not isinstance(pid, int) or pid == os.getpid()
+                         or (host == me["host"] and not _alive(pid)))
+                if not stale:
+                    raise CheckpointLocked(self.path, owner) from None
+                if isinstance(pid, int) and pid != os.getpid():
+                    _warn(f"taking over the lock {self.path} of process {pid}, which is no "
+                          "longer running")
+                self.path.unlink(missing_ok=True)
+                continue
+            with os.fdopen(fd, "w") as f:
+                json.dump(me, f)
+            self.held = True
+            return self
+        raise CheckpointLocked(self.path, {"pid": "?", "host": "?"})
+
+    def release(self) -> None:
+        if self.held:
+            try:
+                owner = json.loads(self.path.read_text())
+                if owner.get("pid") == os.getpid():
+                    self.path.unlink(missing_ok=True)
+            except (OSError, ValueError):
+                pass
+            self.held = False
+
+
+def _checksum(arrays: dict[str, np.ndarray]) -> str:
+    h = hashlib.sha256()
+    for name in sorted(arrays):
+        a = np.ascontiguousarray(arrays[name])
+        h.update(f"{name}:{a.dtype.str}:{a.shape}".encode())
+        h.update(a.tobytes())
+    return h.hexdigest()
+
+
 class Checkpoint:
     """Chunks of one run on disk (see module docstring)."""
 
-    def __init__(self, folder: Path, manifest: dict):
+    def __init__(self, folder: Path, manifest: dict, lock: RunLock | None = None):
         self.folder = folder
         self.manifest = manifest
+        self.lock = lock
 
     @property
     def chunk_size(self) -> int:
         return int(self.manifest["chunk_size"])
+
+    @property
+    def fingerprint(self) -> str:
+        return self.manifest["fingerprint"]
 
     @classmethod
     def open(cls, result_path: Path, resolved: dict, *, n_items: int, chunk_size: int,
@@ -79,42 +202,105 @@ class Checkpoint:
 
         An existing checkpoint for another config raises CheckpointMismatch (unless
         ``fresh``); an existing one for this config keeps its chunk size, so its finished
-        chunks stay valid.
+        chunks stay valid.  Another live run on the same result raises CheckpointLocked.
         """
+        lock = RunLock(lock_path(Path(result_path))).acquire()
+        try:
+            return cls._open(result_path, resolved, n_items, chunk_size, fresh, lock)
+        except BaseException:
+            lock.release()
+            raise
+
+    @classmethod
+    def _open(cls, result_path, resolved, n_items, chunk_size, fresh, lock) -> Checkpoint:
         folder = checkpoint_folder(Path(result_path))
         manifest_path = folder / MANIFEST
         if fresh and folder.exists():
             shutil.rmtree(folder)
+        part = computed_part(resolved)
+        fp = fingerprint(part)
+        manifest = None
         if manifest_path.exists():
-            manifest = json.loads(manifest_path.read_text())
-            if manifest["fingerprint"] != fingerprint(resolved):
-                field, old, new = first_difference(manifest["config"], resolved)
-                raise CheckpointMismatch(field, old, new, folder)
+            try:
+                manifest = json.loads(manifest_path.read_text())
+                manifest["fingerprint"], manifest["n_items"], manifest["chunk_size"]
+            except (OSError, ValueError, KeyError, TypeError):
+                _warn(f"the checkpoint manifest {manifest_path} is unreadable; starting the "
+                      "checkpoint afresh")
+                shutil.rmtree(folder, ignore_errors=True)
+                manifest = None
+        if manifest is not None:
+            legacy = manifest.get("format", 1) < FORMAT
+            same = (manifest["fingerprint"] == fingerprint(resolved) if legacy
+                    else manifest["fingerprint"] == fp)
+            if not same:
+                field, old, new = first_difference(computed_part(manifest["config"]), part)
+                if field == "(unknown)" and legacy:
+                    same = True  # only unset fields or plot settings differ
+                else:
+                    raise CheckpointMismatch(field, old, new, folder)
             if manifest["n_items"] != n_items:
                 raise CheckpointMismatch("n_items", manifest["n_items"], n_items, folder)
             for stale in folder.glob(".*.tmp.npz"):  # a save cut short by a kill
                 stale.unlink(missing_ok=True)
-            return cls(folder, manifest)
+            return cls(folder, manifest, lock)
         folder.mkdir(parents=True, exist_ok=True)
-        manifest = {"fingerprint": fingerprint(resolved), "config": resolved,
-                    "n_items": n_items, "chunk_size": chunk_size}
+        manifest = {"format": FORMAT, "fingerprint": fp, "config": part, "n_items": n_items,
+                    "chunk_size": chunk_size, "version": __version__}
         tmp = folder / f".{MANIFEST}.{os.getpid()}.tmp"
         tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True))
         os.replace(tmp, manifest_path)
-        return cls(folder, manifest)
+        return cls(folder, manifest, lock)
+
+    def close(self) -> None:
+        """Release the run lock (the chunks stay until the result is written)."""
+        if self.lock is not None:
+            self.lock.release()
 
     def done(self) -> set[int]:
         return {int(p.stem) for p in self.folder.glob("*.npz") if p.stem.isdigit()}
 
     def save(self, index: int, arrays: dict[str, np.ndarray]) -> None:
+        meta = {"index": index, "fingerprint": self.fingerprint, "version": __version__,
+                "sha256": _checksum(arrays)}
         tmp = self.folder / f".{index}.{os.getpid()}.tmp.npz"
-        np.savez(tmp, **arrays)
+        np.savez(tmp, **arrays, **{META: np.array(json.dumps(meta))})
         os.replace(tmp, self.folder / f"{index}.npz")
 
     def load(self, index: int) -> dict[str, np.ndarray]:
         with np.load(self.folder / f"{index}.npz") as data:
-            return {k: data[k] for k in data.files}
+            return {k: data[k] for k in data.files if k != META}
 
+    def load_valid(self, index: int, rows: int, fields) -> dict[str, np.ndarray] | None:
+        """The chunk's arrays if the file is whole and belongs to this index and config;
+        otherwise None, after a warning naming the file, which is removed (to recompute)."""
+        path = self.folder / f"{index}.npz"
+        why = None
+        try:
+            with np.load(path, allow_pickle=False) as data:
+                arrays = {k: data[k] for k in data.files if k != META}
+                meta = json.loads(str(data[META])) if META in data.files else None
+        except Exception as exc:  # truncated, empty, bad zip or CRC, not an npz at all
+            arrays, meta = None, None
+            why = f"unreadable ({type(exc).__name__}: {exc})"
+        if why is None:
+            legacy = self.manifest.get("format", 1) < FORMAT
+            if meta is None and not legacy:
+                why = "it carries no index, fingerprint or checksum"
+            elif meta is not None and meta.get("index") != index:
+                why = f"it holds chunk {meta.get('index')}, not {index}"
+            elif meta is not None and meta.get("fingerprint") != self.fingerprint:
+                why = "it was computed for another config"
+            elif meta is not None and meta.get("sha256") != _checksum(arrays):
+                why = "its checksum does not match (corrupted)"
+            elif any(name not in arrays or arrays[name].shape[:1] != (rows,)
+                     for name in fields):
+                why = "its arrays do not match the chunk's rows or fields"
+        if why is None:
+            return arrays
+        _warn(f"checkpoint chunk {path} is not usable ({why}); recomputing it")
+        path.unlink(missing_ok=True)
+        return None
 
 
 class LevelStore:

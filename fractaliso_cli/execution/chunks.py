@@ -8,10 +8,11 @@ chunks balances trajectories of very different cost.
 
 from __future__ import annotations
 
+import collections
 import os
+import queue
 import threading
 from collections.abc import Callable
-from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 from dataclasses import dataclass
 
 # Chunks per worker when sizing automatically: enough for load balance and frequent progress,
@@ -19,6 +20,7 @@ from dataclasses import dataclass
 CHUNKS_PER_WORKER = 16
 MIN_AUTO_CHUNK = 8
 MAX_AUTO_CHUNK = 4096
+POLL_S = 0.1  # how often a waiting thread looks up from a running kernel (signals)
 
 
 @dataclass(frozen=True)
@@ -54,40 +56,80 @@ def make_chunks(n_items: int, chunk_size: int) -> list[Chunk]:
 
 def run_local(chunks: list[Chunk], compute: Callable[[Chunk], object],
               on_done: Callable[[Chunk, object], None], workers: int,
-              cancel: threading.Event | None = None) -> None:
+              cancel: threading.Event | None = None,
+              on_abandon: Callable[[list[Chunk]], None] | None = None) -> None:
     """Run ``compute(chunk)`` for every chunk on ``workers`` threads.
 
     ``on_done(chunk, result)`` is called in the calling thread as chunks finish (in any
     order), so checkpoint writes and progress updates need no locking.  Once ``cancel`` is
-    set no new chunk starts.  If ``on_done`` raises (KeyboardInterrupt included), queued
-    chunks are dropped, running ones are left to finish, and the exception propagates.
+    set no new chunk starts.  The kernels run in daemon threads while the calling thread only
+    waits (in short timeouts), so a signal (SIGINT, SIGTERM) is handled within a fraction of a
+    second even when one chunk takes minutes: if ``on_done`` or the wait raises
+    (KeyboardInterrupt included), queued chunks are dropped, running ones are abandoned (their
+    threads do not keep the process alive; ``on_abandon(chunks)`` hears which), and the
+    exception propagates.
     """
     if not chunks:
         return
-    if workers <= 1:
-        for chunk in chunks:
-            if cancel is not None and cancel.is_set():
+    pending = collections.deque(chunks)
+    results: queue.Queue = queue.Queue()
+    running: dict[int, Chunk] = {}
+    stop = threading.Event()
+
+    def worker() -> None:
+        while not stop.is_set() and not (cancel is not None and cancel.is_set()):
+            try:
+                chunk = pending.popleft()
+            except IndexError:
                 return
-            on_done(chunk, compute(chunk))
-        return
-    pending = iter(chunks)
-    with ThreadPoolExecutor(max_workers=workers, thread_name_prefix="fractaliso") as pool:
-        running = {}
-        for chunk in pending:
-            running[pool.submit(compute, chunk)] = chunk
-            if len(running) >= workers:
-                break
-        try:
-            while running:
-                done, _ = wait(running, timeout=0.5, return_when=FIRST_COMPLETED)
-                for fut in done:
-                    chunk = running.pop(fut)
-                    on_done(chunk, fut.result())
-                    if cancel is None or not cancel.is_set():
-                        nxt = next(pending, None)
-                        if nxt is not None:
-                            running[pool.submit(compute, nxt)] = nxt
-        except BaseException:
-            for fut in running:
-                fut.cancel()
-            raise
+            running[chunk.index] = chunk
+            try:
+                results.put((chunk, compute(chunk), None))
+            except BaseException as exc:  # re-raised in the calling thread
+                results.put((chunk, None, exc))
+
+    threads = [threading.Thread(target=worker, name=f"fractaliso-{i}", daemon=True)
+               for i in range(max(1, min(workers, len(chunks))))]
+    for t in threads:
+        t.start()
+    try:
+        while True:
+            try:
+                chunk, result, exc = results.get(timeout=POLL_S)
+            except queue.Empty:
+                if results.empty() and not any(t.is_alive() for t in threads):
+                    return
+                continue
+            running.pop(chunk.index, None)
+            if exc is not None:
+                raise exc
+            on_done(chunk, result)
+    except BaseException:
+        stop.set()
+        pending.clear()
+        abandoned = sorted(running.values(), key=lambda c: c.index)
+        if abandoned and on_abandon is not None:
+            on_abandon(abandoned)
+        raise
+
+
+def call_interruptibly(fn: Callable[[], object]) -> object:
+    """``fn()`` in a daemon thread while this thread waits in short timeouts, so that a
+    signal handler can interrupt the wait however long ``fn`` (a compiled kernel) runs."""
+    box: list = []
+    t = threading.Thread(target=lambda: box.append(_capture(fn)), daemon=True,
+                         name="fractaliso-call")
+    t.start()
+    while t.is_alive():
+        t.join(POLL_S)
+    ok, value = box[0]
+    if not ok:
+        raise value
+    return value
+
+
+def _capture(fn):
+    try:
+        return True, fn()
+    except BaseException as exc:
+        return False, exc

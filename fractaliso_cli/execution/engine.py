@@ -9,6 +9,7 @@ the same whatever the chunk size, the number of workers, the backend, or the com
 
 from __future__ import annotations
 
+import sys
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -21,6 +22,7 @@ from .chunks import (
     CHUNKS_PER_WORKER,
     Chunk,
     auto_chunk_size,
+    call_interruptibly,
     make_chunks,
     resolve_workers,
     run_local,
@@ -44,12 +46,34 @@ class RunStats:
     summary: str
 
 
+def _say_abandoned(chunks: list[Chunk]) -> None:
+    rows = sum(c.stop - c.start for c in chunks)
+    print(f"\nfractaliso: stopping: {len(chunks)} running chunk{'s' if len(chunks) > 1 else ''}"
+          f" ({rows} trajectories) abandoned unfinished; they are recomputed on resume",
+          file=sys.stderr, flush=True)
+
+
+def status_summary(status) -> str:
+    """"; status: 3 escaped, 1 zero_average" for the non-zero statuses (empty if none)."""
+    if status is None:
+        return ""
+    from ..integrate.api import STATUS_NAMES
+
+    values, counts = np.unique(np.asarray(status).ravel(), return_counts=True)
+    parts = [f"{c} {STATUS_NAMES.get(int(v), f'status {int(v)}')}"
+             for v, c in zip(values, counts) if v != 0]
+    return f"; status: {', '.join(parts)}" if parts else ""
+
+
 def _dask_client(scheduler: str | None, cluster: dict | None):
     try:
         from distributed import Client
     except ImportError as exc:  # pragma: no cover (dask[distributed] is a dependency)
         raise RuntimeError("the Dask backend needs dask[distributed] installed") from exc
     if scheduler:
+        from ..config.options import check_scheduler
+
+        check_scheduler(scheduler, timeout=5)  # the client would wait 30 s, then a traceback
         return Client(scheduler), None
     kind = cluster["kind"]
     try:
@@ -107,14 +131,28 @@ def run_chunked(compute: Callable[[np.ndarray], dict], x0: np.ndarray,
         ckpt = Checkpoint.open(Path(checkpoint_for), resolved or {}, n_items=n,
                                chunk_size=size, fresh=fresh)
         size = ckpt.chunk_size
+    try:
+        return _run(compute, x0, fields, n, size, workers, distributed, scheduler, cluster,
+                    ckpt, progress, label, t0)
+    finally:
+        if ckpt is not None:
+            ckpt.close()
+
+
+def _run(compute, x0, fields, n, size, workers, distributed, scheduler, cluster, ckpt,
+         progress, label, t0):
     chunks = make_chunks(n, size)
     out = {name: np.full((n, *spec[2:]), spec[1], dtype=spec[0]) for name, spec in fields.items()}
-    done = ckpt.done() if ckpt else set()
+    done, on_disk = set(), (ckpt.done() if ckpt is not None else set())
     resumed = 0
     for chunk in chunks:
-        if chunk.index in done:
-            for name, values in ckpt.load(chunk.index).items():
-                out[name][chunk.start:chunk.stop] = values
+        if chunk.index in on_disk:
+            arrays = ckpt.load_valid(chunk.index, chunk.stop - chunk.start, fields)
+            if arrays is None:
+                continue
+            for name in fields:
+                out[name][chunk.start:chunk.stop] = arrays[name]
+            done.add(chunk.index)
             resumed += 1
     todo = [c for c in chunks if c.index not in done]
     bar = Progress(n, label, enabled=progress,
@@ -145,10 +183,13 @@ def run_chunked(compute: Callable[[np.ndarray], dict], x0: np.ndarray,
                 if job_cluster is not None:
                     job_cluster.close()
         else:
-            compute(x0[todo[0].start:todo[0].start + 1])  # compile before the threads start
-            run_local(todo, lambda c: compute(x0[c.start:c.stop]), on_done, workers)
+            # compile before the threads start (in a thread: a signal must not wait for it)
+            call_interruptibly(lambda: compute(x0[todo[0].start:todo[0].start + 1]))
+            run_local(todo, lambda c: compute(x0[c.start:c.stop]), on_done, workers,
+                      on_abandon=_say_abandoned)
     summary = bar.close(workers)
     summary += f"; chunks: {computed} computed, {resumed} from checkpoint, of {len(chunks)}"
+    summary += status_summary(out.get("status"))
     stats = RunStats(n, len(chunks), computed, resumed, time.perf_counter() - t0, workers,
                      backend, summary)
     return out, stats
