@@ -167,3 +167,45 @@ def test_sigterm_during_a_long_chunk_stops_within_seconds(tmp_path):
     assert "interrupted" in err
     assert latency < 10.0, latency  # generous: about 1 s on an idle machine
     assert not lock_path(out / "long.h5").exists()
+
+
+def test_every_nan_phase_has_a_status(tmp_path):
+    from fractaliso_cli.analysis.phase import compute_phases
+    from fractaliso_cli.config import validate_config
+    from fractaliso_cli.execution.engine import status_summary
+    from fractaliso_cli.experiments.common import phase_problem, resolve_model
+    from fractaliso_cli.integrate.api import STATUS_NAMES
+
+    cfg = validate_config({"name": "v", "model": {"name": "vdp"}, "phase": {"horizon": 30.0}})
+    model, params = resolve_model(cfg)
+    problem, _ = phase_problem(cfg, model, params, None)
+    res = compute_phases(problem, np.array([[0.0, 0.0], [1.0, np.nan], [1.0, 1.0]]))
+    assert [STATUS_NAMES[int(s)] for s in res.status] == ["zero_average", "nonfinite_input",
+                                                         "ok"]
+    assert np.isnan(res.phase[:2]).all() and np.isfinite(res.phase[2])
+    assert np.all(np.isnan(res.phase) == (res.status != 0))
+    assert status_summary(res.status) == "; status: 1 zero_average, 1 nonfinite_input"
+
+
+def test_interleaved_subsets_are_not_mirror_images():
+    from fractaliso_cli.analysis.tails import subset_labels, subset_slopes
+
+    rng = np.random.default_rng(3)
+    eps = np.geomspace(1e-6, 1e-2, 6)
+    n = 400
+    half = rng.random((n // 2, 1)) * eps[None, :] ** rng.uniform(0.3, 0.9, (n // 2, 1))
+    f = np.vstack([half, half[::-1]])  # symmetric about the centre of A
+    alphas = subset_slopes(f, eps, 0, 5)
+    assert len({round(a, 12) for a in alphas}) == 4  # no two subsets are mirror images
+    labels = subset_labels(n)
+    assert np.all(labels == labels[::-1]) and np.bincount(labels).min() == n // 4
+
+
+def test_heavy_tail_warning_names_both_causes():
+    from fractaliso_cli.analysis.tails import tail_diagnostics
+
+    eps = np.geomspace(1e-6, 1e-2, 6)
+    f = np.zeros((1000, 6))
+    f[:3] = 1.0
+    d = tail_diagnostics(f, eps, [0.5], 0, 5)
+    assert d.warnings and "integration noise" in d.warnings[0] and "points" in d.warnings[0]

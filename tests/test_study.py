@@ -343,5 +343,5 @@ def test_a_plateau_carried_by_one_point_is_named_heavy_tails_not_noise():
     s = estimate_sensitivity(*_synthetic(theta, xs, eps), eps, n_boot=10,
                              rng=np.random.default_rng(0))
     assert s.noise_floor > 0
-    assert any("heavy tails, not integration noise" in w for w in s.fit.warnings)
+    assert any("heavy tails, or integration noise" in w for w in s.fit.warnings)
     assert not any("(integration noise)" in w for w in s.fit.warnings)

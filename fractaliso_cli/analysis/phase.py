@@ -65,6 +65,26 @@ def phase_from_average(average: np.ndarray, status: np.ndarray) -> np.ndarray:
     return theta
 
 
+# Statuses set after the kernel, so that every NaN phase has a reason (integrate/api.py).
+ZERO_AVERAGE = 4  # the Fourier average vanished (e.g. started at a fixed point)
+NONFINITE_INPUT = 5  # the initial condition has a NaN or infinite coordinate
+NONFINITE_AVERAGE = 6  # the average came out NaN or infinite
+
+
+def phase_status(average: np.ndarray, status: np.ndarray, x0: np.ndarray | None = None
+                 ) -> np.ndarray:
+    """The kernel's status with the reasons of the remaining NaN phases added: a zero or
+    non-finite average, or a non-finite initial condition (status 0 only is changed)."""
+    out = np.array(status, copy=True)
+    ok = out == 0
+    out[ok & ~np.isfinite(average)] = NONFINITE_AVERAGE
+    out[ok & (average == 0)] = ZERO_AVERAGE
+    if x0 is not None:
+        bad = ~np.isfinite(np.atleast_2d(x0)).all(axis=1)
+        out[bad] = NONFINITE_INPUT
+    return out
+
+
 def compute_phases(problem: PhaseProblem, x0: np.ndarray) -> PhaseChunk:
     """Θ for each row of x0 (serial; the execution layer parallelises over chunks)."""
     params = np.asarray(problem.params, dtype=np.float64)
@@ -75,9 +95,9 @@ def compute_phases(problem: PhaseProblem, x0: np.ndarray) -> PhaseChunk:
                                         t_min=problem.min_horizon, t_max=problem.horizon,
                                         tol=problem.settle_tol, settle=problem.settle_periods,
                                         integrator=problem.integrator, radius=problem.radius)
-        return PhaseChunk(phase_from_average(res.average, res.status),
-                          res.status.astype(np.int8), res.nfev, res.horizon,
-                          res.converged.astype(np.int8))
+        status = phase_status(res.average, res.status, x0)
+        return PhaseChunk(phase_from_average(res.average, status), status.astype(np.int8),
+                          res.nfev, res.horizon, res.converged.astype(np.int8))
     if problem.model.kind == "map":
         res = api.map_fourier_averages(problem.model, x0, params, omega=problem.omega0,
                                        observable=problem.observable,
@@ -88,7 +108,8 @@ def compute_phases(problem: PhaseProblem, x0: np.ndarray) -> PhaseChunk:
                                        observable=problem.observable, t_end=problem.horizon,
                                        t_window=problem.window_start,
                                        integrator=problem.integrator, radius=problem.radius)
-    return PhaseChunk(phase_from_average(res.average, res.status), res.status.astype(np.int8),
+    status = phase_status(res.average, res.status, x0)
+    return PhaseChunk(phase_from_average(res.average, status), status.astype(np.int8),
                       res.nfev, np.full(m, problem.horizon), np.full(m, -1, dtype=np.int8))
 
 

@@ -196,16 +196,18 @@ def bootstrap_slope(f: np.ndarray, eps: np.ndarray, lo: int, hi: int, statistic,
 
 
 def _name_the_plateau(fit: SlopeFit, tails: TailDiagnostics, floor: float) -> None:
-    """A small-ε plateau carried by a few points is heavy tails, not integration noise: one
-    point within ε of an isochron jump keeps ⟨f⟩ at about δθ / n whatever ε."""
+    """A small-ε plateau carried by a few points is heavy tails (one point within ε of an
+    isochron jump keeps ⟨f⟩ at about δθ / n whatever ε) or integration noise concentrated on a
+    few points: the warning names both, and how to tell them apart."""
     below = tails.n_effective[:fit.lo]
     if len(below) and np.min(below) < MIN_EFFECTIVE_POINTS:
         fit.warnings = [w for w in fit.warnings if "(integration noise)" not in w]
         fit.warnings.append(
             f"<f> levels off at {floor:.2e} rad at small epsilon, carried by "
             f"{np.min(below):.0f} to {np.max(below):.0f} effective sample points (heavy tails, "
-            "not integration noise): those epsilon are left out of the fit; more sample points "
-            "would extend the scaling range")
+            "or integration noise that a tighter rtol would lower): those epsilon are left out "
+            "of the fit; if the level stays when rtol is tightened, more sample points would "
+            "extend the scaling range, else a tighter rtol would")
 
 
 @dataclass

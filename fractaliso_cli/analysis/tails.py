@@ -46,14 +46,25 @@ def _shares(f: np.ndarray, top: int) -> np.ndarray:
         return np.where(total > 0, largest / np.where(total > 0, total, 1.0), np.nan)
 
 
+def subset_labels(n: int, n_subsets: int = N_SUBSETS) -> np.ndarray:
+    """The subset of each of n equally spaced sample points: interleaved along A, with the
+    points k and n - 1 - k always together.  Plain interleaving (k mod n_subsets) makes the
+    subsets mirror images of one another on a segment symmetric about its centre (the VdP and
+    Lorenz sets A are), so on a symmetric phase field two pairs of subsets agree exactly and
+    the subset error bar comes out far too small."""
+    k = np.arange(n)
+    return np.minimum(k, n - 1 - k) % n_subsets
+
+
 def subset_slopes(f: np.ndarray, eps: np.ndarray, lo: int, hi: int,
                   n_subsets: int = N_SUBSETS) -> np.ndarray:
     """α = slope of ln⟨f⟩ over eps[lo:hi+1] on each of ``n_subsets`` interleaved subsets of
-    the sample points (rows k, k + n_subsets, ...: each spans A uniformly)."""
+    the sample points (each spans A uniformly: see :func:`subset_labels`)."""
     x = np.log(eps[lo:hi + 1])
     out = np.full(n_subsets, np.nan)
+    labels = subset_labels(f.shape[0], n_subsets)
     for s in range(n_subsets):
-        sub = f[s::n_subsets, lo:hi + 1]
+        sub = f[labels == s, lo:hi + 1]
         if sub.shape[0] == 0:
             continue
         ok = np.isfinite(sub)
@@ -104,5 +115,7 @@ def tail_diagnostics(f: np.ndarray, eps: np.ndarray, delta_theta, lo: int, hi: i
             f"<f> rests on few sample points at {len(thin)} of the {hi - lo + 1} fitted "
             f"epsilon (worst: epsilon = {eps[j]:.1e}, about {n_eff[j]:.0f} effective points; "
             f"the 10 largest carry {100 * np.nan_to_num(top10[j]):.0f}% of <f>); about "
-            f"{need:.0f} points would give <f> there to {100 * TARGET_RELATIVE_ERROR:.0f}%")
+            f"{need:.0f} points would give <f> there to {100 * TARGET_RELATIVE_ERROR:.0f}% if "
+            "these few large values are isochron jumps; if they are integration noise (they "
+            "change with a tighter rtol or a longer horizon), tighten the integration instead")
     return TailDiagnostics(top1, top10, n_eff, n_above, rel, n_needed, alphas, sub_se, warnings)

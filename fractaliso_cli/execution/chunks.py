@@ -107,10 +107,34 @@ def run_local(chunks: list[Chunk], compute: Callable[[Chunk], object],
     except BaseException:
         stop.set()
         pending.clear()
-        abandoned = sorted(running.values(), key=lambda c: c.index)
-        if abandoned and on_abandon is not None:
-            on_abandon(abandoned)
+        left = sorted(running.values(), key=lambda c: c.index)
+        _ABANDONED.extend(left)
+        if left and on_abandon is not None:
+            on_abandon(left)
         raise
+
+
+_ABANDONED: list[Chunk] = []
+
+
+def abandoned() -> list[Chunk]:
+    """Chunks whose kernels were left running in daemon threads by an interruption."""
+    return list(_ABANDONED)
+
+
+def exit_now(code: int) -> None:
+    """End the process at once with ``code`` (after flushing stdout and stderr), skipping
+    the interpreter's teardown, which takes a second or more once compiled kernels are loaded
+    and would wait for abandoned kernels to reach a point where they hold the GIL.  For the
+    command line, after an interruption, once finished chunks are saved."""
+    import sys
+
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.flush()
+        except (OSError, ValueError):
+            pass
+    os._exit(code)
 
 
 def call_interruptibly(fn: Callable[[], object]) -> object:

@@ -7,7 +7,14 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.phase import PhaseChunk, PhaseProblem, compute_phases, phase_from_average
+from ..analysis.phase import (
+    ZERO_AVERAGE,
+    PhaseChunk,
+    PhaseProblem,
+    compute_phases,
+    phase_from_average,
+    phase_status,
+)
 from ..integrate.api import FourierContinuation, ode_fourier_continue
 from .engine import RunStats, run_chunked
 
@@ -64,13 +71,18 @@ def continued_arrays(problem: PhaseProblem, t_end: float, t_window: float,
                      rows: np.ndarray) -> dict[str, np.ndarray]:
     """One chunk of a continuation: the packed trajectories carried on to t_end (picklable)."""
     model = problem.model
-    nxt = ode_fourier_continue(model, unpack(rows, model.dim),
+    prev = unpack(rows, model.dim)
+    # Statuses 4-6 (a zero or non-finite average) are set after the kernel: such rows are
+    # continued like OK ones, and get their status again from the new average.
+    prev.status[prev.status >= ZERO_AVERAGE] = 0
+    nxt = ode_fourier_continue(model, prev,
                                np.asarray(problem.params, dtype=np.float64),
                                omega=problem.omega0, observable=problem.observable,
                                t_end=t_end, t_window=t_window, integrator=problem.integrator,
                                radius=problem.radius)
     average = (nxt.acc[:, 0] + 1j * nxt.acc[:, 1]) / (t_end - t_window)
-    return {"phase": phase_from_average(average, nxt.status), "status": nxt.status,
+    status = phase_status(average, nxt.status, nxt.state)
+    return {"phase": phase_from_average(average, status), "status": status,
             "nfev": nxt.nfev, "t": nxt.t, "h": nxt.h, "acc": nxt.acc, "state": nxt.state}
 
 

@@ -17,7 +17,7 @@ from .codegen import kernels_for
 METHOD_IDS = {"RK45": 0, "DOP853": 1}
 """Method name (as in configs and scipy) -> the integer id the kernels take."""
 
-STATUS_NAMES = {0: "ok", 1: "escaped", 2: "step_underflow", 3: "max_steps"}
+STATUS_NAMES = {0: "ok", 1: "escaped", 2: "step_underflow", 3: "max_steps", 4: "zero_average", 5: "nonfinite_input", 6: "nonfinite_average"}  # noqa: E501 (4-6: set after the kernel, analysis/phase.py)
 
 
 def kernels(model: Model) -> ModuleType:
