@@ -209,3 +209,43 @@ def test_heavy_tail_warning_names_both_causes():
     f[:3] = 1.0
     d = tail_diagnostics(f, eps, [0.5], 0, 5)
     assert d.warnings and "integration noise" in d.warnings[0] and "points" in d.warnings[0]
+
+
+def test_second_run_into_a_locked_output_exits_2(tmp_path):
+    import socket
+
+    from typer.testing import CliRunner
+
+    from fractaliso_cli.cli import app
+
+    cfg = tmp_path / "c.toml"
+    cfg.write_text(textwrap.dedent("""
+        name = "lk"
+        [model]
+        name = "vdp"
+        [phase]
+        horizon = 5.0
+        [grid.axes.x]
+        start = -1.0
+        stop = 1.0
+        num = 2
+        [grid.axes.y]
+        start = -1.0
+        stop = 1.0
+        num = 2
+        [plot]
+        show_cycle = false
+    """))
+    out = tmp_path / "o"
+    out.mkdir()
+    other = subprocess.Popen([sys.executable, "-c", "import time; time.sleep(30)"])
+    try:
+        lock_path(out / "lk.h5").write_text(json.dumps({"pid": other.pid,
+                                                        "host": socket.gethostname()}))
+        r = CliRunner().invoke(app, ["phase", str(cfg), "--out", str(out), "--no-progress"])
+    finally:
+        other.kill()
+        other.wait()
+    assert r.exit_code == 2, r.output
+    assert "another fractaliso run" in r.output and str(other.pid) in r.output
+    assert not (out / "lk.h5").exists()

@@ -133,10 +133,17 @@ class _YamlLoader(yaml.SafeLoader):
         if self.check_event(yaml.AliasEvent):
             self._aliases = getattr(self, "_aliases", 0) + 1
             if self._aliases > MAX_ALIASES:
-                event = self.peek_event()
-                raise yaml.YAMLError(f"more than {MAX_ALIASES} aliases (*name) "
-                                     f"{event.start_mark}")
-        return super().compose_node(parent, index)
+                mark = self.peek_event().start_mark
+                raise yaml.YAMLError(f"more than {MAX_ALIASES} aliases (*name), at line "
+                                     f"{mark.line + 1}")
+        # Stop at once on deep nesting (the parser is lazy: nothing deeper is read).
+        self._depth = getattr(self, "_depth", 0) + 1
+        try:
+            if self._depth > MAX_DEPTH:
+                raise RecursionError
+            return super().compose_node(parent, index)
+        finally:
+            self._depth -= 1
 
     def construct_mapping(self, node, deep=False):
         seen = set()
@@ -152,6 +159,28 @@ class _YamlLoader(yaml.SafeLoader):
                     key_node.start_mark)
             seen.add(key)
         return super().construct_mapping(node, deep)
+
+
+def _bracket_depth(text: str, limit: int) -> int:
+    """The nesting of [ and { outside quotes and comments, stopping once above ``limit``
+    (both parsers are slow or recursive on thousands of nested brackets)."""
+    depth, quote, comment = 0, "", False
+    for ch in text:
+        if comment:
+            comment = ch != "\n"
+        elif quote:
+            quote = "" if ch == quote else quote
+        elif ch in "\"'":
+            quote = ch
+        elif ch == "#":
+            comment = True
+        elif ch in "[{":
+            depth += 1
+            if depth > limit:
+                return depth
+        elif ch in "]}":
+            depth -= 1
+    return depth
 
 
 def _check_shape(raw, p: Path) -> None:
@@ -200,6 +229,9 @@ def read_config_text(path: str | Path) -> tuple[str, dict]:
     if "\x00" in text:
         raise ConfigError("file", f"{p} contains NUL bytes: it is not a text file; save the "
                           "config as UTF-8 text", str(p))
+    if ("[" * 8 in text or "{" * 8 in text) and _bracket_depth(text, MAX_DEPTH) > MAX_DEPTH:
+        raise ConfigError("file", f"{p} nests tables or lists more than {MAX_DEPTH} levels "
+                          "deep; a config needs a few", str(p))
     try:
         if kind == "YAML":
             raw = yaml.load(text, Loader=_YamlLoader)  # noqa: S506 (a SafeLoader)

@@ -71,9 +71,6 @@ def _dask_client(scheduler: str | None, cluster: dict | None):
     except ImportError as exc:  # pragma: no cover (dask[distributed] is a dependency)
         raise RuntimeError("the Dask backend needs dask[distributed] installed") from exc
     if scheduler:
-        from ..config.options import check_scheduler
-
-        check_scheduler(scheduler, timeout=5)  # the client would wait 30 s, then a traceback
         return Client(scheduler), None
     kind = cluster["kind"]
     try:
@@ -126,6 +123,11 @@ def run_chunked(compute: Callable[[np.ndarray], dict], x0: np.ndarray,
     workers = resolve_workers(workers)
     size = chunk_size or auto_chunk_size(n, workers, per_worker=DASK_CHUNKS_PER_WORKER
                                          if distributed else CHUNKS_PER_WORKER)
+    if scheduler:
+        from ..config.options import check_scheduler
+
+        # before anything is written; the client itself would wait 30 s, then a traceback
+        check_scheduler(scheduler, timeout=5)
     ckpt = None
     if checkpoint_for is not None:
         ckpt = Checkpoint.open(Path(checkpoint_for), resolved or {}, n_items=n,
