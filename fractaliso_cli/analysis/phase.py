@@ -37,6 +37,7 @@ class PhaseProblem:
     settle_tol: float = 1e-8  # rad, between successive per-period estimates
     settle_periods: int = 2
     min_horizon: float = 0.0
+    lanes: int | str = "auto"  # fixed-horizon ODE kernels: "auto", 1 (scalar), 4 or 8
 
     @property
     def window_start(self) -> float:
@@ -87,7 +88,8 @@ def compute_phases(problem: PhaseProblem, x0: np.ndarray) -> PhaseChunk:
         res = api.ode_fourier_averages(problem.model, x0, params, omega=problem.omega0,
                                        observable=problem.observable, t_end=problem.horizon,
                                        t_window=problem.window_start,
-                                       integrator=problem.integrator, radius=problem.radius)
+                                       integrator=problem.integrator, radius=problem.radius,
+                                       lanes=problem.lanes)
     return PhaseChunk(phase_from_average(res.average, res.status), res.status.astype(np.int8),
                       res.nfev, np.full(m, problem.horizon), np.full(m, -1, dtype=np.int8))
 

@@ -68,7 +68,7 @@ def continued_arrays(problem: PhaseProblem, t_end: float, t_window: float,
                                np.asarray(problem.params, dtype=np.float64),
                                omega=problem.omega0, observable=problem.observable,
                                t_end=t_end, t_window=t_window, integrator=problem.integrator,
-                               radius=problem.radius)
+                               radius=problem.radius, lanes=problem.lanes)
     average = (nxt.acc[:, 0] + 1j * nxt.acc[:, 1]) / (t_end - t_window)
     return {"phase": phase_from_average(average, nxt.status), "status": nxt.status,
             "nfev": nxt.nfev, "t": nxt.t, "h": nxt.h, "acc": nxt.acc, "state": nxt.state}

@@ -13,6 +13,7 @@ import numpy as np
 
 from ..models.base import Model
 from .codegen import kernels_for
+from .lanes import lane_kernels_for, resolve_lanes
 
 METHOD_IDS = {"RK45": 0, "DOP853": 1}
 """Method name (as in configs and scipy) -> the integer id the kernels take."""
@@ -24,6 +25,12 @@ def kernels(model: Model) -> ModuleType:
     """The compiled kernel module specialised to ``model``."""
     return kernels_for(model.module, model.rhs_name, model.jac_name,
                        getattr(model, "cache_key", ""))
+
+
+def lane_kernels(model: Model, lanes: int) -> ModuleType:
+    """The compiled lane kernel module of ``model`` with ``lanes`` lanes (4 or 8)."""
+    return lane_kernels_for(model.module, model.rhs_name, model.jac_name, lanes,
+                            getattr(model, "cache_key", ""))
 
 
 @dataclass(frozen=True)
@@ -58,13 +65,14 @@ class FourierAverages:
 
     ``average`` (m,) complex: (1/L) times the sum or integral over the window of length L;
     ``status`` (m,) int (see STATUS_NAMES); ``nfev`` (m,) RHS (or map) evaluations;
-    ``final_state`` (m, n).
+    ``final_state`` (m, n); ``lanes``: the lane count of the kernels used (1: scalar).
     """
 
     average: np.ndarray
     status: np.ndarray
     nfev: np.ndarray
     final_state: np.ndarray
+    lanes: int = 1
 
 
 def _as_batch(model: Model, x0) -> np.ndarray:
@@ -77,11 +85,13 @@ def _as_batch(model: Model, x0) -> np.ndarray:
 
 def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, observable: int,
                          t_end: float, t_window: float, integrator: Integrator,
-                         radius: float | None = None) -> FourierAverages:
+                         radius: float | None = None, lanes="auto") -> FourierAverages:
     """(1/(t_end - t_window)) ∫_{t_window}^{t_end} g(φ(t, x0)) e^{-i omega t} dt for each x0.
 
     The paper's eq. (Fourier_av) over [0, T] (``t_window`` = 0) or its last-period variant of
-    Appendix C (``t_window`` = T - T0), with g = x[observable].
+    Appendix C (``t_window`` = T - T0), with g = x[observable].  ``lanes``: "auto", 1 (the
+    scalar kernels), 4 or 8 trajectories in lockstep (see :func:`.lanes.resolve_lanes`); the
+    results are bitwise the same for every choice.
     """
     x0 = _as_batch(model, x0)
     m = x0.shape[0]
@@ -89,14 +99,23 @@ def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, 
     status = np.zeros(m, dtype=np.int64)
     nfev = np.zeros(m, dtype=np.int64)
     state = np.empty_like(x0)
-    kernels(model).ode_fourier_batch(
-        x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
-        integrator.rtol, integrator.atol, float(t_end), float(t_window), float(omega),
-        int(observable), float(radius or model.domain_radius), int(integrator.max_steps),
-        float(integrator.first_step), float(integrator.max_step), acc, status, nfev, state,
-    )
+    p = np.ascontiguousarray(params, dtype=np.float64)
+    r = float(radius or model.domain_radius)
+    n_lanes = resolve_lanes(lanes, m)
+    if n_lanes > 1:
+        lane_kernels(model, n_lanes).lane_fourier_batch(
+            x0, np.zeros(m), np.full(m, float(integrator.first_step)), np.zeros((m, 2)), p,
+            integrator.method_id, integrator.rtol, integrator.atol, float(t_end),
+            float(t_window), float(omega), int(observable), r, int(integrator.max_steps),
+            float(integrator.max_step), acc, status, nfev, state, np.zeros(m))
+    else:
+        kernels(model).ode_fourier_batch(
+            x0, p, integrator.method_id, integrator.rtol, integrator.atol, float(t_end),
+            float(t_window), float(omega), int(observable), r, int(integrator.max_steps),
+            float(integrator.first_step), float(integrator.max_step), acc, status, nfev, state,
+        )
     average = (acc[:, 0] + 1j * acc[:, 1]) / (t_end - t_window)
-    return FourierAverages(average, status, nfev, state)
+    return FourierAverages(average, status, nfev, state, n_lanes)
 
 
 @dataclass
@@ -124,8 +143,8 @@ class FourierContinuation:
 
 def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.ndarray, *,
                          omega: float, observable: int, t_end: float, t_window: float,
-                         integrator: Integrator,
-                         radius: float | None = None) -> FourierContinuation:
+                         integrator: Integrator, radius: float | None = None,
+                         lanes="auto") -> FourierContinuation:
     """Continue every trajectory of ``prev`` that is still OK to t_end, adding the Fourier
     quadrature over [max(t, t_window), t_end] to what it holds.
 
@@ -133,6 +152,7 @@ def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.nda
     integrator's tolerance) as :func:`ode_fourier_averages` from the start.  A window that
     begins before ``prev.t`` with nothing accumulated since cannot be continued: the caller
     restarts those rows from t = 0.  ``integrator.max_steps`` bounds the steps of this call.
+    ``lanes`` as in :func:`ode_fourier_averages` (bitwise the same results).
     """
     ok = prev.status == 0
     out = FourierContinuation(prev.t.copy(), prev.state.copy(), prev.h.copy(), prev.acc.copy(),
@@ -145,7 +165,10 @@ def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.nda
     nfev = np.zeros(m, dtype=np.int64)
     state = np.empty((m, model.dim))
     h = np.zeros(m)
-    kernels(model).ode_fourier_resume_batch(
+    n_lanes = resolve_lanes(lanes, m)
+    kernel = (lane_kernels(model, n_lanes).lane_fourier_batch if n_lanes > 1
+              else kernels(model).ode_fourier_resume_batch)
+    kernel(
         np.ascontiguousarray(prev.state[ok]), np.ascontiguousarray(prev.t[ok]),
         np.ascontiguousarray(prev.h[ok]), np.ascontiguousarray(prev.acc[ok]),
         np.ascontiguousarray(params, dtype=np.float64), integrator.method_id, integrator.rtol,
@@ -294,4 +317,4 @@ def ode_adaptive_averages(model: Model, x0, params: np.ndarray, *, omega: float,
         int(integrator.max_steps), float(integrator.first_step), float(integrator.max_step),
         acc, status, nfev, state, horizon, converged)
     average = (acc[:, 0] + 1j * acc[:, 1]) / period
-    return AdaptiveAverages(average, status, nfev, state, horizon, converged)
+    return AdaptiveAverages(average, status, nfev, state, horizon=horizon, converged=converged)
