@@ -6,6 +6,7 @@ batches into chunks and runs them on all cores.
 
 from __future__ import annotations
 
+from contextlib import nullcontext
 from dataclasses import dataclass
 from types import ModuleType
 
@@ -13,7 +14,7 @@ import numpy as np
 
 from ..models.base import Model
 from .codegen import kernels_for
-from .lanes import lane_kernels_for, resolve_lanes
+from .lanes import lane_kernels_for, resolve_lanes, slp_vectorized
 
 METHOD_IDS = {"RK45": 0, "DOP853": 1}
 """Method name (as in configs and scipy) -> the integer id the kernels take."""
@@ -103,11 +104,12 @@ def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, 
     r = float(radius or model.domain_radius)
     n_lanes = resolve_lanes(lanes, m)
     if n_lanes > 1:
-        lane_kernels(model, n_lanes).lane_fourier_batch(
-            x0, np.zeros(m), np.full(m, float(integrator.first_step)), np.zeros((m, 2)), p,
-            integrator.method_id, integrator.rtol, integrator.atol, float(t_end),
-            float(t_window), float(omega), int(observable), r, int(integrator.max_steps),
-            float(integrator.max_step), acc, status, nfev, state, np.zeros(m))
+        with slp_vectorized():
+            lane_kernels(model, n_lanes).lane_fourier_batch(
+                x0, np.zeros(m), np.full(m, float(integrator.first_step)), np.zeros((m, 2)), p,
+                integrator.method_id, integrator.rtol, integrator.atol, float(t_end),
+                float(t_window), float(omega), int(observable), r, int(integrator.max_steps),
+                float(integrator.max_step), acc, status, nfev, state, np.zeros(m))
     else:
         kernels(model).ode_fourier_batch(
             x0, p, integrator.method_id, integrator.rtol, integrator.atol, float(t_end),
@@ -168,13 +170,14 @@ def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.nda
     n_lanes = resolve_lanes(lanes, m)
     kernel = (lane_kernels(model, n_lanes).lane_fourier_batch if n_lanes > 1
               else kernels(model).ode_fourier_resume_batch)
-    kernel(
-        np.ascontiguousarray(prev.state[ok]), np.ascontiguousarray(prev.t[ok]),
-        np.ascontiguousarray(prev.h[ok]), np.ascontiguousarray(prev.acc[ok]),
-        np.ascontiguousarray(params, dtype=np.float64), integrator.method_id, integrator.rtol,
-        integrator.atol, float(t_end), float(t_window), float(omega), int(observable),
-        float(radius or model.domain_radius), int(integrator.max_steps),
-        float(integrator.max_step), acc, status, nfev, state, h)
+    with slp_vectorized() if n_lanes > 1 else nullcontext():
+        kernel(
+            np.ascontiguousarray(prev.state[ok]), np.ascontiguousarray(prev.t[ok]),
+            np.ascontiguousarray(prev.h[ok]), np.ascontiguousarray(prev.acc[ok]),
+            np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
+            integrator.rtol, integrator.atol, float(t_end), float(t_window), float(omega),
+            int(observable), float(radius or model.domain_radius), int(integrator.max_steps),
+            float(integrator.max_step), acc, status, nfev, state, h)
     out.t[ok] = np.where(status == 0, t_end, np.nan)
     out.state[ok], out.h[ok], out.acc[ok], out.status[ok] = state, h, acc, status
     out.nfev[ok] += nfev

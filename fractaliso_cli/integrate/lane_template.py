@@ -29,18 +29,19 @@ from .kernel_template import (  # noqa: F401
     MIN_FACTOR,
     OK,
     SAFETY,
+    SMALL_ANGLE,
     STEP_UNDERFLOW,
+    _cis_small,
     _escaped,
     _initial_step,
-    _quad_dop853,
-    _quad_rk45,
     rhs,
 )
 
 # CODEGEN-END scalar kernels
 LANES = 8  # CODEGEN: lane count
 _lane_attempt_rk45 = _lane_attempt_dop853 = None  # CODEGEN: unrolled lane stages
-_lane_error_terms_rk45 = _lane_error_terms_dop853 = None  # CODEGEN: with the stages
+_lane_error_rk45 = _lane_error_dop853 = None  # CODEGEN: with the stages
+_lane_quad_rk45 = _lane_quad_dop853 = None  # CODEGEN: with the stages
 
 # Per-lane solver state S[slot, l] (float64).
 T, HPROP, REJ, NFEV_L, NSTEPS_L, TSTOP, QUAD, HH, CLAMPED = range(9)
@@ -58,35 +59,22 @@ def _lane_attempt(Y, S, p, meth, K, Yt, Yn, G, obs):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _lane_error(Y, Yn, K, S, meth, rtol, atol, err, e5, e3):
+def _lane_error(Y, Yn, K, S, meth, rtol, atol, err):
     """err[l]: the scalar kernels' error norm (RK45 or DOP853) of every lane."""
-    n = Y.shape[0]
-    for l in range(LANES):
-        e5[l] = 0.0
-        e3[l] = 0.0
     if meth == 1:
-        for k in range(n):
-            for l in range(LANES):
-                sc = atol + rtol * max(abs(Y[k, l]), abs(Yn[k, l]))
-                a, b = _lane_error_terms_dop853(K, k, l)
-                a /= sc
-                b /= sc
-                e5[l] += a * a
-                e3[l] += b * b
-        for l in range(LANES):
-            s5 = e5[l]
-            s3 = e3[l]
-            v = abs(S[HH, l]) * s5 / math.sqrt((s5 + 0.01 * s3) * n)
-            err[l] = 0.0 if (s5 == 0.0 and s3 == 0.0) else v
-        return
-    for k in range(n):
-        for l in range(LANES):
-            sc = atol + rtol * max(abs(Y[k, l]), abs(Yn[k, l]))
-            a, _ = _lane_error_terms_rk45(K, k, l)
-            a = S[HH, l] * a / sc
-            e5[l] += a * a
-    for l in range(LANES):
-        err[l] = math.sqrt(e5[l] / n)
+        _lane_error_dop853(Y, Yn, K, S, rtol, atol, err)
+    else:
+        _lane_error_rk45(Y, Yn, K, S, rtol, atol, err)
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _lane_quad(G, S, meth, omega, ACC, mask, ct, st):
+    """Adds each masked lane's step quadrature to ACC[l] as the scalar ``_quad`` does
+    (mask is consumed)."""
+    if meth == 1:
+        _lane_quad_dop853(G, S, omega, ACC, mask, ct, st)
+    else:
+        _lane_quad_rk45(G, S, omega, ACC, mask, ct, st)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -257,9 +245,10 @@ def lane_fourier_batch(x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t_windo
     S = np.zeros((N_SLOTS, LANES))
     ACC = np.zeros((LANES, 2))
     err = np.zeros(LANES)
-    e5 = np.zeros(LANES)
-    e3 = np.zeros(LANES)
+    ct = np.zeros(LANES)
+    st = np.zeros(LANES)
     acc_mask = np.zeros(LANES)
+    quad_mask = np.zeros(LANES)
     esc = np.zeros(LANES)
     rows = np.full(LANES, IDLE, dtype=np.int64)
     y1 = np.empty(n)
@@ -273,14 +262,15 @@ def lane_fourier_batch(x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t_windo
                          out_acc, out_status, out_nfev, out_state, out_h)
     while _lane_mirror(Y, K, S, rows):
         _lane_attempt(Y, S, p, meth, K, Yt, Yn, G, obs)
-        _lane_error(Y, Yn, K, S, meth, rtol, atol, err, e5, e3)
+        _lane_error(Y, Yn, K, S, meth, rtol, atol, err)
         _lane_control(S, err, meth, acc_mask)
+        any_quad = False
         for l in range(LANES):
-            if acc_mask[l] != 0.0 and S[QUAD, l] != 0.0 and rows[l] != IDLE:
-                if meth == 1:
-                    _quad_dop853(G[:, l], S[T, l], S[HH, l], omega, ACC[l])
-                else:
-                    _quad_rk45(G[:, l], S[T, l], S[HH, l], omega, ACC[l])
+            on = acc_mask[l] != 0.0 and S[QUAD, l] != 0.0 and rows[l] != IDLE
+            quad_mask[l] = 1.0 if on else 0.0
+            any_quad = any_quad or on
+        if any_quad:
+            _lane_quad(G, S, meth, omega, ACC, quad_mask, ct, st)
         _lane_accept(Y, Yn, K, S, s, acc_mask, radius, esc)
         for l in range(LANES):
             i = rows[l]

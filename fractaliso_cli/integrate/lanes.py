@@ -13,6 +13,7 @@ import importlib.util
 import os
 import sys
 import threading
+from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
 
@@ -33,9 +34,34 @@ _BEGIN = "# CODEGEN-BEGIN scalar kernels"
 _END = "# CODEGEN-END scalar kernels"
 _LANES_LINE = "LANES = 8  # CODEGEN: lane count"
 _STAGES_LINE = "_lane_attempt_rk45 = _lane_attempt_dop853 = None  # CODEGEN: unrolled lane stages"
-_TERMS_LINE = "_lane_error_terms_rk45 = _lane_error_terms_dop853 = None  # CODEGEN: with the stages"
+_TERMS_LINE = "_lane_error_rk45 = _lane_error_dop853 = None  # CODEGEN: with the stages"
+_QUAD_LINE = "_lane_quad_rk45 = _lane_quad_dop853 = None  # CODEGEN: with the stages"
 _LOCK = threading.Lock()
 _LOADED: dict[str, ModuleType] = {}
+
+
+_SLP = {"depth": 0, "saved": 0}
+
+
+@contextmanager
+def slp_vectorized():
+    """numba's SLP vectorizer switched on (it is off by default) for the lane kernels that
+    compile inside this block; it packs the lanes' straight-line arithmetic into vector
+    registers and changes no result (no reassociation or contraction without fastmath)."""
+    from numba.core import config
+
+    with _LOCK:
+        if _SLP["depth"] == 0:
+            _SLP["saved"] = config.SLP_VECTORIZE
+            config.SLP_VECTORIZE = 1
+        _SLP["depth"] += 1
+    try:
+        yield
+    finally:
+        with _LOCK:
+            _SLP["depth"] -= 1
+            if _SLP["depth"] == 0:
+                config.SLP_VECTORIZE = _SLP["saved"]
 
 
 def host_lanes() -> int:
@@ -75,38 +101,106 @@ def _lin(terms: list[tuple[float, str]]) -> str:
     return " + ".join(parts) if parts else "0.0"
 
 
-def unrolled_lane_source(tab) -> str:
-    """``_lane_attempt_<m>`` and ``_lane_error_terms_<m>`` for the tableau ``tab``: the
-    scalar unrolled stages of :func:`.tableaus.unrolled_source` with a lane index added and
-    the same literal coefficients in the same order."""
+def _per_lane(lanes: int, template: str, indent: str = "    ") -> list[str]:
+    """``template`` written out once per lane, ``{l}`` replaced by the lane index."""
+    return [indent + template.replace("{l}", str(l)) for l in range(lanes)]
+
+
+def unrolled_lane_source(tab, lanes: int) -> str:
+    """``_lane_attempt_<m>``, ``_lane_error_<m>`` and ``_lane_quad_<m>`` for ``tab``.
+
+    The arithmetic of :func:`.tableaus.unrolled_source` and of the scalar error norm and
+    quadrature, operation for operation, written out per lane as straight-line code that
+    loads every lane's operands before it stores any result, so that LLVM's SLP vectorizer
+    can pack the lanes into vector registers (it may not reorder a load past a store to an
+    array it cannot prove distinct).  The model's rhs is still called lane by lane.
+    """
     m = tab.name.lower()
     s = tab.n_stages
     deco = '@njit(cache=True, nogil=True, error_model="numpy")'
     lines = [deco,
              f"def _lane_attempt_{m}(Y, S, p, K, Yt, Yn, G, obs):",
              "    n = Y.shape[0]",
+             *_per_lane(lanes, "h{l} = S[HH, {l}]"),
              "    for l in range(LANES):",
              "        G[0, l] = Y[obs, l]"]
+
+    def combo_block(target, coeffs):
+        out = ["    for k in range(n):"]
+        for l in range(lanes):
+            combo = _lin([(c, f"K[{j}, k, {l}]") for j, c in enumerate(coeffs)])
+            out.append(f"        r{l} = Y[k, {l}] + h{l} * ({combo})")
+        out += _per_lane(lanes, f"{target}[k, {{l}}] = r{{l}}", "        ")
+        return out
+
     for i in range(1, s):
-        combo = _lin([(float(tab.A[i, j]), f"K[{j}, k, l]") for j in range(i)])
-        lines += ["    for k in range(n):",
-                  "        for l in range(LANES):",
-                  f"            Yt[k, l] = Y[k, l] + S[HH, l] * ({combo})",
-                  "    for l in range(LANES):",
+        lines += combo_block("Yt", [float(tab.A[i, j]) for j in range(i)])
+        lines += ["    for l in range(LANES):",
                   f"        G[{i}, l] = Yt[obs, l]",
                   f"        rhs(Yt[:, l], p, K[{i}, :, l])"]
-    combo = _lin([(float(tab.B[j]), f"K[{j}, k, l]") for j in range(s)])
-    lines += ["    for k in range(n):",
-              "        for l in range(LANES):",
-              f"            Yn[k, l] = Y[k, l] + S[HH, l] * ({combo})",
+    lines += combo_block("Yn", [float(tab.B[j]) for j in range(s)])
+    lines += ["    for l in range(LANES):",
+              f"        rhs(Yn[:, l], p, K[{s}, :, l])", "", ""]
+
+    e5 = [float(c) for c in tab.E]
+    e3 = [float(c) for c in tab.E3]
+    lines += [deco,
+              f"def _lane_error_{m}(Y, Yn, K, S, rtol, atol, err):",
+              "    n = Y.shape[0]",
+              *_per_lane(lanes, "s5_{l} = 0.0"),
+              *_per_lane(lanes, "s3_{l} = 0.0"),
+              "    for k in range(n):"]
+    for l in range(lanes):
+        lines.append(f"        sc{l} = atol + rtol * max(abs(Y[k, {l}]), abs(Yn[k, {l}]))")
+        lines.append(f"        a{l} = {_lin([(c, f'K[{j}, k, {l}]') for j, c in enumerate(e5)])}")
+        if m == "dop853":
+            lines.append(
+                f"        b{l} = {_lin([(c, f'K[{j}, k, {l}]') for j, c in enumerate(e3)])}")
+    if m == "dop853":  # scalar: e5 /= sc; e3 /= sc; sums of squares; Hairer's blend
+        lines += _per_lane(lanes, "a{l} /= sc{l}", "        ")
+        lines += _per_lane(lanes, "b{l} /= sc{l}", "        ")
+        lines += _per_lane(lanes, "s5_{l} += a{l} * a{l}", "        ")
+        lines += _per_lane(lanes, "s3_{l} += b{l} * b{l}", "        ")
+        lines += _per_lane(lanes, "v{l} = abs(S[HH, {l}]) * s5_{l} / "
+                                  "math.sqrt((s5_{l} + 0.01 * s3_{l}) * n)")
+        lines += _per_lane(lanes, "err[{l}] = 0.0 if (s5_{l} == 0.0 and s3_{l} == 0.0) "
+                                  "else v{l}")
+    else:  # scalar: e = h * e / sc; RMS
+        lines += _per_lane(lanes, "a{l} = S[HH, {l}] * a{l} / sc{l}", "        ")
+        lines += _per_lane(lanes, "s5_{l} += a{l} * a{l}", "        ")
+        lines += _per_lane(lanes, "err[{l}] = math.sqrt(s5_{l} / n)")
+    lines += ["", ""]
+
+    # Quadrature: the scalar fast path (one cos/sin per step, _cis_small per stage) for
+    # lanes with |omega h| <= SMALL_ANGLE, the direct sum for the others.
+    lines += [deco,
+              f"def _lane_quad_{m}(G, S, omega, ACC, mask, ct, st):",
               "    for l in range(LANES):",
-              f"        rhs(Yn[:, l], p, K[{s}, :, l])",
-              "", "",
-              deco,
-              f"def _lane_error_terms_{m}(K, k, l):",
-              f"    return ({_lin([(float(tab.E[j]), f'K[{j}, k, l]') for j in range(s + 1)])}, "
-              f"{_lin([(float(tab.E3[j]), f'K[{j}, k, l]') for j in range(s + 1)])})",
-              ""]
+              "        ct[l] = 1.0",
+              "        st[l] = 0.0",
+              "        if mask[l] != 0.0:",
+              "            if abs(omega * S[HH, l]) > SMALL_ANGLE:",
+              f"                _quad_direct_{m}(G[:, l], S[T, l], S[HH, l], omega, ACC[l])",
+              "                mask[l] = 0.0",
+              "            else:",
+              "                ct[l] = math.cos(omega * S[T, l])",
+              "                st[l] = math.sin(omega * S[T, l])",
+              *_per_lane(lanes, "x{l} = omega * S[HH, {l}]"),
+              *_per_lane(lanes, "re{l} = 0.0"),
+              *_per_lane(lanes, "im{l} = 0.0")]
+    for i in range(s):
+        b, c = float(tab.B[i]), float(tab.C[i])
+        if b != 0.0:
+            lines += _per_lane(lanes, f"cs{{l}}, sn{{l}} = _cis_small({c!r} * x{{l}})")
+            lines += _per_lane(lanes, f"re{{l}} += {b!r} * G[{i}, {{l}}] * "
+                                      "(ct[{l}] * cs{l} - st[{l}] * sn{l})")
+            lines += _per_lane(lanes, f"im{{l}} -= {b!r} * G[{i}, {{l}}] * "
+                                      "(st[{l}] * cs{l} + ct[{l}] * sn{l})")
+    lines += _per_lane(lanes, "on{l} = mask[{l}] != 0.0")
+    lines += _per_lane(lanes, "a0_{l} = ACC[{l}, 0] + S[HH, {l}] * re{l}")
+    lines += _per_lane(lanes, "a1_{l} = ACC[{l}, 1] + S[HH, {l}] * im{l}")
+    lines += _per_lane(lanes, "ACC[{l}, 0] = a0_{l} if on{l} else ACC[{l}, 0]")
+    lines += _per_lane(lanes, "ACC[{l}, 1] = a1_{l} if on{l} else ACC[{l}, 1]")
     return "\n".join(lines) + "\n"
 
 
@@ -115,14 +209,15 @@ def lane_source(rhs_module: str, rhs_name: str, jac_name: str, lanes: int) -> st
     from .tableaus import TABLEAUS
 
     template = Path(lane_template.__file__).read_text()
-    for line in (_BEGIN, _END, _LANES_LINE, _STAGES_LINE, _TERMS_LINE):
+    for line in (_BEGIN, _END, _LANES_LINE, _STAGES_LINE, _TERMS_LINE, _QUAD_LINE):
         if line not in template:
             raise RuntimeError(f"lane template lost its CODEGEN line {line!r}")
     head, rest = template.split(_BEGIN, 1)
     _, tail = rest.split(_END, 1)
-    stages = "\n".join(unrolled_lane_source(TABLEAUS[k]) for k in ("RK45", "DOP853"))
+    stages = "\n\n".join(unrolled_lane_source(TABLEAUS[k], lanes) for k in ("RK45", "DOP853"))
     tail = tail.replace(_LANES_LINE, f"LANES = {int(lanes)}")
     tail = tail.replace(_STAGES_LINE, "\n" + stages).replace(_TERMS_LINE, "")
+    tail = tail.replace(_QUAD_LINE, "")
     scalar = codegen.module_source(rhs_module, rhs_name, jac_name)
     return scalar + "\n\n# ---- lane kernels (lane_template.py) ----\n" + head + tail
 
