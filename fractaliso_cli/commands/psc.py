@@ -118,6 +118,7 @@ def rows(job, result, attrs, section):
     delta = float(a["delta_theta"][0])
     n = counted_points(result, a)
     enough = math.isfinite(alpha2) and n >= MIN_COUNTED
+    se2 = se2 if enough else None
     why = "" if enough else (
         f"undefined: no sample point has a phase jump above {delta:g} rad at the fitted "
         "epsilon" if n == 0 else

@@ -281,13 +281,13 @@ def record_expectations(rows: list[Row], path: Path | None = None,
         if o is None:
             line, beyond = f"+ {r.id}: {e['value']!r} (new row)", True
         elif o.get("value") is None or e["value"] is None:
-            if o.get("value") == e["value"] and o.get("job") == e["job"]:
+            if o.get("value") == e["value"]:
                 new[r.id] = e
                 continue
             line, beyond = f"~ {r.id}: {o.get('value')!r} -> {e['value']!r}", True
         else:
             delta = e["value"] - o["value"]
-            if delta == 0 and o.get("job") == e["job"]:
+            if delta == 0:
                 new[r.id] = e
                 continue
             tol = quick_tolerance(r.id, o["value"])
