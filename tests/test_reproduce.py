@@ -126,7 +126,8 @@ def test_no_paper_number_is_typed_outside_paper_py():
     numbers |= {"0.34573", "0.34623", "0.24482525", "0.2448251956"}
     offenders = []
     for path in (ROOT / "fractaliso_cli").rglob("*.py"):
-        if path.name == "paper.py" or path.name.startswith("user"):  # a user model's example
+        if path.name == "paper.py" or "user" in path.relative_to(ROOT).parts \
+                or path.name.startswith("user"):  # a user model's example config
             continue
         text = path.read_text()
         offenders += [f"{path.name}: {n}" for n in numbers
@@ -255,6 +256,15 @@ def test_report_only_without_matching_results_exits_2_and_keeps_the_reports(tmp_
     assert r.exit_code == 2 and "holds no quick results" in r.output
     assert (empty / "report.md").read_text() == "kept"
     assert sorted(p.name for p in empty.iterdir() if p.is_file()) == ["report.md"]
+
+
+def test_report_only_works_from_any_directory(tmp_path, monkeypatch):
+    """Without --root, the configs are found in the project the package was installed from."""
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "out").mkdir()
+    r = runner.invoke(app, ["reproduce", "--report-only", "--out", "out"])
+    assert r.exit_code == 2 and "holds no full-size results" in r.output, r.output
+    assert "no configs/ folder" not in r.output
 
 
 def test_only_updates_its_rows_within_the_existing_report():

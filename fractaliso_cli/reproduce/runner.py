@@ -54,9 +54,9 @@ def _profile(job: Job, quick: bool) -> str | None:
     return "+".join(names) or None
 
 
-def _result_path(job: Job, out: Path, quick: bool) -> Path:
+def _result_path(job: Job, out: Path, quick: bool, root: Path = Path(".")) -> Path:
     command = COMMANDS[job.command]
-    cfg, _ = load(command, job.config, _profile(job, quick))
+    cfg, _ = load(command, root / job.config, _profile(job, quick))
     return out / f"{cfg.name}{command.suffix}"
 
 
@@ -124,13 +124,13 @@ def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
     """
     ledger = ledger or Ledger(out)
     profile = _profile(job, quick)
-    result = _result_path(job, out, quick)
+    result = _result_path(job, out, quick, root)
     log = out / "logs" / f"{job.id.replace(':', '_')}.log"
     log.parent.mkdir(parents=True, exist_ok=True)
     text = (root / job.config).read_text()
     key = fingerprint(text, profile)
     figure_missing = bool(job.caption) and not result.with_suffix(".png").exists()
-    inputs = tuple(_result_path(BY_ID[n], out, quick) for n in job.needs)
+    inputs = tuple(_result_path(BY_ID[n], out, quick, root) for n in job.needs)
     if _reusable(result, text, profile, inputs) and not figure_missing:
         return JobRun(job, result, True, 0.0, True, log, cost=ledger.cost(job.id, key))
     if dry:
