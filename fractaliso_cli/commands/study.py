@@ -90,8 +90,13 @@ def rows(job, result, attrs, section):
                             f"{N_SIGMA:g} σ)")
         out.append(row)
     spread = json.loads(a.get("spread", "{}") or "{}")
-    if a["kind"] == "segments":  # the sets A together: their weighted mean
-        value, se = spread.get("weighted_mean", float("nan")), None
+    if a["kind"] == "segments":  # the sets A together: their weighted mean and its error
+        import numpy as np
+
+        e = np.asarray(err, float)
+        e = e[np.isfinite(e) & (e > 0)]
+        value = spread.get("weighted_mean", float("nan"))
+        se = float(1.0 / np.sqrt(np.sum(1.0 / e ** 2))) if len(e) else None
     else:  # the last (largest) setting
         value, se = float(beta[-1]), float(err[-1])
     note = str(a["verdict_text"])
