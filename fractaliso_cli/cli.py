@@ -191,14 +191,43 @@ def overlay_cmd(output: Annotated[Path, typer.Argument(help="the PNG to write")]
 
 
 @app.command("schema")
-def schema_cmd() -> None:
+def schema_cmd(markdown: Annotated[bool, typer.Option(
+        "--markdown", help="print the config reference (docs/config.md) instead")] = False
+               ) -> None:
     """Print the JSON Schema of experiment configs (for editor completion and checking of TOML
-    and YAML configs)."""
+    and YAML configs), or with --markdown the config reference."""
+    if markdown:
+        from .config.reference import markdown as reference
+
+        typer.echo(reference(), nl=False)
+        return
     import json
 
     from .config import Config
 
     typer.echo(json.dumps(Config.model_json_schema(), indent=1))
+
+
+@app.command("init")
+def init_cmd(kind: Annotated[str, typer.Argument(help="ode, map, psc or study")],
+             path: Annotated[Path | None, typer.Argument(
+                 help="the config to write (default: <kind>.toml here)")] = None,
+             force: Annotated[bool, typer.Option("--force", help="overwrite an existing file")
+                              ] = False) -> None:
+    """Write a commented starting config that runs as written: your own ODE or map (phase),
+    a phase sensitivity coefficient (psc) or a study."""
+    from importlib.resources import files
+
+    kinds = ("ode", "map", "psc", "study")
+    if kind not in kinds:
+        _fail(f"argument KIND: {kind!r} is not a template; choose from {', '.join(kinds)}", 2)
+    path = path or Path(f"{kind}.toml")
+    if path.exists() and not force:
+        _fail(f"{path} exists; give another path or --force to overwrite it", 2)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text((files("fractaliso_cli") / "templates" / f"{kind}.toml").read_text())
+    command = {"ode": "phase", "map": "phase"}.get(kind, kind)
+    typer.echo(f"wrote {path}; run it with: fractaliso {command} {path} --quick")
 
 
 for _name in ("ftle", "trajectories"):

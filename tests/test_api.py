@@ -155,3 +155,51 @@ def test_a_finished_result_is_reused_and_force_recomputes(tmp_path, config, monk
     config.write_text(config.read_text().replace("horizon = 30.0", "horizon = 31.0"))
     r = CliRunner().invoke(app, args)
     assert "up to date" not in r.output and calls == [1, 1]
+
+
+def test_the_example_script_runs(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "examples" / "phase_from_python.py"
+    r = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "phase on a 40 x 30 grid" in r.stdout and "beta = " in r.stdout
+    beta = float(r.stdout.split("beta = ")[1].split()[0])
+    assert abs(beta) < 0.05  # Van der Pol: beta = 0 (paper Fig. 8)
+    assert (tmp_path / "vdp_phase.png").stat().st_size > 1000
+
+
+def test_the_config_reference_is_current():
+    """docs/config.md is generated: regenerate with `fractaliso schema --markdown >
+    docs/config.md` after changing the schema."""
+    from pathlib import Path
+
+    from fractaliso_cli.config.reference import markdown
+
+    docs = Path(__file__).resolve().parents[1] / "docs" / "config.md"
+    assert docs.read_text() == markdown()
+
+
+def test_the_schema_command_prints_json_schema():
+    import json
+
+    r = CliRunner().invoke(app, ["schema"])
+    schema = json.loads(r.output)
+    assert set(schema["properties"]) >= {"model", "phase", "grid", "psc", "study"}
+    assert schema["additionalProperties"] is False  # a misspelt key is refused
+
+
+@pytest.mark.parametrize("kind, command", [("ode", "phase"), ("map", "phase"),
+                                           ("psc", "psc"), ("study", "study")])
+def test_every_init_template_runs_as_written(tmp_path, kind, command):
+    path = tmp_path / f"{kind}.toml"
+    r = CliRunner().invoke(app, ["init", kind, str(path)])
+    assert r.exit_code == 0 and f"fractaliso {command} {path} --quick" in r.output, r.output
+    assert CliRunner().invoke(app, ["init", kind, str(path)]).exit_code == 2  # no overwrite
+    r = CliRunner().invoke(app, [command, str(path), "--quick", "--out", str(tmp_path / "out"),
+                                 "--workers", "1", "--no-progress"])
+    assert r.exit_code == 0, r.output
+    assert list((tmp_path / "out").glob("*.h5"))
