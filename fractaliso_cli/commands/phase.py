@@ -35,7 +35,7 @@ def draw(res, ctx):
     pl = ctx.cfg.plot
     png = ctx.out_path(".png")
     save(plot_phase(res, title=pl.title, isochrons=pl.isochrons, show_cycle=pl.show_cycle,
-                    cmap=pl.cmap, markers=pl.markers), png, dpi=pl.dpi)
+                    cmap=pl.cmap, markers=pl.markers, closeups=pl.closeups), png, dpi=pl.dpi)
     if res.problem.adaptive:
         save(plot_horizon_map(res), ctx.out_path(".horizon.png"), dpi=pl.dpi)
     return [png]

@@ -319,12 +319,31 @@ class NetworkSpec(_Strict):
     sort: Literal["beta", "config"] = "beta"
 
 
+class CloseupRegion(_Strict):
+    """A region of a 2-D phase portrait drawn as a rectangle (the window of a close-up): ``x``
+    on the horizontal axis (the grid's first axis), ``y`` on the vertical one."""
+
+    x: tuple[float, float]
+    y: tuple[float, float]
+    label: str = ""
+
+    @field_validator("x", "y")
+    @classmethod
+    def _ordered(cls, v):
+        if not v[0] < v[1]:
+            raise ValueError(f"give [low, high] with low < high, not {list(v)}")
+        return v
+
+
 class PlotSpec(_Strict):
     isochrons: int = Field(5, ge=0, le=64)
     show_cycle: bool = True
     cmap: str = "hsv"
     title: str | None = None
     markers: list[float] = Field(default_factory=list)
+    closeups: list[CloseupRegion] = Field(
+        default_factory=list, description="regions to mark with a rectangle on a 2-D phase "
+                                          "portrait, e.g. the window of a close-up config")
     dpi: PositiveInt = 150
 
 

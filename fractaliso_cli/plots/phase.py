@@ -24,9 +24,63 @@ def _isochron_field(phase: np.ndarray, theta: float) -> np.ndarray:
     return field
 
 
+PHASE_TICKS = ([0.0, math.pi / 2, math.pi, 3 * math.pi / 2, TWO_PI],
+               ["0", "π/2", "π", "3π/2", "2π"])
+CYCLE_STYLE = dict(color="black", lw=1.4, ls="--")
+# A map's attractor is sampled in phase order; a step this many times the median step is a
+# wrap of a periodic variable (y mod 1), where the drawn curve must break.
+_WRAP_FACTOR = 20.0
+
+
+def phase_colorbar(fig, img, ax):
+    """The colour bar of Θ, ticked at 0, π/2, π, 3π/2, 2π."""
+    cb = fig.colorbar(img, ax=ax, ticks=PHASE_TICKS[0])
+    cb.ax.set_yticklabels(PHASE_TICKS[1])
+    cb.set_label("asymptotic phase Θ")
+    return cb
+
+
+def _cycle_curve(pts: np.ndarray, wraps: bool) -> np.ndarray:
+    """(k, 2) cycle points in phase order as one closed curve; with ``wraps`` (a map's
+    attractor on a torus), NaN rows where a periodic variable wraps."""
+    pts = np.vstack([pts, pts[:1]])
+    steps = np.hypot(*np.diff(pts, axis=0).T)
+    if not wraps or steps.size == 0:
+        return pts
+    cut = np.flatnonzero(steps > _WRAP_FACTOR * max(float(np.median(steps)), 1e-300))
+    return np.insert(pts, cut + 1, np.nan, axis=0)
+
+
+def _mark_closeups(ax, regions, xlim, ylim) -> None:
+    """A black rectangle with a white halo per region (visible on any colour of the cyclic
+    map), its label outside the corner nearest the middle of the axes."""
+    from matplotlib import patheffects
+    from matplotlib.patches import Rectangle
+
+    halo = [patheffects.withStroke(linewidth=3.0, foreground="white")]
+    cx, cy = np.mean(xlim), np.mean(ylim)
+    for r in regions:
+        (x0, x1), (y0, y1) = _get(r, "x"), _get(r, "y")
+        ax.add_patch(Rectangle((x0, y0), x1 - x0, y1 - y0, fill=False, edgecolor="black",
+                               lw=1.3, zorder=5, path_effects=halo))
+        label = _get(r, "label", "")
+        if label:
+            right, up = abs(x1 - cx) < abs(x0 - cx), abs(y1 - cy) < abs(y0 - cy)
+            ax.annotate(label, (x1 if right else x0, y1 if up else y0),
+                        textcoords="offset points", xytext=(3 if right else -3, 3 if up else -3),
+                        ha="left" if right else "right", va="bottom" if up else "top",
+                        fontsize=9, fontweight="bold", zorder=6, path_effects=halo)
+
+
+def _get(obj, key, default=None):
+    return obj.get(key, default) if isinstance(obj, dict) else getattr(obj, key, default)
+
+
 def plot_phase(res: PhaseResult, *, title: str | None = None, isochrons: int = 5,
-               show_cycle: bool = True, cmap: str = "hsv", markers=(), ax=None):
-    """Θ with a cyclic colormap, ``isochrons`` equally spaced level sets and the cycle."""
+               show_cycle: bool = True, cmap: str = "hsv", markers=(), closeups=(), ax=None):
+    """Θ with a cyclic colormap, ``isochrons`` equally spaced level sets (black), the cycle or
+    attractor Γ (dashed black, named in a legend) and a rectangle per region of ``closeups``
+    (items with ``x`` = (low, high), ``y`` = (low, high) and an optional ``label``)."""
     model = res.problem.model
     names = list(res.coords)
     fig = None
@@ -39,24 +93,20 @@ def plot_phase(res: PhaseResult, *, title: str | None = None, isochrons: int = 5
         xs, ys = res.coords[names[0]], res.coords[names[1]]
         img = ax.pcolormesh(xs, ys, res.phase.T, cmap=cmap, vmin=0.0, vmax=TWO_PI,
                             shading="nearest", rasterized=True)
-        cb = fig.colorbar(img, ax=ax, ticks=[0, math.pi / 2, math.pi, 3 * math.pi / 2, TWO_PI])
-        cb.ax.set_yticklabels(["0", "π/2", "π", "3π/2", "2π"])
-        cb.set_label("asymptotic phase Θ")
+        phase_colorbar(fig, img, ax)
         for k in range(isochrons):
             theta = TWO_PI * k / isochrons
             ax.contour(xs, ys, _isochron_field(res.phase, theta).T, levels=[0.0], colors="black",
                        linewidths=0.8)
         if show_cycle and res.cycle is not None:
             i, j = model.index(names[0]), model.index(names[1])
-            pts = res.cycle.points
-            style = dict(color="black", lw=1.4, ls="--")
-            if model.kind == "map":
-                ax.plot(pts[:, i], pts[:, j], ".", color="black", ms=1.0)
-            else:
-                closed = np.vstack([pts, pts[:1]])
-                ax.plot(closed[:, i], closed[:, j], **style)
-            ax.set_xlim(xs[0], xs[-1])
-            ax.set_ylim(ys[0], ys[-1])
+            curve = _cycle_curve(res.cycle.points[:, [i, j]], wraps=model.kind == "map")
+            name = "attractor Γ" if model.kind == "map" else "limit cycle Γ"
+            ax.plot(curve[:, 0], curve[:, 1], label=name, **CYCLE_STYLE)
+            ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+        _mark_closeups(ax, closeups, (xs[0], xs[-1]), (ys[0], ys[-1]))
+        ax.set_xlim(xs[0], xs[-1])
+        ax.set_ylim(ys[0], ys[-1])
         ax.set_xlabel(names[0])
         ax.set_ylabel(names[1])
     else:
