@@ -10,6 +10,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .phase import phase_colorbar  # noqa: E402
+
 TWO_PI = 2.0 * math.pi
 
 
@@ -60,14 +62,15 @@ def plot_ftle(res, *, phase: dict | None = None, orbit: np.ndarray | None = None
             ax = axes[k]
             img = _field(ax, phase["coords"][0], phase["coords"][1], phase["phase"],
                          cmap="hsv", vmin=0, vmax=TWO_PI)
-            fig.colorbar(img, ax=ax, label="asymptotic phase Θ")
+            phase_colorbar(fig, img, ax)
             level = res.threshold if res.threshold is not None else np.nanpercentile(res.ftle, 90)
             ax.contour(xs, ys, res.ftle.T, levels=[level], colors="black", linewidths=0.7)
             ax.set_title(f"phase, with FTLE = {level:g} outlined", fontsize=10)
         for ax in axes:
             ax.set_xlabel(names[0])
             ax.set_ylabel(names[1])
-    fig.suptitle(title or f"{res.model.title}: finite-time Lyapunov exponent ({fixed})",
+    where = f" ({fixed})" if fixed else ""
+    fig.suptitle(title or f"{res.model.title}: finite-time Lyapunov exponent{where}",
                  fontsize=11)
     fig.tight_layout()
     return fig
