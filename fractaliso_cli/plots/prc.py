@@ -25,13 +25,30 @@ def _scatter(ax, theta, z, amps, label):
         ax.legend(fontsize=7, markerscale=20, loc="upper right")
 
 
+def _column_ticks(ax, columns, most: int = 6):
+    """Label the log axis of box columns at (at most ``most``) counted columns only: over less
+    than two decades matplotlib labels every minor tick too, and the labels run together."""
+    from matplotlib.ticker import NullFormatter
+
+    cols = np.unique(np.asarray(columns, dtype=float))
+    if cols.size == 0:
+        return
+    if cols.size > most:
+        cols = np.unique(cols[np.round(np.linspace(0, cols.size - 1, most)).astype(int)])
+    ax.set_xticks(cols, [f"{c:g}" for c in cols])
+    ax.xaxis.set_minor_formatter(NullFormatter())
+
+
 def plot_prc(res, *, title: str | None = None):
+    """Panels (a) Z_e over the cycle with the direction variable beneath it, (b) the close-up
+    when there is one, (c) box counts N(m) of the graph with their fitted slopes and 1 + β."""
     full, close = res.full, res.closeup
     pb = res.problem
     amps = res.amplitudes
     ncols = 3 if close is not None else 2
     fig = plt.figure(figsize=(5.0 * ncols, 5.4))
-    gs = fig.add_gridspec(2, ncols, height_ratios=[3.0, 1.0], hspace=0.08, wspace=0.28)
+    gs = fig.add_gridspec(2, ncols, height_ratios=[3.0, 1.0], hspace=0.08, wspace=0.28,
+                          left=0.06, right=0.985, bottom=0.1, top=0.88)
 
     ax = fig.add_subplot(gs[0, 0])
     _scatter(ax, full.theta, full.z, amps, res.direction_label)
@@ -81,6 +98,8 @@ def plot_prc(res, *, title: str | None = None):
         ax.loglog(c, b.counts[-1] * (c / c[-1]) ** (1 + res.beta), "--", color="0.4", lw=0.8,
                   label=f"slope 1 + β = {1 + res.beta:.2f} (β: "
                         f"{res.beta_source.split(';')[0]})")
+    _column_ticks(ax, np.concatenate([c.box[0].columns for c in (full, close)
+                                      if c is not None and c.box[0] is not None] or [[]]))
     ax.set_xlabel("box columns m (box side 1/m of each axis)")
     ax.set_ylabel("boxes N(m)")
     ax.set_title("(c) box counting of the PRC graph", fontsize=9)
