@@ -56,27 +56,82 @@ def plot_psc(res, *, title: str | None = None):
     return fig
 
 
+def _short_labels(labels: list[str]) -> tuple[list[str], str]:
+    """Labels without the part after ": " that all of them share (returned second), so that a
+    legend names each curve once: ["ML (E): psc (Fig. 11)", "FR (E): psc (Fig. 11)"] gives
+    ["ML (E)", "FR (E)"] and "psc (Fig. 11)"."""
+    tails = {lab.split(": ", 1)[1] if ": " in lab else None for lab in labels}
+    if len(labels) > 1 and len(tails) == 1 and None not in tails:
+        return [lab.split(": ", 1)[0] for lab in labels], tails.pop()
+    return list(labels), ""
+
+
+def _spread(y: np.ndarray, gap: float, lo: float, hi: float) -> np.ndarray:
+    """Positions as close to ``y`` as possible, at least ``gap`` apart, kept in [lo, hi]."""
+    order = np.argsort(y)
+    out = np.asarray(y, dtype=float)[order].copy()
+    for k in range(1, len(out)):
+        out[k] = max(out[k], out[k - 1] + gap)
+    if len(out) and out[-1] > hi:
+        out -= out[-1] - hi
+        for k in range(len(out) - 2, -1, -1):
+            out[k] = min(out[k], out[k + 1] - gap)
+    if len(out) and out[0] < lo:
+        out += lo - out[0]
+    res = np.empty_like(out)
+    res[order] = out
+    return res
+
+
 def plot_overlay(curves: list[dict], *, title: str | None = None, normalise: bool = True):
-    """Several ⟨f⟩(ε) curves in one log-log figure with their slopes α written on them, as in
-    Figs. 10 and 11.  ``normalise`` divides each curve by its value at the smallest ε so that
-    the slopes are comparable (the paper's Fig. 11 stacks the models the same way)."""
-    fig, ax = plt.subplots(figsize=(7.2, 5.2))
-    for c in curves:
-        eps, mf = np.asarray(c["epsilon"]), np.asarray(c["mean_f"])
-        scale = mf[np.isfinite(mf) & (mf > 0)][0] if normalise else 1.0
-        paper = f", paper β = {c['beta_paper']:.2f}" if c.get("beta_paper") is not None else ""
-        line, = ax.loglog(eps, mf / scale, "o-", ms=3, lw=0.8,
-                          label=f"{c['label']}: β = {c['beta']:.2f} ± {c['alpha_stderr']:.2f}"
-                                f"{paper}")
+    """Several ⟨f⟩(ε) curves in one log-log figure, as in Figs. 10 and 11: one legend entry per
+    curve (its label and β), its slope α written at its right end (labels nudged apart so they
+    never overlap), filled markers over the fitted range of ε.  ``normalise`` divides each curve
+    by its value at the smallest ε so that the slopes are comparable (the paper's Fig. 11
+    stacks the models the same way)."""
+    fig, ax = plt.subplots(figsize=(7.6, 5.2))
+    names, common = _short_labels([c["label"] for c in curves])
+    colors = plt.rcParams["axes.prop_cycle"].by_key()["color"]
+    ends = []
+    for n, (c, name) in enumerate(zip(curves, names)):
+        color = colors[n % len(colors)]
+        eps, mf = np.asarray(c["epsilon"], dtype=float), np.asarray(c["mean_f"], dtype=float)
+        good = np.isfinite(mf) & (mf > 0)
+        scale = mf[good][0] if normalise and good.any() else 1.0
+        paper = f" (paper {c['beta_paper']:.2f})" if c.get("beta_paper") is not None else ""
+        ax.loglog(eps[good], mf[good] / scale, "-", lw=0.9, color=color,
+                  label=f"{name}: β = {c['beta']:.2f} ± {c['alpha_stderr']:.2f}{paper}")
         lo, hi = c["fit_range"]
-        sel = (eps >= lo * (1 - 1e-9)) & (eps <= hi * (1 + 1e-9))
-        if sel.any():
-            k = np.flatnonzero(sel)[len(np.flatnonzero(sel)) // 2]
-            ax.annotate(f"{c['alpha']:.2f}", (eps[k], mf[k] / scale), textcoords="offset points",
-                        xytext=(4, 6), fontsize=8, color=line.get_color())
+        fit = good & (eps >= lo * (1 - 1e-9)) & (eps <= hi * (1 + 1e-9))
+        ax.loglog(eps[good & ~fit], mf[good & ~fit] / scale, "o", ms=3.5, mfc="white",
+                  mec=color, mew=0.8)
+        ax.loglog(eps[fit], mf[fit] / scale, "o", ms=3.5, color=color)
+        if good.any():
+            k = np.flatnonzero(good)[-1]
+            ends.append((eps[k], mf[k] / scale, f"α = {c['alpha']:.2f}", color))
     ax.set_xlabel(r"$\epsilon$")
     ax.set_ylabel(r"$\langle f\rangle$" + (" (normalised)" if normalise else ""))
-    ax.set_title(title or "phase sensitivity: slopes α of ln⟨f⟩ against ln ε", fontsize=10)
+    head = f"{common}: " if common else "phase sensitivity: "
+    ax.set_title(title or f"{head}slopes α of ln⟨f⟩ against ln ε (filled: fitted range)",
+                 fontsize=10)
     ax.legend(fontsize=7, loc="upper left")
+    if ends:
+        # Room on the right for the slope labels: a fifth of the decades shown.
+        x0, x1 = ax.get_xlim()
+        ax.set_xlim(x0, x1 * (x1 / x0) ** 0.2)
+        ax.set_ylim(*ax.get_ylim())
     fig.tight_layout()
+    if ends:
+        fontsize = 8
+        to_px = ax.transData.transform
+        anchors = np.array([to_px((x, y)) for x, y, _, _ in ends])
+        box = ax.get_window_extent()
+        gap = 1.35 * fontsize * fig.dpi / 72.0
+        ys = _spread(anchors[:, 1], gap, box.y0 + gap / 2, box.y1 - gap / 2)
+        for (x, y, text, color), (_, y_px), y_new in zip(ends, anchors, ys):
+            dy = (y_new - y_px) * 72.0 / fig.dpi
+            ax.annotate(text, (x, y), textcoords="offset points", xytext=(8, dy),
+                        va="center", ha="left", fontsize=fontsize, color=color,
+                        arrowprops=dict(arrowstyle="-", lw=0.6, color=color,
+                                        shrinkA=0, shrinkB=2))
     return fig
