@@ -203,3 +203,42 @@ def test_every_init_template_runs_as_written(tmp_path, kind, command):
                                  "--workers", "1", "--no-progress"])
     assert r.exit_code == 0, r.output
     assert list((tmp_path / "out").glob("*.h5"))
+
+
+def _without_grid(config):
+    import tomllib
+
+    raw = tomllib.loads(config.read_text())
+    raw.pop("grid")
+    return raw
+
+
+def test_explicit_points_give_the_phases_of_the_same_states_on_a_grid(tmp_path, config):
+    grid = fi.phase(config, progress=False, out=tmp_path / "grid")
+    picks = [(0, 0), (3, 2), (6, 1)]  # (x index, y index)
+    states = [[float(grid.x[i]), float(grid.y[j])] for i, j in picks]
+    raw = _without_grid(config)
+    pts = fi.phase(raw, progress=False, out=tmp_path / "pts", grid={"points": states})
+    assert pts.phase.dims == ("point",)
+    np.testing.assert_array_equal(pts.phase.values,
+                                  [grid.phase.values[j, i] for i, j in picks])
+    np.testing.assert_array_equal(pts.initial.values, states)
+    np.save(tmp_path / "states.npy", np.array(states))
+    from_file = fi.phase(raw, progress=False,
+                         grid={"points_file": str(tmp_path / "states.npy")})
+    np.testing.assert_array_equal(from_file.phase.values, pts.phase.values)
+    # the FTLE takes the same initial conditions
+    ftle = fi.ftle(raw, progress=False, grid={"points": states})
+    assert ftle.ftle.dims == ("point",) and np.all(np.isfinite(ftle.ftle.values))
+
+
+@pytest.mark.parametrize("grid, field", [
+    ({"points": [[1.0, 0.5, 2.0]]}, "grid.points.0"),
+    ({"points": [[1.0, float("nan")]]}, "grid.points"),
+    ({"points_file": "missing.npy"}, "grid.points_file"),
+])
+def test_bad_points_are_refused_naming_the_field(tmp_path, config, grid, field):
+    from fractaliso_cli.config import ConfigError
+
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        fi.phase(_without_grid(config), progress=False, grid=grid)

@@ -143,6 +143,17 @@ def _product(values) -> int:
     return out
 
 
+def _grid_count(grid: GridSpec, model) -> tuple[str, int, str]:
+    if grid.axes:
+        return ("grid.axes", _product(a.num for a in grid.axes.values()),
+                "the product of the axes' num")
+    if grid.points is not None:
+        return ("grid.points", len(grid.points), "the number of points")
+    from .points import read_points
+
+    return ("grid.points_file", len(read_points(grid, model.dim)), "the rows of the file")
+
+
 def check_sizes(cfg: Config, model, path: str) -> None:
     """Refuse a run whose number of trajectories exceeds ``execution.max_points``, naming the
     field and the estimated memory of its inputs and results."""
@@ -150,8 +161,7 @@ def check_sizes(cfg: Config, model, path: str) -> None:
     per_point = 8 * model.dim + 48  # initial state, phase, status, counts, horizon
     counts: list[tuple[str, int, str]] = []
     if cfg.grid is not None:
-        counts.append(("grid.axes", _product(a.num for a in cfg.grid.axes.values()),
-                       "the product of the axes' num"))
+        counts.append(_grid_count(cfg.grid, model))
     if cfg.psc is not None:
         ps = cfg.psc
         m = ps.epsilon.num if not isinstance(ps.epsilon, list) else len(ps.epsilon)
@@ -174,8 +184,9 @@ def check_sizes(cfg: Config, model, path: str) -> None:
                 counts.append(("study.sizes", max(st.sizes) * (1 + 2 * m),
                                f"the largest size x (1 + 2 x {m} epsilon)"))
     if cfg.ftle is not None and cfg.grid is not None:
-        counts.append(("grid.axes", _product(a.num for a in cfg.grid.axes.values())
-                       * (model.dim + 1), f"grid points x {model.dim + 1} (state and tangents)"))
+        field, n, _ = _grid_count(cfg.grid, model)
+        counts.append((field, n * (model.dim + 1),
+                       f"grid points x {model.dim + 1} (state and tangents)"))
     if cfg.trajectories is not None:
         tr = cfg.trajectories
         counts.append(("trajectories.samples", tr.samples * len(tr.initial) * model.dim,
@@ -228,6 +239,11 @@ def _check_segment(seg: SegmentSpec, model, field: str, path: str) -> None:
 
 
 def _check_grid(grid: GridSpec, model, field: str, path: str) -> None:
+    if not grid.axes:  # explicit points
+        from .points import read_points
+
+        read_points(grid, model.dim, field, path)
+        return
     allowed = ", ".join(model.variables)
     for table in ("axes", "fixed"):
         for var in getattr(grid, table):

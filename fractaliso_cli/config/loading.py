@@ -95,28 +95,41 @@ _UNION_TAGS = {"constrained-float", "constrained-int", "constrained-str", "float
 
 
 def _format_validation_error(err: ValidationError, path: str) -> ConfigError:
+    """One ConfigError naming the first problem's field; every other problem is listed after
+    it ("also field 'b': ...")."""
     errors = err.errors()
     # For a union, prefer the member whose error is about the value, not about the type.
     specific = [e for e in errors if e["type"] not in ("model_type", "dict_type", "list_type",
                                                        "literal_error", "string_type")]
     first = (specific or errors)[0]
-    field = ".".join(str(p) for p in first["loc"] if not _is_union_tag(p)) or "(top level)"
-    msg = first["msg"]
-    if first["type"] == "extra_forbidden":
-        msg = "unknown field (misspelt?)"
-    elif first["type"] == "missing":
-        msg = "required field is missing"
-    elif "input" in first and first["type"] not in ("model_type", "dict_type"):
-        got = repr(first["input"])
-        msg = f"{msg} (got {got if len(got) <= 80 else got[:77] + '...'})"
-        if first["type"] in ("int_type", "float_type", "bool_type") and isinstance(
-                first["input"], (str, bool)):
-            msg += ("; numbers are written without quotes, and true/false are not numbers"
-                    if first["type"] != "bool_type" else "; write true or false")
-    more = len({tuple(p for p in e["loc"] if not _is_union_tag(p))[:2] for e in errors}) - 1
-    if more > 0:
-        msg += f"; and {more} more problem{'s' if more > 1 else ''}"
+    by_field = {}
+    for e in [first, *errors]:
+        field = ".".join(str(p) for p in e["loc"] if not _is_union_tag(p)) or "(top level)"
+        top = tuple(p for p in e["loc"] if not _is_union_tag(p))[:2]
+        if top not in {k[:2] for k in by_field}:
+            by_field[tuple(p for p in e["loc"] if not _is_union_tag(p))] = (field, e)
+    (field, _), *others = by_field.values()
+    msg = _problem(first)
+    if others:
+        msg += "; also " + "; ".join(f"field '{f}': {_problem(e)}" for f, e in others)
     return ConfigError(field, msg, path)
+
+
+def _problem(e: dict) -> str:
+    """One validation problem in words."""
+    msg = e["msg"].removeprefix("Value error, ")
+    if e["type"] == "extra_forbidden":
+        return "unknown field (misspelt?)"
+    if e["type"] == "missing":
+        return "required field is missing"
+    if "input" in e and e["type"] not in ("model_type", "dict_type", "value_error"):
+        got = repr(e["input"])
+        msg = f"{msg} (got {got if len(got) <= 80 else got[:77] + '...'})"
+        if e["type"] in ("int_type", "float_type", "bool_type") and isinstance(
+                e["input"], (str, bool)):
+            msg += ("; numbers are written without quotes, and true/false are not numbers"
+                    if e["type"] != "bool_type" else "; write true or false")
+    return msg
 
 
 MAX_FILE_BYTES = 1 << 20  # a config is a few kB

@@ -13,7 +13,8 @@ from pydantic import (
     Field,
     NonNegativeFloat,
     PositiveFloat,
-        field_validator,
+    field_validator,
+    model_validator,
 )
 
 
@@ -119,17 +120,35 @@ class Axis(_Strict):
 
 
 class GridSpec(_Strict):
-    """A uniform 1-D line or 2-D cross-section: varied axes by variable, the others fixed."""
+    """The initial conditions: a uniform 1-D line or 2-D cross-section (varied ``axes`` by
+    variable, the others ``fixed``), or explicit states (``points`` in the config, or
+    ``points_file``: a .npy or .csv file of one state per row)."""
 
-    axes: dict[str, Axis]
+    axes: dict[str, Axis] = Field(default_factory=dict)
     fixed: dict[str, float] = Field(default_factory=dict)
+    points: list[list[float]] | None = Field(
+        None, description="explicit initial states, one list of every variable per point")
+    points_file: str | None = Field(
+        None, description="a .npy or .csv file of initial states, one per row (relative "
+                          "paths: from the current folder)")
 
     @field_validator("axes")
     @classmethod
     def _one_or_two(cls, axes):
-        if not 1 <= len(axes) <= 2:
+        if len(axes) > 2:
             raise ValueError(f"give 1 or 2 varied axes, not {len(axes)}")
         return axes
+
+    @model_validator(mode="after")
+    def _one_kind(self):
+        given = [k for k, v in (("axes", self.axes), ("points", self.points),
+                                ("points_file", self.points_file)) if v]
+        if len(given) != 1:
+            raise ValueError("give exactly one of axes (a line or a cross-section), points or "
+                             f"points_file, not {' and '.join(given) or 'none'}")
+        if given[0] != "axes" and self.fixed:
+            raise ValueError("explicit points give every variable: leave out fixed")
+        return self
 
 
 class SegmentSpec(_Strict):

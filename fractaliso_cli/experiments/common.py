@@ -140,8 +140,13 @@ def phase_problem(cfg: Config, model: Model, params: np.ndarray,
 
 def grid_points(cfg: Config, model: Model, grid=None) -> tuple[dict[str, np.ndarray], np.ndarray]:
     """Coordinates of each varied axis of ``grid`` (default: cfg.grid) and the (N, dim)
-    initial conditions, C order."""
+    initial conditions, C order; explicit points have the one coordinate ``point`` (0..N-1)."""
     grid = grid or cfg.grid
+    if not grid.axes:  # explicit initial states: one "point" axis
+        from ..config.points import read_points
+
+        x0 = read_points(grid, model.dim)
+        return {"point": np.arange(len(x0))}, x0
     coords = {v: np.linspace(a.start, a.stop, a.num) for v, a in grid.axes.items()}
     mesh = np.meshgrid(*coords.values(), indexing="ij")
     x0 = np.empty((mesh[0].size, model.dim))

@@ -38,4 +38,4 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     return PhaseResult(problem, source, coords, dict(cfg.grid.fixed), res.phase.reshape(shape),
                        res.status.reshape(shape), res.nfev.reshape(shape),
                        res.horizon.reshape(shape), res.converged.reshape(shape), cycle, stats,
-                       check)
+                       check, initial=None if cfg.grid.axes else x0)

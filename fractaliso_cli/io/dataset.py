@@ -86,8 +86,9 @@ def open_result(path: str | Path):
     for name, value in _fixed_coords(str(attrs.get("fixed", ""))).items():
         if name not in ds.coords:
             ds = ds.assign_coords({name: xr.Variable((), value, describe(name, attrs))})
-    axes = [d for d in ds.dims if d in scale_names]
-    grid = [v for v in ds.data_vars if ds[v].ndim == 2 and all(d in axes for d in ds[v].dims)]
+    # the varied axes of a cross-section are state variables of the model
+    state = set(str(attrs.get("variables", "")).split(","))
+    grid = [v for v in ds.data_vars if ds[v].ndim == 2 and all(d in state for d in ds[v].dims)]
     for v in grid:
         ds[v] = ds[v].transpose(*reversed(ds[v].dims))
     return ds

@@ -76,11 +76,14 @@ def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: 
         groups["cycle"], gattrs["cycle"] = _cycle_group(res.cycle, pb.model.variables)
     if res.check is not None:
         groups["convergence_check"], gattrs["convergence_check"] = _check_group(res.check)
-    return write_result(path, attrs=attrs, coords=res.coords,
-                        data={"phase": (dims, res.phase), "status": (dims, res.status),
-                              "nfev": (dims, res.nfev), "horizon_used": (dims, res.horizon),
-                              "converged": (dims, res.converged)},
-                        groups=groups, group_attrs=gattrs)
+    coords = dict(res.coords)
+    data = {"phase": (dims, res.phase), "status": (dims, res.status), "nfev": (dims, res.nfev),
+            "horizon_used": (dims, res.horizon), "converged": (dims, res.converged)}
+    if res.initial is not None:  # explicit points: their states, one row per point
+        coords["variable"] = np.arange(pb.model.dim)
+        data["initial"] = (("point", "variable"), res.initial)
+    return write_result(path, attrs=attrs, coords=coords, data=data, groups=groups,
+                        group_attrs=gattrs)
 
 
 def write_cycle(path: Path, cycle: CycleResult, *, model, omega0_paper: float, config_text: str,

@@ -35,10 +35,10 @@ register(
     Model(
         name="mezic_map",
         kind="map",
-        title="Discrete map of eq. (discrete_map)",
+        title="Discrete map of Sec. III.B",
         summary=(
             "x' = (1 - gamma) x + a sin^2(2 pi y),  y' = x + y + a sin(2 pi y) mod 1   "
-            "(paper eq. (discrete_map), Sec. III.B; only y is reduced mod 1, errata 13)"
+            "(paper Sec. III.B; only y is reduced mod 1, as the paper's figures need)"
         ),
         variables=("x", "y"),
         parameters={"a": 0.03, "gamma": 0.06123456756432},

@@ -185,7 +185,7 @@ def ml4_jac(x, p, J):
 _ML_SUMMARY = (
     "C V' = -gCa m_inf(V)(V-VCa) - gK n (V-VK) - gL (V-VL) - gKCa h/(Ca0+h) (V-VK) + I,  "
     "n' = phi (w_inf(V)-n) cosh((V-V3)/(2 V4)),  h' = eps1 (-mu gCa m_inf(V)(V-VCa) - h)   "
-    "(paper Appendix B.1, Table I, {regime} column; 3-D since eps2 = 0, errata 10-11)"
+    "(paper Appendix B.1, Table I, {regime} column; 3-D since eps2 = 0)"
 )
 
 register(
@@ -248,7 +248,7 @@ register(
             "C V' = -gCa m_inf(V)(V-VCa) - gK n (V-VK) - gL (V-VL) - gKCa h/(Ca0+h) (V-VK) "
             "- gCaS s (V-VCa) + I,  n' = phi (w_inf(V)-n) cosh((V-V3)/(2 V4)),  "
             "h' = eps1 (-mu gCa m_inf(V)(V-VCa) - h),  s' = eps2 (s_inf(V)-s)/tau_s   "
-            "(paper Appendix B.1, Table I, parabolic column; errata 10-11)"
+            "(paper Appendix B.1, Table I, parabolic column)"
         ),
         variables=("V", "n", "h", "s"),
         parameters=_ml_defaults(3),
@@ -544,7 +544,8 @@ register(
             "- gL (V-VL),  w' = (w_inf(V) - w)/tau_w(V) for w = n, h (HH rates at "
             "Vs = (127 V + 8265)/105, tau_w = 12.5/(alpha_w + beta_w)),  "
             "x' = (x_inf(V) - x)/tau_x,  c' = f (k1 x (VCa - V) - c)   "
-            "(paper Appendix B.4 with errata 1-9: n/h unswapped, VL = -40, gL = 0.003, "
+            "(paper Appendix B.4, read as its figures need: n/h unswapped, VL = -40, "
+            "gL = 0.003, "
             "tau_x = 235)"
         ),
         variables=("V", "n", "h", "x", "c"),

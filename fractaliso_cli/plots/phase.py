@@ -115,7 +115,8 @@ def plot_phase(res: PhaseResult, *, title: str | None = None, isochrons: int = 5
             ax.plot(xs, res.phase, ".", color="black", ms=1.5)
         for m in markers:
             ax.axvline(m, color="red", ls="--", lw=0.8)
-        ax.set_xlim(xs[0], xs[-1])
+        if len(xs) > 1:
+            ax.set_xlim(xs[0], xs[-1])
         ax.set_ylim(0, TWO_PI)
         ax.set_yticks([0, math.pi, TWO_PI], ["0", "π", "2π"])
         ax.set_xlabel(names[0])

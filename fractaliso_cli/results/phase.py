@@ -28,6 +28,7 @@ class PhaseResult:
     cycle: CycleResult | None
     stats: RunStats
     check: ConvergenceCheck | None = None
+    initial: np.ndarray | None = None  # (n, dim) the explicit initial states (grid.points)
 
     @property
     def summary(self) -> str:

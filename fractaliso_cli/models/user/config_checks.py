@@ -58,7 +58,7 @@ def check_user_config(cfg, model: UserModel) -> None:
     if cfg.cycle.start is not None:
         _require_finite(model, "cycle.start", "the start point cycle.start", cfg.cycle.start)
     grid = getattr(cfg, "grid", None)
-    if grid is not None:
+    if grid is not None and grid.axes:
         axes = {v: (a.start, 0.5 * (a.start + a.stop), a.stop) for v, a in grid.axes.items()}
         points = []
         for combo in itertools.product(*axes.values()):
