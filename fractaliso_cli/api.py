@@ -22,7 +22,7 @@ from pathlib import Path
 from .io.dataset import open_result
 
 __all__ = ["cycle", "ftle", "network", "open_result", "phase", "place", "prc", "psc", "study",
-           "trajectories"]
+           "sweep", "trajectories"]
 
 
 def _config_file(config, profile: str | None, overrides: dict, folder: Path,
@@ -105,6 +105,7 @@ phase = _command_function("phase")
 psc = _command_function("psc")
 place = _command_function("place")
 study = _command_function("study")
+sweep = _command_function("sweep")
 ftle = _command_function("ftle")
 trajectories = _command_function("trajectories")
 prc = _command_function("prc")

@@ -162,7 +162,7 @@ def models_cmd(
                    f"horizon T = {m.horizon:g}, window = {m.window}, rtol = {m.rtol:g}")
 
 
-for _name in ("cycle", "phase", "psc", "place", "study"):
+for _name in ("cycle", "phase", "psc", "place", "study", "sweep"):
     app.command(_name)(_typer_command(COMMANDS[_name]))
 
 

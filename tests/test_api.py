@@ -242,3 +242,64 @@ def test_bad_points_are_refused_naming_the_field(tmp_path, config, grid, field):
 
     with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
         fi.phase(_without_grid(config), progress=False, grid=grid)
+
+
+SWEEP = """
+name = "sweep_vdp"
+[model]
+name = "vdp"
+[phase]
+horizon = 30.0
+rtol = 1e-8
+[grid.axes.x]
+start = -2.0
+stop = 2.0
+num = 5
+[grid.axes.y]
+start = -1.0
+stop = 1.0
+num = 3
+[sweep]
+of = "{of}"
+parameter = "mu"
+values = {values}
+"""
+
+
+def _sweep_config(tmp_path, of, values):
+    p = tmp_path / f"sweep_{of}.toml"
+    p.write_text(textwrap.dedent(SWEEP.format(of=of, values=values)))
+    return p
+
+
+def test_a_cycle_sweep_reproduces_separate_cycle_runs(tmp_path):
+    ds = fi.sweep(_sweep_config(tmp_path, "cycle", [0.5, 1.0, 2.0]), progress=False,
+                  workers=2)
+    assert ds.omega0.dims == ("mu",)
+    for mu in (0.5, 1.0, 2.0):
+        one = fi.cycle({"name": "c", "model": {"name": "vdp", "parameters": {"mu": mu}}})
+        assert ds.omega0.sel(mu=mu).item() == one.attrs["omega0"]
+        assert ds.period.sel(mu=mu).item() == one.attrs["period"]
+
+
+def test_a_phase_sweep_keeps_finished_values_and_resumes(tmp_path):
+    out = tmp_path / "out"
+    first = fi.sweep(_sweep_config(tmp_path, "phase", [0.5, 1.0]), out=out, progress=False)
+    assert first.phase.dims == ("mu", "y", "x") and first.attrs["how"] == '["computed", ' \
+        '"computed"]'
+    # more values (or a rerun after an interruption): only the missing ones are computed
+    more = fi.sweep(_sweep_config(tmp_path, "phase", [0.5, 1.0, 1.5]), out=out, progress=False)
+    assert more.attrs["how"] == '["reused", "reused", "computed"]'
+    np.testing.assert_array_equal(more.phase.values[:2], first.phase.values)
+    alone = fi.phase(_sweep_config(tmp_path, "phase", [1.5]), progress=False,
+                     model={"parameters": {"mu": 1.5}}, sweep=None)
+    np.testing.assert_array_equal(more.phase.values[2], alone.phase.values)
+
+
+def test_a_sweep_of_an_unknown_parameter_is_refused(tmp_path):
+    from fractaliso_cli.config import ConfigError
+
+    p = _sweep_config(tmp_path, "cycle", [1.0])
+    p.write_text(p.read_text().replace('parameter = "mu"', 'parameter = "nu"'))
+    with pytest.raises(ConfigError, match="sweep.parameter.*unknown parameter 'nu'"):
+        fi.sweep(p)

@@ -3,10 +3,10 @@
 
 from __future__ import annotations
 
-from . import cycle, ftle, network, phase, place, prc, psc, study, trajectories
+from . import cycle, ftle, network, phase, place, prc, psc, study, sweep, trajectories
 from .base import Command, CommandError, Context, Interrupted, execute, load
 
 COMMANDS: dict[str, Command] = {m.COMMAND.name: m.COMMAND for m in (
-    cycle, phase, psc, place, study, ftle, trajectories, prc, network)}
+    cycle, phase, psc, place, study, sweep, ftle, trajectories, prc, network)}
 
 __all__ = ["COMMANDS", "Command", "CommandError", "Context", "Interrupted", "execute", "load"]

@@ -69,6 +69,8 @@ def check_against_model(cfg: Config, path: str) -> None:
         _check_grid(cfg.grid, model, "grid", path)
     if cfg.study is not None:
         _check_study(cfg, model, path)
+    if cfg.sweep is not None:
+        _check_sweep(cfg, model, path)
     if cfg.model.kind is not None:
         try:
             check_user_config(cfg, model)
@@ -343,6 +345,22 @@ def _check_study(cfg: Config, model, path: str) -> None:
                               "[psc.placement] table", path)
         for k, seg in enumerate(st.segments):
             _check_segment(seg, model, f"study.segments.{k}", path)
+
+
+def _check_sweep(cfg: Config, model, path: str) -> None:
+    sw = cfg.sweep
+    if sw.parameter not in model.parameters:
+        raise ConfigError("sweep.parameter", f"unknown parameter {sw.parameter!r}; model "
+                          f"'{model.name}' has {', '.join(model.parameters) or 'none'}", path)
+    if sw.parameter in cfg.model.parameters and cfg.model.kind is None:
+        raise ConfigError("sweep.parameter", f"{sw.parameter!r} is also set in "
+                          "model.parameters: the sweep gives its values", path)
+    needs = {"phase": ("grid", cfg.grid), "psc": ("psc", cfg.psc)}.get(sw.of)
+    if needs is not None and needs[1] is None:
+        raise ConfigError("sweep.of", f"a sweep of {sw.of} needs a [{needs[0]}] table", path)
+    if sw.of == "psc" and not isinstance(cfg.psc.segment, SegmentSpec):
+        raise ConfigError("psc.segment", "a sweep of psc needs one set A given as a segment",
+                          path)
 
 
 def _check_prc_network(cfg: Config, model, path: str) -> None:

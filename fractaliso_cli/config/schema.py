@@ -405,6 +405,36 @@ class ExecutionSpec(_Strict):
     cluster: ClusterSpec | None = None
 
 
+class SweepSpec(_Strict):
+    """A parameter sweep (`fractaliso sweep`): the command ``of`` at every value of one model
+    parameter, given as ``values`` or as ``start``/``stop``/``num`` (evenly spaced)."""
+
+    of: Literal["cycle", "phase", "psc"] = Field(description="the command swept")
+    parameter: str = Field(description="the model parameter varied")
+    values: list[float] | None = Field(None, description="the values, in order")
+    start: float | None = None
+    stop: float | None = None
+    num: int | None = Field(None, ge=2, le=100_000)
+
+    @model_validator(mode="after")
+    def _values_or_range(self):
+        ranged = (self.start, self.stop, self.num)
+        if (self.values is None) == all(v is None for v in ranged):
+            raise ValueError("give values, or start, stop and num")
+        if self.values is None and any(v is None for v in ranged):
+            raise ValueError("a range needs start, stop and num")
+        if self.values is not None and not 1 <= len(self.values) <= 100_000:
+            raise ValueError("give between 1 and 100000 values")
+        return self
+
+    @property
+    def grid(self) -> list[float]:
+        if self.values is not None:
+            return list(self.values)
+        return [self.start + (self.stop - self.start) * k / (self.num - 1)
+                for k in range(self.num)]
+
+
 class Config(_Strict):
     name: str = Field(pattern=r"^[A-Za-z0-9_.-]+$", min_length=1, max_length=MAX_NAME)
     description: str = Field("", max_length=10_000)
@@ -418,6 +448,7 @@ class Config(_Strict):
     network: NetworkSpec | None = None
     ftle: FtleSpec | None = None
     trajectories: TrajectorySpec | None = None
+    sweep: SweepSpec | None = None
     cycle: CycleSpec = CycleSpec()
     check: CheckSpec = CheckSpec()
     plot: PlotSpec = PlotSpec()

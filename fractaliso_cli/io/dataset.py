@@ -1,9 +1,9 @@
 """Any result file as an ``xarray.Dataset``: :func:`open_result`.
 
-Root datasets become variables with their dimension scales as named coordinates; 2-D fields
-are ordered (second axis, first axis), so ``ds.phase.plot()`` draws the first axis across as
-the figures do; the values of the ``fixed`` coordinates become scalar coordinates; every group
-(the cycle, the convergence check, ...) becomes variables ``<group>.<name>``; the root
+Root datasets become variables with their dimension scales as named coordinates; fields on a
+cross-section end in (second axis, first axis), so ``ds.phase.plot()`` draws the first axis
+across as the figures do; the values of the ``fixed`` coordinates become scalar coordinates;
+every group (the cycle, the convergence check, ...) becomes variables ``<group>.<name>``; the root
 attributes are the Dataset's attributes.  Variables carry ``long_name``/``units`` and
 ``status`` its ``flag_values``/``flag_meanings`` (see :mod:`.variables`).
 """
@@ -88,7 +88,8 @@ def open_result(path: str | Path):
             ds = ds.assign_coords({name: xr.Variable((), value, describe(name, attrs))})
     # the varied axes of a cross-section are state variables of the model
     state = set(str(attrs.get("variables", "")).split(","))
-    grid = [v for v in ds.data_vars if ds[v].ndim == 2 and all(d in state for d in ds[v].dims)]
-    for v in grid:
-        ds[v] = ds[v].transpose(*reversed(ds[v].dims))
+    for v in list(ds.data_vars):
+        dims = ds[v].dims
+        if len(dims) >= 2 and dims[-2] in state and dims[-1] in state:
+            ds[v] = ds[v].transpose(*dims[:-2], dims[-1], dims[-2])
     return ds

@@ -12,7 +12,8 @@ import importlib
 _WHERE = {"ConvergenceCheck": "check", "FtleResult": "ftle", "TrajectoriesResult": "ftle",
           "MemberResult": "network", "NetworkResult": "network", "PhaseResult": "phase",
           "PlacementResult": "placement", "PrcCurve": "prc", "PrcResult": "prc",
-          "PscResult": "psc", "StudyLevel": "study", "StudyResult": "study"}
+          "PscResult": "psc", "StudyLevel": "study", "StudyResult": "study",
+          "SweepResult": "sweep"}
 
 __all__ = sorted(_WHERE)
 

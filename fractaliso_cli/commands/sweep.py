@@ -1,0 +1,63 @@
+"""`fractaliso sweep`: cycle, phase or psc against one model parameter."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .base import Command, _echo
+
+
+def requires(cfg):
+    if cfg.sweep is None:
+        return ("field 'sweep': the sweep command needs a [sweep] table (of = \"cycle\", "
+                "\"phase\" or \"psc\", parameter, values or start/stop/num)")
+    return None
+
+
+def run(ctx, path):
+    from ..experiments import sweep
+
+    return sweep.run(ctx.cfg, result_path=path, **ctx.run_options())
+
+
+def write(path, res, ctx):
+    from ..io.sweep import write_sweep
+
+    write_sweep(path, res, **ctx.provenance())
+
+
+def draw(res, ctx):
+    from ..plots.figure import save
+    from ..plots.sweep import plot_sweep
+
+    png = ctx.out_path(".sweep.png")
+    save(plot_sweep(res, title=ctx.cfg.plot.title), png, dpi=ctx.cfg.plot.dpi)
+    return [png]
+
+
+def show(res, ctx):
+    p = res.parameter
+    _echo(f"{res.model}: {res.of} at {len(res.values)} values of {p} "
+          f"({int(np.count_nonzero(res.status == 0))} with a result, {res.wall_s:.1f} s)")
+    for i, value in enumerate(res.values):
+        if res.status[i] != 0:
+            _echo(f"  {p} = {value:.10g}: no result")
+        elif res.of == "cycle":
+            _echo(f"  {p} = {value:.10g}: T0 = {res.data['period'][i]:.12g}, "
+                  f"omega0 = {res.data['omega0'][i]:.12g}")
+        elif res.of == "psc":
+            _echo(f"  {p} = {value:.10g}: beta = {res.data['beta'][i]:.4f} +- "
+                  f"{res.data['beta_stderr'][i]:.4f}  [{res.how[i]}]")
+        else:
+            ok = np.isfinite(res.data["phase"][i])
+            _echo(f"  {p} = {value:.10g}: {int(ok.sum())}/{ok.size} phases  [{res.how[i]}]")
+
+
+COMMAND = Command(
+    figures=(".sweep.png",),
+    name="sweep", suffix=".sweep.h5", requires=requires, run=run, write=write, draw=draw,
+    show=show,
+    help="Run cycle, phase or psc at every value of one model parameter (the config's sweep "
+         "table); write <name>.sweep.h5 with a parameter axis and <name>.sweep.png (T0 and "
+         "omega0, beta, or the phase fields against the parameter).  Spread over cores or a "
+         "Dask cluster and resumable like every run.")
