@@ -92,14 +92,16 @@ def run_local(chunks: list[Chunk], compute: Callable[[Chunk], object],
                for i in range(max(1, min(workers, len(chunks))))]
     for t in threads:
         t.start()
+    received = 0
     try:
-        while True:
+        while received < len(chunks):
             try:
                 chunk, result, exc = results.get(timeout=POLL_S)
             except queue.Empty:
                 if results.empty() and not any(t.is_alive() for t in threads):
-                    return
+                    return  # cancelled: the workers stopped taking chunks
                 continue
+            received += 1
             running.pop(chunk.index, None)
             if exc is not None:
                 raise exc
