@@ -104,7 +104,14 @@ def _run_declared(command: Command, config: Path, quick: bool = False,
         _fail(exc.message, exc.code)
     except Interrupted as exc:
         typer.echo(exc.message, err=True)
+        if _PROCESS["own"]:  # the finished chunks are saved: skip the interpreter's teardown
+            from .execution.chunks import exit_now
+
+            exit_now(exc.code)
         raise typer.Exit(exc.code) from None
+
+
+_PROCESS = {"own": False}  # True when main() runs this process (not a test's CliRunner)
 
 
 def _typer_command(command: Command):
@@ -356,6 +363,7 @@ for _name in ("prc", "network"):
 def main() -> None:
     import signal
 
+    _PROCESS["own"] = True
     signal.signal(signal.SIGTERM, on_sigterm)
     try:
         app()
