@@ -360,10 +360,23 @@ for _name in ("prc", "network"):
     app.command(_name)(_typer_command(COMMANDS[_name]))
 
 
+def _show_log() -> None:
+    """What the layers below announce (e.g. a first compilation), one line each on stderr."""
+    import logging
+
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("fractaliso: %(message)s"))
+    log = logging.getLogger("fractaliso")
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    log.propagate = False
+
+
 def main() -> None:
     import signal
 
     _PROCESS["own"] = True
+    _show_log()
     signal.signal(signal.SIGTERM, on_sigterm)
     try:
         app()

@@ -115,6 +115,7 @@ def kernels_for(rhs_module: str, rhs_name: str, jac_name: str, extra_key: str = 
     if module is None:
         key = kernel_key(rhs_module, rhs_name, jac_name, extra_key)
         module = load_generated(f"_fractaliso_kernels_{rhs_name}_{key}",
-                                lambda: module_source(rhs_module, rhs_name, jac_name))
+                                lambda: module_source(rhs_module, rhs_name, jac_name),
+                                label=f"{rhs_module.rsplit('.', 1)[-1]}.{rhs_name}")
         _BY_MODEL[ident] = module
     return module

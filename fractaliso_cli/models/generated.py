@@ -11,6 +11,7 @@ imported by file location and registered in ``sys.modules`` under that name.
 from __future__ import annotations
 
 import importlib.util
+import logging
 import os
 import sys
 import threading
@@ -19,6 +20,7 @@ from pathlib import Path
 from types import ModuleType
 
 _LOCK = threading.RLock()
+LOG = logging.getLogger("fractaliso")
 
 
 def cache_dir() -> Path:
@@ -36,11 +38,19 @@ def generated_path(mod_name: str) -> Path:
     return cache_dir() / f"{mod_name}.py"
 
 
-def load_generated(mod_name: str, make_source: Callable[[], str]) -> ModuleType:
+def compiled_before(mod_name: str) -> bool:
+    """Whether numba's on-disk cache holds compiled functions of ``mod_name``."""
+    return any((cache_dir() / "__pycache__").glob(f"{mod_name}.*.nbi"))
+
+
+def load_generated(mod_name: str, make_source: Callable[[], str],
+                   label: str | None = None) -> ModuleType:
     """Import the generated module ``mod_name``, writing ``make_source()`` first if absent.
 
     ``make_source`` is called only when the file is missing, so a warm start does not
     regenerate the text.  A module that fails to execute is not left in ``sys.modules``.
+    With ``label``, a module that numba has not compiled before is announced on the
+    ``fractaliso`` logger (its first use compiles it, which takes up to a minute).
     """
     with _LOCK:
         module = sys.modules.get(mod_name)
@@ -51,6 +61,9 @@ def load_generated(mod_name: str, make_source: Callable[[], str]) -> ModuleType:
             tmp = path.with_suffix(f".{os.getpid()}.{threading.get_ident()}.tmp")
             tmp.write_text(make_source())
             os.replace(tmp, path)
+        if label is not None and not compiled_before(mod_name):
+            LOG.info("compiling the kernels of %s for the first time (up to a minute per "
+                     "kernel family; cached afterwards)", label)
         spec = importlib.util.spec_from_file_location(mod_name, path)
         module = importlib.util.module_from_spec(spec)
         sys.modules[mod_name] = module
