@@ -1,0 +1,90 @@
+"""Adaptive stratified ⟨f⟩: unbiased on phase functions with known ⟨f⟩, β of the Cantor
+phase, and its standard error against uniform sampling at the same number of evaluations."""
+
+import numpy as np
+import pytest
+
+from fractaliso_cli.analysis.sensitivity import (
+    fit_power_law,
+    mean_sensitivity,
+    two_point_sensitivity,
+)
+from fractaliso_cli.analysis.stratified import stratified_sensitivity
+
+from .test_sensitivity import CANTOR_D, cantor_parity_phase
+
+EPS = np.geomspace(1e-6, 1e-2, 13)
+
+
+def _pairs(theta, eps=EPS):
+    def f(x):
+        return two_point_sensitivity(theta(x), theta(x[:, None] - eps), theta(x[:, None] + eps))
+    return f
+
+
+def _step(x):
+    """One jump of π at x0 = 0.37: f̃(x, ε) = π for |x − x0| < ε, so ⟨f⟩(ε) = 2πε on [0, 1]."""
+    return np.where(np.asarray(x) > 0.37, np.pi, 0.0)
+
+
+def test_unbiased_on_a_single_jump_over_many_seeds():
+    eps = np.geomspace(1e-5, 1e-2, 7)
+    exact = 2 * np.pi * eps
+    est = np.array([stratified_sensitivity(_pairs(_step, eps), (0.0, 1.0), eps, 600 * 15,
+                                           seed=s, center_phase=_step, n_boot=0).mean_f
+                    for s in range(60)])
+    mean, sem = est.mean(axis=0), est.std(axis=0, ddof=1) / np.sqrt(len(est))
+    assert np.all(np.abs(mean - exact) < 4 * sem + 1e-12), ((mean - exact) / sem)
+
+
+def test_exact_for_a_linear_phase():
+    """Θ = 3x: f̃ = 3ε everywhere; the weights of the points sum to the measure of A."""
+    res = stratified_sensitivity(_pairs(lambda x: 3.0 * np.asarray(x)), (0.0, 1.0), EPS,
+                                 400 * 27, seed=3, n_boot=0)
+    np.testing.assert_allclose(res.mean_f, 3 * EPS, rtol=1e-3)
+    assert res.n_evaluations <= 400 * 27
+
+
+def test_points_outside_the_basin_are_left_out():
+    def theta(x):
+        x = np.asarray(x, dtype=float)
+        return np.where(x < 0.5, 3.0 * x, np.nan)
+    res = stratified_sensitivity(_pairs(theta), (0.0, 1.0), EPS, 600 * 27, seed=1, n_boot=0)
+    np.testing.assert_allclose(res.mean_f, 3 * EPS, rtol=5e-3)
+
+
+def test_cantor_beta_and_error_calibration():
+    """β = ln2/ln3 within error; the bootstrap-within-strata and delta-method errors match the
+    spread over seeds."""
+    betas, boot, delta = [], [], []
+    for s in range(8):
+        res = stratified_sensitivity(_pairs(cantor_parity_phase), (0.0, 1.0), EPS, 4000 * 27,
+                                     seed=s, center_phase=cantor_parity_phase,
+                                     fit_range=(EPS[0], EPS[-1]), n_boot=60)
+        betas.append(res.beta)
+        boot.append(res.fit.stderr)
+        delta.append(res.delta_stderr)
+        assert abs(res.beta - CANTOR_D) < 4 * res.fit.stderr + 0.005
+    spread = np.std(betas, ddof=1)
+    assert abs(np.mean(betas) - CANTOR_D) < 4 * spread / np.sqrt(len(betas)) + 0.003
+    assert 0.4 < np.mean(boot) / spread < 2.5
+    assert 0.4 < np.mean(delta) / spread < 2.5
+
+
+@pytest.mark.slow
+def test_cantor_saving_against_uniform_sampling():
+    """Same number of phase evaluations (4000 points × 27): the stratified standard error of β
+    is smaller than the uniform one by the measured factor √(saving) (saving ≈ 4–5 here; see
+    benchmarks/bench_stratified.py)."""
+    n, seeds = 4000, 10
+    pairs = _pairs(cantor_parity_phase)
+    uni, strat = [], []
+    for s in range(seeds):
+        x = np.random.default_rng(100 + s).uniform(0.0, 1.0, n)
+        uni.append(1 - fit_power_law(EPS, mean_sensitivity(pairs(x)), lo=0,
+                                     hi=len(EPS) - 1).slope)
+        strat.append(stratified_sensitivity(pairs, (0.0, 1.0), EPS, n * 27, seed=s,
+                                            center_phase=cantor_parity_phase,
+                                            fit_range=(EPS[0], EPS[-1]), n_boot=0).beta)
+    saving = (np.std(uni, ddof=1) / np.std(strat, ddof=1)) ** 2
+    assert saving > 2.0, saving
