@@ -184,6 +184,12 @@ class PscSpec(_Strict):
                                                            "within the automatic fit range")
     bootstrap: int = Field(200, ge=0, description="bootstrap resamples of the sample points")
     reference: float | None = Field(None, description="the paper's beta, shown beside ours")
+    sampling: Literal["uniform", "stratified"] = Field(
+        "uniform", description="\"uniform\": segment.num equally spaced points; \"stratified\": "
+                               "adaptive stratified sampling of the segment (analysis.stratified)")
+    budget: int | None = Field(None, ge=1, description="phase evaluations for stratified "
+                                                       "sampling (default: what the uniform "
+                                                       "grid of segment.num points costs)")
 
     @field_validator("epsilon")
     @classmethod

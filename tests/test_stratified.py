@@ -88,3 +88,23 @@ def test_cantor_saving_against_uniform_sampling():
                                             fit_range=(EPS[0], EPS[-1]), n_boot=0).beta)
     saving = (np.std(uni, ddof=1) / np.std(strat, ddof=1)) ** 2
     assert saving > 2.0, saving
+
+
+def test_psc_stratified_sampling_on_a_smooth_system(tmp_path):
+    """`[psc] sampling = "stratified"` through the CLI: VdP (smooth isochrons) keeps β ≈ 0 with
+    the budget spent; the uniform default is unchanged (test_sensitivity)."""
+    import h5py
+    from typer.testing import CliRunner
+
+    from fractaliso_cli.cli import app
+
+    from .test_sensitivity import _cfg
+
+    cfg = _cfg(tmp_path, num=120)
+    cfg.write_text(cfg.read_text().replace("[psc]\n", "[psc]\nsampling = \"stratified\"\n"
+                                                      "budget = 1900\n"))
+    r = CliRunner().invoke(app, ["psc", str(cfg), "--out", str(tmp_path), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    with h5py.File(tmp_path / "t_psc.psc.h5") as f:
+        assert abs(f.attrs["beta"]) < 0.03
+        assert f.attrs["n_total"] == 1900 // 19

@@ -334,3 +334,29 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
         fit.stderr = float(np.nanstd(boot, ddof=1))
     return StratifiedResult(eps, mean_f, covs, fit, delta_se, points, f_all, weight, round_of,
                             edges, int(len(points) * epp), boot)
+
+
+def as_sensitivity(res: StratifiedResult, *, delta_theta=(0.5,),
+                   region: LargestLinearRegion | None = None, fit_range=None):
+    """The stratified result as a :class:`SensitivityResult` (points sorted along A): ⟨f⟩,
+    μ(M_δθ(ε)) and the local slopes are the stratified (weighted) estimates; no tail
+    diagnostics (they assume equal weights)."""
+    from .sensitivity import SensitivityResult, local_slopes
+
+    eps = res.epsilon
+    order = np.argsort(res.points)
+    f = res.f[order]
+    dts = np.atleast_1d(np.asarray(delta_theta, dtype=float))
+    frac = np.array([res.weighted_mean(np.where(np.isfinite(res.f), res.f > d, np.nan))
+                     for d in dts])
+    fits_m = []
+    for k in range(len(dts)):
+        if fit_range is not None:
+            fits_m.append(fit_power_law(eps, frac[k], lo=res.fit.lo, hi=res.fit.hi))
+        else:
+            fits_m.append(fit_power_law(eps, frac[k], region=region))
+    valid = np.any(np.isfinite(f), axis=1)
+    slopes = local_slopes(eps, res.mean_f)
+    return SensitivityResult(eps, f[valid], res.mean_f, dts, frac, res.fit, 0.0, fits_m,
+                             1.0 - slopes, np.sqrt(eps[1:] * eps[:-1]), int(valid.sum()),
+                             len(f), None)

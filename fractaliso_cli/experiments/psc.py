@@ -8,6 +8,7 @@ resumable like any phase portrait.
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -99,11 +100,13 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                               checkpoint_for=placement_path(checkpoint_for), fresh=fresh,
                               progress=progress)
         segment = placement.chosen_segment(found, cfg)
-    coord, x = segment_points(segment, model)
     e = direction_vector(model, ps.direction)
     eps = np.asarray(ps.epsilons, dtype=float)
-    batch = neighbour_batch(x, e, eps)
     ex = execution_of(cfg.execution, workers, scheduler, progress)
+    if ps.sampling == "stratified":
+        return _run_stratified(cfg, problem, source, model, segment, e, eps, ex, found)
+    coord, x = segment_points(segment, model)
+    batch = neighbour_batch(x, e, eps)
     res, stats = run_phases(problem, batch, **ex.chunked(),
                             checkpoint_for=checkpoint_for,
                             resolved=json.loads(resolved_json(cfg)), fresh=fresh,
@@ -117,3 +120,54 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                                   workers=ex.workers)
     return PscResult(problem, source, segment.variable, coord, e, center, minus, plus, sens,
                      ps.reference, stats, check, segment, found)
+
+
+def _run_stratified(cfg: Config, problem, source, model, segment, e, eps, ex, found):
+    """``sampling = "stratified"``: the points of A chosen round by round by
+    :func:`analysis.stratified.stratified_sensitivity`, each round one batch of phases (not
+    checkpointed); the budget defaults to the cost of the uniform grid."""
+    from ..analysis.sensitivity import two_point_sensitivity
+    from ..analysis.stratified import as_sensitivity, stratified_sensitivity
+
+    ps = cfg.psc
+    m = len(eps)
+    budget = ps.budget or segment.num * (1 + 2 * m)
+    seen = {"coord": [], "center": [], "minus": [], "plus": []}
+    rounds = []
+
+    def phase_pairs(coord):
+        _, x = segment_points(segment, model, coord)
+        res, stats = run_phases(problem, neighbour_batch(x, e, eps), **ex.chunked(),
+                                label=cfg.name)
+        c, lo, hi = split_phases(res.phase, len(coord), m)
+        for k, v in zip(("coord", "center", "minus", "plus"), (coord, c, lo, hi)):
+            seen[k].append(v)
+        rounds.append(stats)
+        return two_point_sensitivity(c, lo, hi)
+
+    def center_phase(coord):
+        xs = np.concatenate(seen["coord"])
+        order = np.argsort(xs)
+        idx = order[np.searchsorted(xs[order], coord)]
+        return np.concatenate(seen["center"])[idx]
+
+    fit_range = None if ps.fit_range == "auto" else tuple(ps.fit_range)
+    region = LargestLinearRegion(ps.fit_tolerance)
+    strat = stratified_sensitivity(phase_pairs, (segment.start, segment.stop), eps, budget,
+                                   seed=cfg.seed, center_phase=center_phase,
+                                   fit_range=fit_range, region=region, n_boot=ps.bootstrap)
+    coord = np.concatenate(seen["coord"])
+    order = np.argsort(coord)
+    center = np.concatenate(seen["center"])[order]
+    require_basin(center)
+    minus = np.concatenate(seen["minus"])[order]
+    plus = np.concatenate(seen["plus"])[order]
+    sens = as_sensitivity(strat, delta_theta=ps.delta_theta, region=region, fit_range=fit_range)
+    n = sum(r.n_items for r in rounds)
+    wall = sum(r.wall_s for r in rounds)
+    stats = replace(rounds[-1], n_items=n, chunks_total=sum(r.chunks_total for r in rounds),
+                    chunks_computed=sum(r.chunks_computed for r in rounds), chunks_resumed=0,
+                    wall_s=wall, summary=f"{n} phases in {len(rounds)} stratified rounds, "
+                                         f"{wall:.1f} s")
+    return PscResult(problem, source, segment.variable, coord[order], e, center, minus, plus,
+                     sens, ps.reference, stats, None, segment, found)
