@@ -47,3 +47,27 @@ def test_moving_fraction_is_geodesic():
     b = np.array([0.05, 0.01, 1.5, 1.0, 2.0])
     assert moving_fraction(a, b, 0.1) == pytest.approx(1 / 4)  # 6.28 -> 0.01 is 0.013 rad
     np.testing.assert_allclose(moving_fractions([a, b, b], 0.1), [0.25, 0.0])
+
+
+def test_horizon_study_stores_the_extrapolation_and_moving_fractions(tmp_path):
+    """Van der Pol (β = 0): β∞ ≈ 0; a few phases still move by 1e-3 rad from T = 20 to 40,
+    none from 40 to 80, none ever by 0.1 rad."""
+    import json
+
+    import h5py
+    from typer.testing import CliRunner
+
+    from fractaliso_cli.cli import app
+
+    from .test_study import _study_cfg
+
+    cfg = _study_cfg(tmp_path, 'kind = "horizon"\nhorizons = [20.0, 40.0, 80.0]')
+    r = CliRunner().invoke(app, ["study", str(cfg), "--out", str(tmp_path), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    with h5py.File(tmp_path / "st.study.h5") as f:
+        summary = json.loads(f.attrs["horizon_summary"])
+    ex = summary["extrapolation"]
+    assert abs(ex["beta_inf"]) < 0.05 + 2 * ex["stderr"]
+    assert summary["moving_tol"] == [1e-3, 1e-1]
+    fine, coarse = (np.array(v) for v in summary["moving_fraction"])
+    assert fine[0] < 0.1 and fine[1] == 0.0 and np.all(coarse == 0.0)

@@ -248,9 +248,34 @@ def run(cfg: Config, *, result_path: Path, workers: int | None = None,
     else:
         verdict = drift_verdict([lv.setting for lv in levels], betas, errors, name=name,
                                 sigma=st.sigma)
+    summary = {}
+    if st.kind == "horizon":
+        summary = horizon_summary([lv.setting for lv in levels], betas, errors,
+                                 [(store.load(f"T{float(T)!r}") or {}).get("phase")
+                                  for T in st.horizons])
     notes = []
     if st.kind == "horizon" and problem.adaptive:
         notes.append("phase.adaptive is ignored: a horizon study integrates every point to each "
                      "fixed T")
     return StudyResult(st.kind, problem, source, levels, verdict, spread, cfg.psc.reference,
-                       time.perf_counter() - t0, found, notes)
+                       time.perf_counter() - t0, found, notes, summary)
+
+
+MOVING_TOLS = (1e-3, 1e-1)  # rad: a phase still moving by more than this between horizons
+
+
+def horizon_summary(settings, betas, errors, phases) -> dict:
+    """β∞ of β(T) = β∞ − c T^(−p) (analysis.horizon), and per horizon the fraction of all
+    phases of the batch (points and neighbours) that still move by more than each of
+    ``MOVING_TOLS`` by the next horizon; stored in the study result's ``horizon``."""
+    from ..analysis.horizon import extrapolate_beta, moving_fractions
+
+    out: dict = {}
+    try:
+        out["extrapolation"] = extrapolate_beta(settings, betas, errors).as_dict()
+    except ValueError as exc:
+        out["extrapolation"] = {"error": str(exc)}
+    if all(ph is not None for ph in phases) and len(phases) > 1:
+        out["moving_tol"] = list(MOVING_TOLS)
+        out["moving_fraction"] = [moving_fractions(phases, tol).tolist() for tol in MOVING_TOLS]
+    return out

@@ -53,6 +53,7 @@ def write_study(path: Path, res, *, config_text: str, config_json: str,
         "method": pb.integrator.method if pb.model.kind == "ode" else "map",
         "window": pb.window, "wall_s": res.wall_s, "notes": "; ".join(res.notes),
         "spread": json.dumps(res.spread),
+        "horizon_summary": json.dumps(res.horizon),
         "tail_warnings": json.dumps([x.sensitivity.tails.warnings if x.sensitivity.tails
                                      else [] for x in lv]),
     })

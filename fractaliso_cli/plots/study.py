@@ -23,6 +23,13 @@ def plot_study(res, *, title: str | None = None):
                 label="β ± bootstrap error")
     ax.errorbar(x, betas, yerr=sub, fmt="none", ecolor="0.4", capsize=6, lw=0.8,
                 label="± error from 4 interleaved subsets of A")
+    ex = res.horizon.get("extrapolation", {}) if res.kind == "horizon" else {}
+    if "beta_inf" in ex:
+        tt = np.geomspace(x.min(), x.max() * 4, 100)
+        ax.plot(tt, ex["beta_inf"] - ex["c"] * tt ** (-ex["p"]), color="tab:blue", lw=0.9,
+                label=f"β∞ − c T^(−p), p = {ex['p']:.2f}")
+        ax.axhspan(*ex["interval"], color="tab:blue", alpha=0.12,
+                   label=f"β∞ = {ex['beta_inf']:.3f} ± {ex['stderr']:.3f} (profile)")
     if res.reference_beta is not None:
         ax.axhline(res.reference_beta, color="black", ls="--", lw=0.9,
                    label=f"paper β = {res.reference_beta:.2f}")

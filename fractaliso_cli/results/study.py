@@ -36,6 +36,7 @@ class StudyResult:
     wall_s: float
     placement: PlacementResult | None = None
     notes: list[str] = field(default_factory=list)  # settings the study overrode, and why
+    horizon: dict = field(default_factory=dict)  # horizon studies: β∞ and still-moving phases
 
     @property
     def settings(self) -> np.ndarray:
