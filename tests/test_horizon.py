@@ -71,3 +71,13 @@ def test_horizon_study_stores_the_extrapolation_and_moving_fractions(tmp_path):
     assert summary["moving_tol"] == [1e-3, 1e-1]
     fine, coarse = (np.array(v) for v in summary["moving_fraction"])
     assert fine[0] < 0.1 and fine[1] == 0.0 and np.all(coarse == 0.0)
+
+    # The report reads the same levels back; one more period moves nothing by 0.1 rad.
+    from fractaliso_cli.experiments.horizon_report import report
+
+    d = report(cfg, tmp_path, per_period=True, n_boot=20)
+    assert [r["T"] for r in d["levels"]] == [20.0, 40.0, 80.0]
+    assert d["extrapolation"]["beta_inf"] == pytest.approx(ex["beta_inf"], abs=1e-9)
+    assert all(r["moving_per_period"][1] == 0.0 for r in d["levels"])
+    assert d["levels"][0]["moving_to_next"][0] == pytest.approx(fine[0])
+    assert d["joint_bootstrap"]["n"] > 10
