@@ -9,9 +9,11 @@ Neyman-type allocation.
 Rounds r = 0..R−1 (round 0 is the uniform pass).  In round r the density on A is piecewise
 constant on the leaves,
     q_r ∝ (1 − δ) W_h S_h / Σ_k W_k S_k + δ W_h / |A|     (W_h the leaf's length),
-with S_h² = mean over ε of E_h[f̃²] / ⟨f⟩² estimated from the earlier rounds (the Neyman
-allocation n_h ∝ W_h S_h for the summed relative variance of ⟨f⟩(ε) over ε; the second moment
-stands in for the variance, as the two agree where f̃ is rare, and δ keeps every leaf sampled).
+with S_h the standard deviation in leaf h of each point's share of the linearised slope,
+z = Σ_j (c_j / ⟨f⟩_j) f̃_j (c_j the least-squares weights of ln ε_j), modelled from the earlier
+rounds (see :func:`_scores`): n_h ∝ W_h S_h is the Neyman allocation for α, and the defensive
+share δ bounds every weight by 1/δ times the uniform one, so a stratum whose jumps the earlier
+rounds missed costs at most that factor in variance.
 Its N_r points are drawn one per cell of equal q_r-mass (u_i = (i + U_i)/N_r through the
 inverse CDF): each leaf gets its allocated count to within one, and the round's estimate
     Î_r(ε) = (1/N_r) Σ_i f̃(x_i, ε) / (|A| q_r(x_i))  = Σ_h W_h ȳ_h / |A|  (integer counts)
@@ -38,6 +40,7 @@ import numpy as np
 from .sensitivity import LargestLinearRegion, SlopeFit, fit_power_law
 
 DEFAULT_ROUNDS = (0.1, 0.15, 0.3, 0.45)  # budget fractions; round 0 is the uniform pass
+PRIOR_WEIGHT = 0.2  # pseudo-points at the parent stratum's score in a leaf's score
 MIN_SPLIT_POINTS = 4  # a stratum is bisected only while it holds at least this many points
 
 
@@ -124,9 +127,10 @@ def _active(f: np.ndarray, center: np.ndarray | None, eps: np.ndarray, jump_tol:
 
 
 def _refine(edges, x, reach, jump, min_width):
-    """Bisect, recursively, every stratum that holds ≥ MIN_SPLIT_POINTS points and a jump
-    finer than itself: a point with f̃ > 0 at an ε below half its width, or two successive
-    points whose phases differ by more than the jump tolerance."""
+    """Bisect, recursively, every stratum that holds ≥ MIN_SPLIT_POINTS points and either a
+    jump finer than itself (a point with f̃ > 0 at an ε below half its width, or two successive
+    points whose phases differ by more than the jump tolerance) or points that disagree on
+    the smallest ε at which f̃ > 0 (the edge of a jump's ε-neighbourhood runs through it)."""
     out = [edges[0]]
     order = np.argsort(x)
     xs, rc, jp = x[order], reach[order], jump[order]
@@ -134,7 +138,8 @@ def _refine(edges, x, reach, jump, min_width):
     def split(lo, hi):
         i, j = np.searchsorted(xs, [lo, hi])
         w = hi - lo
-        fine = j - i >= MIN_SPLIT_POINTS and (np.any(rc[i:j] < 0.5 * w) or
+        r = rc[i:j]
+        fine = j - i >= MIN_SPLIT_POINTS and (np.any(r < 0.5 * w) or np.any(r != r[0]) or
                                                np.any(jp[i:max(i, j - 1)]))
         if fine and w > 2 * min_width:
             mid = 0.5 * (lo + hi)
@@ -148,39 +153,75 @@ def _refine(edges, x, reach, jump, min_width):
     return np.array(out)
 
 
-def _scores(edges, x, f, prior_edges, prior_score, F, c2, eps):
-    """S_h per leaf: √(Σ_j c_j² M_hj / ⟨f⟩_j²), c_j the least-squares weights of ln ε_j in
-    the slope (so Σ_h W_h² S_h² / n_h approximates the variance of α, correlations over ε
-    left out) and M_hj = E_h[f̃_j²].
+def _scores(edges, x, f, prior_edges, prior_score, F, c, eps, inside):
+    """S_h per leaf: the standard deviation in the leaf of z = Σ_j g_j f̃_j, g_j = c_j / ⟨f⟩_j
+    with c_j the least-squares weights of ln ε_j, i.e. of each point's share of the linearised
+    slope: Σ_h W_h² S_h² / n_h is the variance of α and n_h ∝ W_h S_h its Neyman allocation.
 
-    Below the smallest ε at which a leaf has a point with f̃ > 0, M_hj is extrapolated with
-    the current slope, M ∝ ε^α (few points see a jump at small ε, but a leaf that sees one at
-    ε_k keeps it at smaller ε); one pseudo-point at the score of the stratum a leaf was cut
-    from keeps a thinly sampled leaf from 0."""
+    Few points per leaf cannot give that variance directly, so it is modelled: the sets where
+    f̃(·, ε) > 0 are nested in ε (a point within ε of a jump is within every larger ε), so
+    E_h[f̃_j f̃_k] ≈ M_h,min(j,k) with M_hj = E_h[f̃_j²], and
+        S_h² = Σ_i M_hi (G_i² − G_{i+1}²) − (Σ_j g_j m_hj)²,   G_i = Σ_{k≥i} g_k,
+    m_hj = E_h[f̃_j].  Below the smallest ε at which a leaf's points saw f̃ > 0, M_hj and m_hj
+    are extrapolated with the current slope (∝ ε^α) where ``inside`` says the leaf holds a
+    jump (which keeps f̃ > 0 at smaller ε), and a leaf that holds a jump but saw no f̃ > 0 gets
+    the hit rate (2ε/w)^α.  A fraction of a pseudo-point at the score of the stratum a leaf
+    was cut from keeps a thinly sampled leaf from 0."""
     K = len(edges) - 1
     leaf = np.clip(np.searchsorted(edges, x, side="right") - 1, 0, K - 1)
     use = np.isfinite(F) & (F > 0)
     if not use.any():
         return np.ones(K)
     cnt = np.bincount(leaf, minlength=K)
-    f2 = np.where(np.isfinite(f), f, 0.0) ** 2
-    M = np.stack([np.bincount(leaf, weights=f2[:, j], minlength=K) for j in range(len(eps))],
-                 axis=1) / np.maximum(cnt, 1)[:, None]
+    f0 = np.where(np.isfinite(f), f, 0.0)
+    M = np.stack([np.bincount(leaf, weights=f0[:, j] ** 2, minlength=K)
+                  for j in range(len(eps))], axis=1) / np.maximum(cnt, 1)[:, None]
+    mean = np.stack([np.bincount(leaf, weights=f0[:, j], minlength=K)
+                     for j in range(len(eps))], axis=1) / np.maximum(cnt, 1)[:, None]
     lf = np.log(np.where(use, F, np.nan))
-    ok = np.isfinite(lf)
-    alpha = np.polyfit(np.log(eps[ok]), lf[ok], 1)[0] if ok.sum() >= 2 else 1.0
+    alpha = np.polyfit(np.log(eps[use]), lf[use], 1)[0] if use.sum() >= 2 else 1.0
     alpha = float(np.clip(alpha, 0.0, 1.0))
     seen = M > 0
     first = np.where(seen.any(axis=1), np.argmax(seen, axis=1), len(eps))
-    for h in np.flatnonzero(first < len(eps)):
+    # only where a jump is inside the leaf (a jump seen only from outside leaves f̃ = 0 in
+    # the leaf at small ε)
+    for h in np.flatnonzero((first > 0) & (first < len(eps)) & inside):
         k = first[h]
-        M[h, :k] = M[h, k] * (eps[:k] / eps[k]) ** alpha
-    rel = (M[:, use] / F[use] ** 2) @ c2[use] / max(c2[use].sum(), 1e-300)
+        scale = (eps[:k] / eps[k]) ** alpha
+        M[h, :k] = M[h, k] * scale
+        mean[h, :k] = mean[h, k] * scale
+    # a leaf known to hold a jump (successive phases differ) whose points saw no f̃ > 0:
+    # the hit rate of a jump inside a leaf of width w, (2ε/w)^α, at the typical f̃ of a hit
+    hits = f0 > 0
+    if hits.any():
+        f1, f2 = float(f0[hits].mean()), float((f0[hits] ** 2).mean())
+        width = np.diff(edges)
+        for h in np.flatnonzero(inside & (first == len(eps))):
+            rate = np.minimum(1.0, (2 * eps / width[h]) ** alpha)
+            M[h], mean[h] = f2 * rate, f1 * rate
+    g = np.where(use, c / np.where(use, F, 1.0), 0.0)
+    G = np.cumsum(g[::-1])[::-1]
+    G1 = np.append(G[1:], 0.0)
+    s2 = np.maximum(M @ (G ** 2 - G1 ** 2) - (mean @ g) ** 2, 0.0)
     mids = 0.5 * (edges[:-1] + edges[1:])
     parent = np.clip(np.searchsorted(prior_edges, mids, side="right") - 1, 0,
                      len(prior_score) - 1)
-    s2 = (rel * cnt + prior_score[parent] ** 2) / (cnt + 1)
+    s2 = (s2 * cnt + PRIOR_WEIGHT * prior_score[parent] ** 2) / (cnt + PRIOR_WEIGHT)
     return np.sqrt(s2)
+
+
+def _jump_inside(edges, xs, reach, jump):
+    """Per leaf: does it hold a jump?  Two successive points in it whose phases jump, or a
+    point x with f̃ > 0 at ε = reach whose [x − ε, x + ε] lies in the leaf (xs sorted)."""
+    K = len(edges) - 1
+    leaf = np.clip(np.searchsorted(edges, xs, side="right") - 1, 0, K - 1)
+    out = np.zeros(K, dtype=bool)
+    same = np.append(leaf[1:] == leaf[:-1], False)
+    out[leaf[jump & same]] = True
+    lo, hi = edges[leaf], edges[leaf + 1]
+    ok = np.isfinite(reach) & (xs - reach >= lo) & (xs + reach <= hi)
+    out[leaf[ok]] = True
+    return out
 
 
 def _round_cov(y: np.ndarray) -> np.ndarray:
@@ -231,7 +272,7 @@ def _groups(leaf: np.ndarray) -> np.ndarray:
 def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
                            interval: tuple[float, float], eps, budget: int, *,
                            evals_per_point: int | None = None, seed: int = 0,
-                           rounds=DEFAULT_ROUNDS, defensive: float = 0.1,
+                           rounds=DEFAULT_ROUNDS, defensive: float = 0.25,
                            center_phase: Callable[[np.ndarray], np.ndarray] | None = None,
                            jump_tol: float = 0.5, fit_range=None,
                            region: LargestLinearRegion | None = None,
@@ -267,7 +308,7 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
     rng = np.random.default_rng(seed)
     k0 = max(1, sizes[0] // MIN_SPLIT_POINTS)
     edges = np.linspace(a, b, k0 + 1)
-    score = np.ones(k0)
+    score = np.zeros(k0)  # no prior before the uniform pass: its leaves score from data
     xs, fs, ws, rs, ys, leaves = [], [], [], [], [], []
     covs = np.zeros((m, m))
     for r, n_r in enumerate(sizes):
@@ -297,7 +338,8 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
         # the current estimate of ⟨f⟩ (all rounds pooled: it only steers the allocation)
         Fhat = np.nanmean(np.concatenate(ys), axis=0)
         new_edges = _refine(edges, X, reach, jump, min_width=length * 1e-12)
-        score = _scores(new_edges, X, Fm, edges, score, Fhat, c ** 2, eps)
+        inside = _jump_inside(new_edges, X[order], reach[order], jump[order])
+        score = _scores(new_edges, X, Fm, edges, score, Fhat, c, eps, inside)
         edges = new_edges
     points = np.concatenate(xs)
     f_all = np.concatenate(fs)
