@@ -73,10 +73,10 @@ def test_cantor_beta_and_error_calibration():
 
 @pytest.mark.slow
 def test_cantor_saving_against_uniform_sampling():
-    """Same number of phase evaluations (4000 points × 27): the stratified standard error of β
-    is smaller than the uniform one by the measured factor √(saving) (saving ≈ 4–5 here; see
-    benchmarks/bench_stratified.py)."""
-    n, seeds = 4000, 10
+    """Same number of phase evaluations (8000 points × 27): the variance of β over seeds is
+    smaller than uniform sampling's by the saving factor, measured ≈ 7 here (≈ 3 at 1000
+    points: the strata get finer with the budget; benchmarks/bench_stratified.py)."""
+    n, seeds = 8000, 16
     pairs = _pairs(cantor_parity_phase)
     uni, strat = [], []
     for s in range(seeds):
@@ -87,7 +87,8 @@ def test_cantor_saving_against_uniform_sampling():
                                             center_phase=cantor_parity_phase,
                                             fit_range=(EPS[0], EPS[-1]), n_boot=0).beta)
     saving = (np.std(uni, ddof=1) / np.std(strat, ddof=1)) ** 2
-    assert saving > 2.0, saving
+    assert saving > 4.0, saving
+    assert abs(np.mean(strat) - CANTOR_D) < 4 * np.std(strat, ddof=1) / np.sqrt(seeds) + 0.003
 
 
 def test_psc_stratified_sampling_on_a_smooth_system(tmp_path):
