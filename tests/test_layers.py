@@ -16,13 +16,12 @@ PKG = Path(__file__).resolve().parents[1] / "fractaliso_cli"
 # Higher layers may import lower ones; packages on the same layer may not import each other.
 LAYERS = {
     "__main__": 10,
-    "cli": 9,
+    "cli": 9, "api": 9,
     "reproduce": 8,
     "commands": 7,
     "experiments": 6,
     "io": 5, "plots": 5,
     "results": 4,
-    "suite": 3.5,
     "config": 3,
     "execution": 2.5,
     "analysis": 2,

@@ -31,12 +31,12 @@ from ..analysis.cycle import CycleResult
 from ..analysis.phase import PhaseProblem, geodesic_distance
 from ..analysis.prc import cycle_states
 from ..config import Config, resolved_json
+from ..config.network import NetworkRun, member_label
 from ..execution.engine import run_chunked
 from ..execution.phases import PHASE_FIELDS, phase_arrays
 from ..integrate.api import Integrator
 from ..paper import BETA, NETWORK_MAX, NETWORK_MEAN, paper_row
 from ..results import MemberResult, NetworkResult
-from ..suite import NetworkRun, member_label
 from .check import convergence_check
 from .common import execution_of, find_cycle, phase_problem, resolve_model
 
