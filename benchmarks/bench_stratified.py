@@ -72,6 +72,7 @@ def main() -> None:
     ap = argparse.ArgumentParser()
     ap.add_argument("--seeds", type=int, default=12)
     ap.add_argument("--target", type=float, default=0.02)
+    ap.add_argument("--also", type=float, default=0.005, help="a second, smaller target SE")
     ap.add_argument("--m", type=int, default=13, help="values of epsilon")
     a = ap.parse_args()
     print(f"Cantor parity phase, beta = ln2/ln3 = {LN2_LN3:.4f}; target SE(beta) = "
@@ -89,17 +90,19 @@ def main() -> None:
                 walls.append((time.perf_counter() - t0) / a.seeds)
                 ses.append(float(np.std(b, ddof=1)))
                 means.append(float(np.mean(b)))
-            need, slope = _cost_to(a.target, SIZES, ses)
+            slope = _cost_to(a.target, SIZES, ses)[1]
             wall_per_point = np.median(np.array(walls) / np.array(SIZES))
-            out[label] = need
+            out[label] = [_cost_to(t, SIZES, ses)[0] for t in (a.target, a.also)]
             print(f"[{name}] {label:>10}: SE(beta) at n = {SIZES}: "
                   + ", ".join(f"{s:.4f}" for s in ses)
                   + f"; SE ~ n^{slope:.2f}; mean beta at the largest n {means[-1]:.4f}")
-            print(f"[{name}] {label:>10}: {need:8.0f} points = {need * epp:10.0f} phase "
-                  f"evaluations, {need * wall_per_point:6.2f} s (this phase function) to "
-                  f"SE {a.target}")
-        print(f"[{name}] saving (uniform / stratified evaluations): "
-              f"{out['uniform'] / out['stratified']:.1f}x at SE {a.target}")
+            for t, need in zip((a.target, a.also), out[label]):
+                print(f"[{name}] {label:>10}: {need:8.0f} points = {need * epp:10.0f} phase "
+                      f"evaluations, {need * wall_per_point:6.2f} s (this phase function) to "
+                      f"SE {t}")
+        for k, t in enumerate((a.target, a.also)):
+            print(f"[{name}] saving (uniform / stratified evaluations): "
+                  f"{out['uniform'][k] / out['stratified'][k]:.1f}x at SE {t}")
 
 
 if __name__ == "__main__":
