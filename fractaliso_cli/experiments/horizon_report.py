@@ -1,7 +1,7 @@
 """β(T), β∞ and the still-moving phases of a horizon study, from its stored levels.
 
     python -m fractaliso_cli.experiments.horizon_report CONFIG --out DIR [--per-period]
-        [--profile quick] [--boot 200] [--json FILE]
+        [--profile quick] [--boot 200] [--json FILE] [--cache DIR]
 
 reads the levels that `fractaliso study CONFIG --out DIR` stored (every horizon finished so
 far), and prints per T: β ± bootstrap error, the fraction of phases that move by more than
@@ -50,7 +50,9 @@ def _boot_betas(fs, eps, fits, n_boot, rng):
 
 
 def report(config: Path, out: Path, *, profile: str | None = None, per_period: bool = False,
-           n_boot: int = 200, workers: int = 1) -> dict:
+           n_boot: int = 200, workers: int = 1, cache: Path | None = None) -> dict:
+    """The numbers of the module doc as a dict; ``cache``: a folder keeping the one-period
+    continuations, so a report re-run after the study grew integrates only the new levels."""
     cfg, _ = load_config(config, profile)
     result_path = out / f"{cfg.name}.study.h5"
     store = LevelStore.open(result_path, _store_identity(cfg))
@@ -70,14 +72,23 @@ def report(config: Path, out: Path, *, profile: str | None = None, per_period: b
         row = {"T": float(T), "beta": sens.beta, "stderr": sens.fit.stderr,
                "fit_range": list(sens.fit.eps_range), "n_valid": sens.n_valid}
         if per_period and model.kind == "ode":
-            pb = replace(problem, adaptive=False, horizon=float(T) + period)
-            prev = continuation_of(arrays)
-            start = FourierContinuation(prev.t, prev.state, prev.h, np.zeros_like(prev.acc),
-                                        prev.status, prev.nfev)
-            nxt, _ = run_continued(pb, start, pb.horizon, pb.window_start, workers=workers,
-                                   chunk_size=cfg.execution.chunk_size, progress=False,
-                                   label=f"T = {T:g} + T0")
-            row["moving_per_period"] = [moving_fraction(arrays["phase"], nxt["phase"], tol)
+            cached = cache / f"T{float(T)!r}+period.npz" if cache else None
+            if cached is not None and cached.exists():
+                with np.load(cached) as z:
+                    later = z["phase"]
+            else:
+                pb = replace(problem, adaptive=False, horizon=float(T) + period)
+                prev = continuation_of(arrays)
+                start = FourierContinuation(prev.t, prev.state, prev.h,
+                                            np.zeros_like(prev.acc), prev.status, prev.nfev)
+                nxt, _ = run_continued(pb, start, pb.horizon, pb.window_start,
+                                       workers=workers, chunk_size=cfg.execution.chunk_size,
+                                       progress=False, label=f"T = {T:g} + T0")
+                later = nxt["phase"]
+                if cached is not None:
+                    cache.mkdir(parents=True, exist_ok=True)
+                    np.savez(cached, phase=later)
+            row["moving_per_period"] = [moving_fraction(arrays["phase"], later, tol)
                                         for tol in MOVING_TOLS]
         rows.append(row)
         f = two_point_sensitivity(center, minus, plus)
@@ -140,9 +151,10 @@ def main(argv=None) -> None:
     ap.add_argument("--boot", type=int, default=200)
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--json", type=Path)
+    ap.add_argument("--cache", type=Path, help="keep the one-period continuations here")
     a = ap.parse_args(argv)
     d = report(a.config, a.out, profile=a.profile, per_period=a.per_period, n_boot=a.boot,
-               workers=a.workers)
+               workers=a.workers, cache=a.cache)
     _print(d)
     if a.json:
         a.json.write_text(json.dumps(d, indent=1))
