@@ -4,7 +4,8 @@ A against adaptive stratified sampling (analysis.stratified), on the Cantor pari
 
 For each ε range and each sampler, β is computed for ``--seeds`` seeds at a ladder of sample
 sizes; the standard error is the spread over seeds, and the cost to reach the target comes from
-a power law SE = a N^b fitted over the ladder.  Every number is measured in this run.
+a power law SE = a N^b fitted over the ladder (a target below the ladder's smallest SE is
+an extrapolation; the variance ratio at equal evaluations is printed per size, measured).  Every number is measured in this run.
 
 Usage: python benchmarks/bench_stratified.py [--seeds 12] [--target 0.02]
 """
@@ -93,6 +94,7 @@ def main() -> None:
             slope = _cost_to(a.target, SIZES, ses)[1]
             wall_per_point = np.median(np.array(walls) / np.array(SIZES))
             out[label] = [_cost_to(t, SIZES, ses)[0] for t in (a.target, a.also)]
+            out[label + "_se"] = np.array(ses)
             print(f"[{name}] {label:>10}: SE(beta) at n = {SIZES}: "
                   + ", ".join(f"{s:.4f}" for s in ses)
                   + f"; SE ~ n^{slope:.2f}; mean beta at the largest n {means[-1]:.4f}")
@@ -100,6 +102,9 @@ def main() -> None:
                 print(f"[{name}] {label:>10}: {need:8.0f} points = {need * epp:10.0f} phase "
                       f"evaluations, {need * wall_per_point:6.2f} s (this phase function) to "
                       f"SE {t}")
+        ratio = (out["uniform_se"] / out["stratified_se"]) ** 2
+        print(f"[{name}] variance ratio at equal evaluations, n = {SIZES}: "
+              + ", ".join(f"{r:.1f}" for r in ratio) + " (measured, no extrapolation)")
         for k, t in enumerate((a.target, a.also)):
             print(f"[{name}] saving (uniform / stratified evaluations): "
                   f"{out['uniform'][k] / out['stratified'][k]:.1f}x at SE {t}")
