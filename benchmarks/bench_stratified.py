@@ -5,7 +5,8 @@ A against adaptive stratified sampling (analysis.stratified), on the Cantor pari
 For each ε range and each sampler, β is computed for ``--seeds`` seeds at a ladder of sample
 sizes; the standard error is the spread over seeds, and the cost to reach the target comes from
 a power law SE = a N^b fitted over the ladder (a target below the ladder's smallest SE is
-an extrapolation; the variance ratio at equal evaluations is printed per size, measured).  Every number is measured in this run.
+an extrapolation; the variance ratio at equal evaluations is printed per size, measured).
+Every number is measured in this run.
 
 Usage: python benchmarks/bench_stratified.py [--seeds 12] [--target 0.02]
 """
