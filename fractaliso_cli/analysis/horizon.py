@@ -19,6 +19,10 @@ The β(T) of a horizon study share their sample points, so their errors are posi
 correlated: (1) fitted as if independent gives a χ² that is too small (the interval is then
 wider than it need be, i.e. conservative for a trend that every point shares).
 
+Once no phase moves any more (the still-moving fraction below is 0), β(T) is constant and the
+last horizon's β is the converged value; a transient that dies out faster than a power law
+(exponentially) makes (1) extrapolate above it, so β∞ is then an upper reading.
+
 Still moving: the fraction of sample points whose phase changes by more than ``tol`` between
 two horizons (or over one more period), geodesically on the circle.  Pure numpy / scipy.
 """

@@ -129,6 +129,12 @@ def _print(d: dict) -> None:
               f"fit eps [{r['fit_range'][0]:.1e}, {r['fit_range'][1]:.1e}]"
               + (f"  to next T: {nxt[0]:.4f} / {nxt[1]:.4f}" if nxt else "")
               + (f"  over one period: {per[0]:.5f} / {per[1]:.5f}" if per else ""))
+    settled = [r for r in d["levels"] if r.get("moving_per_period", [1.0])[0] == 0.0]
+    if settled:
+        r = settled[0]
+        print(f"settled: no phase moves by more than {tol[0]:g} rad over one period at "
+              f"T = {r['T']:g}; beta there = {r['beta']:.4f} +- {r['stderr']:.4f} (beta(T) is "
+              "then constant, and the power law below is an extrapolation past it)")
     ex = d.get("extrapolation")
     if ex:
         print(f"beta_inf = {ex['beta_inf']:.4f} +- {ex['stderr']:.4f} (profile over p in "
