@@ -74,8 +74,10 @@ def test_cantor_beta_and_error_calibration():
 @pytest.mark.slow
 def test_cantor_saving_against_uniform_sampling():
     """Same number of phase evaluations (8000 points × 27): the variance of β over seeds is
-    smaller than uniform sampling's by the saving factor, measured ≈ 7 here (≈ 3 at 1000
-    points: the strata get finer with the budget; benchmarks/bench_stratified.py)."""
+    smaller than uniform sampling's by the saving factor, 10.2 with these 16 seeds (9.1 with
+    the 24 of benchmarks/bench_stratified.py, which also shows it falling to ≈ 1 or below at
+    ≤ 1000 points: the strata get finer with the budget).  Asserted with a margin for the
+    spread of a variance ratio over 16 seeds."""
     n, seeds = 8000, 16
     pairs = _pairs(cantor_parity_phase)
     uni, strat = [], []
