@@ -90,11 +90,9 @@ def _run_declared(command: Command, config: Path, quick: bool = False,
                   fresh: bool = False, progress: bool = True, force: bool = False,
                   **options) -> None:
     from .commands import CommandError, Context, Interrupted, execute
-    from .config.options import check_out_dir, check_scheduler
+    from .config.options import check_out_dir
 
-    check_out_dir(out)  # the options first: nothing is loaded or computed for a bad one
-    if scheduler is not None:
-        check_scheduler(scheduler)
+    check_out_dir(out)  # before the config is even loaded
     cfg, text, chosen = _load(config, quick, profile, command)
     ctx = Context(config, cfg, text, chosen, out, workers=workers, scheduler=scheduler,
                   fresh=fresh, progress=progress, options=options, force=force)

@@ -125,6 +125,11 @@ def load(command: Command, config: Path, profile: str | None):
 def execute(command: Command, ctx: Context) -> Any:
     """Run ``command`` on ``ctx``: the one skeleton of every command.  Raises CommandError for
     a clean exit with a message, Interrupted on SIGINT/SIGTERM."""
+    from ..config.options import check_out_dir, check_scheduler
+
+    check_out_dir(ctx.out)  # the options first: nothing is computed for a bad one
+    if ctx.scheduler is not None:  # the Dask client itself would wait 30 s, then a traceback
+        check_scheduler(ctx.scheduler, timeout=5)
     if command.requires is not None:
         missing = command.requires(ctx.cfg)
         if missing:

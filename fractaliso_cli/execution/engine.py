@@ -123,11 +123,6 @@ def run_chunked(compute: Callable[[np.ndarray], dict], x0: np.ndarray,
     workers = resolve_workers(workers)
     size = chunk_size or auto_chunk_size(n, workers, per_worker=DASK_CHUNKS_PER_WORKER
                                          if distributed else CHUNKS_PER_WORKER)
-    if scheduler:
-        from ..config.options import check_scheduler
-
-        # before anything is written; the client itself would wait 30 s, then a traceback
-        check_scheduler(scheduler, timeout=5)
     ckpt = None
     if checkpoint_for is not None:
         ckpt = Checkpoint.open(Path(checkpoint_for), resolved or {}, n_items=n,

@@ -9,16 +9,13 @@ module per (model, lane count).
 from __future__ import annotations
 
 import hashlib
-import importlib.util
 import os
-import sys
 import threading
 from contextlib import contextmanager
 from pathlib import Path
 from types import ModuleType
 
-import numba
-
+from ..models.generated import load_generated
 from . import codegen, lane_template
 
 LANE_CHOICES = (1, 4, 8)
@@ -37,7 +34,6 @@ _STAGES_LINE = "_lane_attempt_rk45 = _lane_attempt_dop853 = None  # CODEGEN: unr
 _TERMS_LINE = "_lane_error_rk45 = _lane_error_dop853 = None  # CODEGEN: with the stages"
 _QUAD_LINE = "_lane_quad_rk45 = _lane_quad_dop853 = None  # CODEGEN: with the stages"
 _LOCK = threading.Lock()
-_LOADED: dict[str, ModuleType] = {}
 
 
 _SLP = {"depth": 0, "saved": 0}
@@ -224,25 +220,15 @@ def lane_source(rhs_module: str, rhs_name: str, jac_name: str, lanes: int) -> st
 
 def lane_kernels_for(rhs_module: str, rhs_name: str, jac_name: str, lanes: int,
                      extra_key: str = "") -> ModuleType:
-    """Import (writing it first if needed) the lane module of one model's functions."""
+    """Import (writing it first if needed) the lane module of one model's functions, keyed
+    like the scalar kernels (generators, the model's source, versions) plus the lane
+    template and the lane count, and loaded by the one loader of generated modules."""
     here = Path(__file__)
-    files = (lane_template.__file__, here, here.with_name("kernel_template.py"),
-             here.with_name("tableaus.py"), here.with_name("codegen.py"))
+    own = "\n".join(Path(f).read_text() for f in (lane_template.__file__, here))
     key = hashlib.sha256("\n".join(
-        [*(Path(f).read_text() for f in files), rhs_module, rhs_name, jac_name, str(lanes),
-         numba.__version__, extra_key]).encode()).hexdigest()[:16]
-    mod_name = f"_fractaliso_lanes{int(lanes)}_{rhs_name}_{key}"
-    with _LOCK:
-        if mod_name in _LOADED:
-            return _LOADED[mod_name]
-        path = codegen.cache_dir() / f"{mod_name}.py"
-        if not path.exists():
-            tmp = path.with_suffix(f".{os.getpid()}.tmp")
-            tmp.write_text(lane_source(rhs_module, rhs_name, jac_name, lanes))
-            os.replace(tmp, path)
-        spec = importlib.util.spec_from_file_location(mod_name, path)
-        module = importlib.util.module_from_spec(spec)
-        sys.modules[mod_name] = module
-        spec.loader.exec_module(module)
-        _LOADED[mod_name] = module
-        return module
+        [codegen.kernel_key(rhs_module, rhs_name, jac_name, extra_key), own,
+         str(int(lanes))]).encode()).hexdigest()[:16]
+    return load_generated(f"_fractaliso_lanes{int(lanes)}_{rhs_name}_{key}",
+                          lambda: lane_source(rhs_module, rhs_name, jac_name, lanes),
+                          label=f"{rhs_module.rsplit('.', 1)[-1]}.{rhs_name} ({int(lanes)} "
+                                "lanes)")
