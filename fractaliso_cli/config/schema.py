@@ -409,6 +409,10 @@ class ExecutionSpec(_Strict):
     progress: bool = True
     scheduler: str | None = Field(None, description="address of a running dask scheduler")
     cluster: ClusterSpec | None = None
+    lanes: Literal["auto", 1, 4, 8] = Field(
+        "auto", description="trajectories advanced in lockstep per vector register by the "
+                            "fixed-horizon ODE kernels (1: one at a time; the numbers are the "
+                            "same); auto: 8 with AVX-512, else 4")
 
 
 class SweepSpec(_Strict):

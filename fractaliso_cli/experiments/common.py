@@ -134,6 +134,7 @@ def phase_problem(cfg: Config, model: Model, params: np.ndarray,
         settle_tol=ph.settle_tol,
         settle_periods=ph.settle_periods,
         min_horizon=ph.min_horizon,
+        lanes=cfg.execution.lanes,
     )
     return problem, source
 

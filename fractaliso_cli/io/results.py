@@ -38,7 +38,7 @@ def problem_attrs(pb) -> dict:
             "observable": pb.model.variables[pb.observable], "horizon": pb.horizon,
             "window": pb.window, "window_start": pb.window_start,
             "method": pb.integrator.method if pb.model.kind == "ode" else "map",
-            "rtol": pb.integrator.rtol, "atol": pb.integrator.atol,
+            "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
             "variables": ",".join(pb.model.variables),
             "parameters": ",".join(f"{k}={v!r}" for k, v in zip(pb.model.parameters,
                                                                  pb.params))}
@@ -46,6 +46,16 @@ def problem_attrs(pb) -> dict:
 
 def nan_if_none(v):
     return np.nan if v is None else float(v)
+
+
+def lanes_attr(pb) -> str:
+    """Which kernels integrated a phase problem: the lane count of the fixed-horizon ODE
+    kernels (1: one trajectory at a time; the same numbers either way)."""
+    if pb.model.kind != "ode" or pb.adaptive:
+        return "1"
+    from ..integrate.lanes import resolve_lanes
+
+    return str(resolve_lanes(pb.lanes))
 
 
 def base_attrs(command: str, config_text: str, config_json: str, profile: str | None,
@@ -63,7 +73,7 @@ def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: 
         "omega0_paper": pb.model.omega0_paper, "observable": pb.model.variables[pb.observable],
         "horizon": pb.horizon, "window": pb.window, "window_start": pb.window_start,
         "method": pb.integrator.method if pb.model.kind == "ode" else "map",
-        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol,
+        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
         "variables": ",".join(pb.model.variables),
         "parameters": ",".join(f"{k}={v!r}" for k, v in zip(pb.model.parameters, pb.params)),
         "fixed": ",".join(f"{k}={v!r}" for k, v in res.fixed.items()),
@@ -113,7 +123,7 @@ def write_psc(path: Path, res, *, config_text: str, config_json: str,
     attrs.update({
         "omega0": pb.omega0, "omega0_source": res.omega0_source, "horizon": pb.horizon,
         "window": pb.window, "method": pb.integrator.method if pb.model.kind == "ode" else "map",
-        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol,
+        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
         "observable": pb.model.variables[pb.observable], "direction": res.direction,
         "alpha": s.fit.slope, "alpha_stderr": s.fit.stderr,
         "alpha_regression_stderr": s.fit.regression_stderr, "beta": s.beta,
