@@ -213,6 +213,56 @@ def schema_cmd(markdown: Annotated[bool, typer.Option(
     typer.echo(json.dumps(Config.model_json_schema(), indent=1))
 
 
+@app.command("plot")
+def plot_cmd(result: Annotated[Path, typer.Argument(help="a result file (.h5)")],
+             output: Annotated[Path | None, typer.Option(
+                 "-o", "--output", help="the PNG to write (default: beside the result)")] = None,
+             cmap: Annotated[str | None, typer.Option(help="colour map (default: the "
+                                                           "config's)")] = None,
+             isochrons: Annotated[int | None, typer.Option(
+                 min=0, help="isochrons to draw (default: the config's)")] = None) -> None:
+    """Redraw a phase result without computing (its config and numbers are in the file)."""
+    import h5py
+    import tomllib
+    import yaml
+
+    from .config import ConfigError, validate_config
+    from .experiments.common import resolve_model
+    from .io.results import read_phase
+    from .plots.figure import save
+    from .plots.phase import plot_phase
+
+    try:
+        with h5py.File(result, "r") as f:
+            command, text = f.attrs.get("command"), f.attrs.get("config")
+            profile = f.attrs.get("profile", "default")
+    except OSError as exc:
+        _fail(f"{result} is not a readable result file ({exc})", 2)
+    if command != "phase":
+        _fail(f"{result} is a {command} result; plot redraws phase results (the other "
+              "commands redraw theirs when run again on an up-to-date result)", 2)
+    try:
+        try:
+            raw = tomllib.loads(text)
+        except tomllib.TOMLDecodeError:
+            raw = yaml.safe_load(text)
+        cfg = validate_config(raw, None if profile == "default" else profile, str(result))
+    except (ConfigError, yaml.YAMLError) as exc:
+        _fail(f"the config stored in {result} no longer validates: {exc}", 2)
+    res = read_phase(result, resolve_model(cfg)[0])
+    pl = cfg.plot
+    try:
+        fig = plot_phase(res, title=pl.title, isochrons=pl.isochrons if isochrons is None
+                         else isochrons, show_cycle=pl.show_cycle, cmap=cmap or pl.cmap,
+                         markers=pl.markers, closeups=pl.closeups)
+    except ValueError as exc:
+        _fail(f"option --cmap: {exc}", 2)
+    output = output or result.with_suffix(".png")
+    output.parent.mkdir(parents=True, exist_ok=True)
+    save(fig, output, dpi=pl.dpi)
+    typer.echo(f"wrote {output}")
+
+
 @app.command("init")
 def init_cmd(kind: Annotated[str, typer.Argument(help="ode, map, psc or study")],
              path: Annotated[Path | None, typer.Argument(

@@ -303,3 +303,23 @@ def test_a_sweep_of_an_unknown_parameter_is_refused(tmp_path):
     p.write_text(p.read_text().replace('parameter = "mu"', 'parameter = "nu"'))
     with pytest.raises(ConfigError, match="sweep.parameter.*unknown parameter 'nu'"):
         fi.sweep(p)
+
+
+def test_plot_redraws_a_phase_result_without_computing(tmp_path, config, monkeypatch):
+    from fractaliso_cli.experiments import phase as phase_experiment
+
+    out = tmp_path / "out"
+    args = ["phase", str(config), "--out", str(out), "--workers", "1", "--no-progress"]
+    assert CliRunner().invoke(app, args).exit_code == 0
+    monkeypatch.setattr(phase_experiment, "run", lambda *a, **k: pytest.fail("computed"))
+    r = CliRunner().invoke(app, ["plot", str(out / "api_vdp.h5"), "-o",
+                                 str(tmp_path / "again.png"), "--cmap", "twilight",
+                                 "--isochrons", "2"])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "again.png").stat().st_size > 1000
+    # a result whose figure was deleted is redrawn, not recomputed
+    (out / "api_vdp.png").unlink()
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0 and "up to date" in r.output and (out / "api_vdp.png").exists()
+    r = CliRunner().invoke(app, ["plot", str(out / "api_vdp.h5"), "--cmap", "no_such_map"])
+    assert r.exit_code == 2 and "--cmap" in r.output

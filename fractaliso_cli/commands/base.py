@@ -108,6 +108,7 @@ class Command:
     options: tuple[Option, ...] = ()
     loader: str = "config"  # "config" (load_config) or "network" (load_network)
     figures: tuple[str, ...] = ()  # suffixes of the files ``draw`` writes
+    read: Callable | None = None  # (path, ctx) → the result of a file, for redrawing
     resolved: Callable | None = None  # ctx → the resolved config stored (default: the config's)
 
 
@@ -153,9 +154,13 @@ def execute(command: Command, ctx: Context) -> Any:
 
 def up_to_date(command: Command, ctx: Context, path: Path) -> bool:
     """Whether ``path`` holds this run's result already: the same resolved config, package
-    version and revision, with every figure there.  The config text and profile recorded in
-    it are brought up to date (a comment edited in the config changes no number)."""
-    if not path.exists() or not all(ctx.out_path(s).exists() for s in command.figures):
+    version and revision, with every figure there (a command that can read its result back
+    redraws missing figures).  The config text and profile recorded in it are brought up to
+    date (a comment edited in the config changes no number)."""
+    if not path.exists():
+        return False
+    figures_there = all(ctx.out_path(s).exists() for s in command.figures)
+    if not figures_there and command.read is None:
         return False
     import h5py
 
@@ -177,6 +182,8 @@ def up_to_date(command: Command, ctx: Context, path: Path) -> bool:
     if same and stale_text:
         with h5py.File(path, "a") as f:
             f.attrs["config"], f.attrs["profile"] = ctx.text, ctx.profile or "default"
+    if same and not figures_there:
+        command.draw(command.read(path, ctx), ctx)
     return same
 
 

@@ -28,6 +28,13 @@ def write(path, res, ctx):
     write_phase(path, res, **ctx.provenance())
 
 
+def read(path, ctx):
+    from ..experiments.common import resolve_model
+    from ..io.results import read_phase
+
+    return read_phase(path, resolve_model(ctx.cfg)[0])
+
+
 def draw(res, ctx):
     from ..plots.figure import save
     from ..plots.phase import plot_horizon_map, plot_phase
@@ -85,7 +92,7 @@ def _delta_star_row(job, result, attrs, section) -> Row:
 
 
 COMMAND = Command(
-    figures=(".png",),
+    figures=(".png",), read=read,
     name="phase", suffix=".h5", requires=requires, run=run, write=write, draw=draw, show=show,
     rows=rows,
     help="Compute the asymptotic phase on a grid; write <name>.h5 and <name>.png.\n\n"

@@ -245,3 +245,33 @@ def read_phase_grid(path: Path) -> dict:
         phase = f["phase"][()]
         names = [d.label for d in f["phase"].dims]
         return {"coords": [f[n][()] for n in names], "phase": phase, "names": names}
+
+
+def read_phase(path: Path, model):
+    """A phase result file back as a :class:`~fractaliso_cli.results.PhaseResult` of
+    ``model`` (for redrawing: the problem holds the model and the recorded settings, the run
+    statistics only its summary)."""
+    import types
+
+    import h5py
+
+    from ..results import PhaseResult
+
+    with h5py.File(path, "r") as f:
+        a = dict(f.attrs)
+        names = [d.label for d in f["phase"].dims]
+        coords = {n: f[n][()] for n in names}
+        arrays = {k: f[k][()] for k in ("phase", "status", "nfev", "horizon_used", "converged")}
+        cycle = types.SimpleNamespace(points=f["cycle/points"][()]) if "cycle" in f else None
+        initial = f["initial"][()] if "initial" in f else None
+    fixed = {}
+    for part in filter(None, str(a.get("fixed", "")).split(",")):
+        k, _, v = part.partition("=")
+        fixed[k] = float(v)
+    problem = types.SimpleNamespace(model=model, adaptive=bool(int(a.get("adaptive", 0))),
+                                    settle_tol=float(a.get("settle_tol", 0.0) or 0.0),
+                                    omega0=float(a["omega0"]))
+    stats = types.SimpleNamespace(summary=str(a.get("summary", "")))
+    return PhaseResult(problem, str(a.get("omega0_source", "")), coords, fixed,
+                       arrays["phase"], arrays["status"], arrays["nfev"], arrays["horizon_used"],
+                       arrays["converged"], cycle, stats, None, initial=initial)
