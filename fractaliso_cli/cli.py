@@ -90,11 +90,9 @@ def _run_declared(command: Command, config: Path, quick: bool = False,
                   fresh: bool = False, progress: bool = True, force: bool = False,
                   **options) -> None:
     from .commands import CommandError, Context, Interrupted, execute
-    from .config.options import check_out_dir, check_scheduler
+    from .config.options import check_out_dir
 
-    check_out_dir(out)  # the options first: nothing is loaded or computed for a bad one
-    if scheduler is not None:
-        check_scheduler(scheduler)
+    check_out_dir(out)  # before the config is even loaded
     cfg, text, chosen = _load(config, quick, profile, command)
     ctx = Context(config, cfg, text, chosen, out, workers=workers, scheduler=scheduler,
                   fresh=fresh, progress=progress, options=options, force=force)
@@ -104,7 +102,14 @@ def _run_declared(command: Command, config: Path, quick: bool = False,
         _fail(exc.message, exc.code)
     except Interrupted as exc:
         typer.echo(exc.message, err=True)
+        if _PROCESS["own"]:  # the finished chunks are saved: skip the interpreter's teardown
+            from .execution.chunks import exit_now
+
+            exit_now(exc.code)
         raise typer.Exit(exc.code) from None
+
+
+_PROCESS = {"own": False}  # True when main() runs this process (not a test's CliRunner)
 
 
 def _typer_command(command: Command):
@@ -162,7 +167,7 @@ def models_cmd(
                    f"horizon T = {m.horizon:g}, window = {m.window}, rtol = {m.rtol:g}")
 
 
-for _name in ("cycle", "phase", "psc", "place", "study"):
+for _name in ("cycle", "phase", "psc", "place", "study", "sweep"):
     app.command(_name)(_typer_command(COMMANDS[_name]))
 
 
@@ -191,14 +196,93 @@ def overlay_cmd(output: Annotated[Path, typer.Argument(help="the PNG to write")]
 
 
 @app.command("schema")
-def schema_cmd() -> None:
+def schema_cmd(markdown: Annotated[bool, typer.Option(
+        "--markdown", help="print the config reference (docs/config.md) instead")] = False
+               ) -> None:
     """Print the JSON Schema of experiment configs (for editor completion and checking of TOML
-    and YAML configs)."""
+    and YAML configs), or with --markdown the config reference."""
+    if markdown:
+        from .config.reference import markdown as reference
+
+        typer.echo(reference(), nl=False)
+        return
     import json
 
     from .config import Config
 
     typer.echo(json.dumps(Config.model_json_schema(), indent=1))
+
+
+@app.command("plot")
+def plot_cmd(result: Annotated[Path, typer.Argument(help="a result file (.h5)")],
+             output: Annotated[Path | None, typer.Option(
+                 "-o", "--output", help="the PNG to write (default: beside the result)")] = None,
+             cmap: Annotated[str | None, typer.Option(help="colour map (default: the "
+                                                           "config's)")] = None,
+             isochrons: Annotated[int | None, typer.Option(
+                 min=0, help="isochrons to draw (default: the config's)")] = None) -> None:
+    """Redraw a phase result without computing (its config and numbers are in the file)."""
+    import h5py
+    import tomllib
+    import yaml
+
+    from .config import ConfigError, validate_config
+    from .experiments.common import resolve_model
+    from .io.results import read_phase
+    from .plots.figure import save
+    from .plots.phase import plot_phase
+
+    try:
+        with h5py.File(result, "r") as f:
+            command, text = f.attrs.get("command"), f.attrs.get("config")
+            profile = f.attrs.get("profile", "default")
+    except OSError as exc:
+        _fail(f"{result} is not a readable result file ({exc})", 2)
+    if command != "phase":
+        _fail(f"{result} is a {command} result; plot redraws phase results (the other "
+              "commands redraw theirs when run again on an up-to-date result)", 2)
+    try:
+        try:
+            raw = tomllib.loads(text)
+        except tomllib.TOMLDecodeError:
+            raw = yaml.safe_load(text)
+        cfg = validate_config(raw, None if profile == "default" else profile, str(result))
+    except (ConfigError, yaml.YAMLError) as exc:
+        _fail(f"the config stored in {result} no longer validates: {exc}", 2)
+    res = read_phase(result, resolve_model(cfg)[0])
+    pl = cfg.plot
+    try:
+        fig = plot_phase(res, title=pl.title, isochrons=pl.isochrons if isochrons is None
+                         else isochrons, show_cycle=pl.show_cycle, cmap=cmap or pl.cmap,
+                         markers=pl.markers, closeups=pl.closeups)
+    except ValueError as exc:
+        _fail(f"option --cmap: {exc}", 2)
+    output = output or result.with_suffix(".png")
+    output.parent.mkdir(parents=True, exist_ok=True)
+    save(fig, output, dpi=pl.dpi)
+    typer.echo(f"wrote {output}")
+
+
+@app.command("init")
+def init_cmd(kind: Annotated[str, typer.Argument(help="ode, map, psc or study")],
+             path: Annotated[Path | None, typer.Argument(
+                 help="the config to write (default: <kind>.toml here)")] = None,
+             force: Annotated[bool, typer.Option("--force", help="overwrite an existing file")
+                              ] = False) -> None:
+    """Write a commented starting config that runs as written: your own ODE or map (phase),
+    a phase sensitivity coefficient (psc) or a study."""
+    from importlib.resources import files
+
+    kinds = ("ode", "map", "psc", "study")
+    if kind not in kinds:
+        _fail(f"argument KIND: {kind!r} is not a template; choose from {', '.join(kinds)}", 2)
+    path = path or Path(f"{kind}.toml")
+    if path.exists() and not force:
+        _fail(f"{path} exists; give another path or --force to overwrite it", 2)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text((files("fractaliso_cli") / "templates" / f"{kind}.toml").read_text())
+    command = {"ode": "phase", "map": "phase"}.get(kind, kind)
+    typer.echo(f"wrote {path}; run it with: fractaliso {command} {path} --quick")
 
 
 for _name in ("ftle", "trajectories"):
@@ -408,9 +492,23 @@ for _name in ("prc", "network"):
     app.command(_name)(_typer_command(COMMANDS[_name]))
 
 
+def _show_log() -> None:
+    """What the layers below announce (e.g. a first compilation), one line each on stderr."""
+    import logging
+
+    handler = logging.StreamHandler(sys.stderr)
+    handler.setFormatter(logging.Formatter("fractaliso: %(message)s"))
+    log = logging.getLogger("fractaliso")
+    log.addHandler(handler)
+    log.setLevel(logging.INFO)
+    log.propagate = False
+
+
 def main() -> None:
     import signal
 
+    _PROCESS["own"] = True
+    _show_log()
     signal.signal(signal.SIGTERM, on_sigterm)
     try:
         app()

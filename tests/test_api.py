@@ -155,3 +155,171 @@ def test_a_finished_result_is_reused_and_force_recomputes(tmp_path, config, monk
     config.write_text(config.read_text().replace("horizon = 30.0", "horizon = 31.0"))
     r = CliRunner().invoke(app, args)
     assert "up to date" not in r.output and calls == [1, 1]
+
+
+def test_the_example_script_runs(tmp_path):
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[1] / "examples" / "phase_from_python.py"
+    r = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True,
+                       text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    assert "phase on a 40 x 30 grid" in r.stdout and "beta = " in r.stdout
+    beta = float(r.stdout.split("beta = ")[1].split()[0])
+    assert abs(beta) < 0.05  # Van der Pol: beta = 0 (paper Fig. 8)
+    assert (tmp_path / "vdp_phase.png").stat().st_size > 1000
+
+
+def test_the_config_reference_is_current():
+    """docs/config.md is generated: regenerate with `fractaliso schema --markdown >
+    docs/config.md` after changing the schema."""
+    from pathlib import Path
+
+    from fractaliso_cli.config.reference import markdown
+
+    docs = Path(__file__).resolve().parents[1] / "docs" / "config.md"
+    assert docs.read_text() == markdown()
+
+
+def test_the_schema_command_prints_json_schema():
+    import json
+
+    r = CliRunner().invoke(app, ["schema"])
+    schema = json.loads(r.output)
+    assert set(schema["properties"]) >= {"model", "phase", "grid", "psc", "study"}
+    assert schema["additionalProperties"] is False  # a misspelt key is refused
+
+
+@pytest.mark.parametrize("kind, command", [("ode", "phase"), ("map", "phase"),
+                                           ("psc", "psc"), ("study", "study")])
+def test_every_init_template_runs_as_written(tmp_path, kind, command):
+    path = tmp_path / f"{kind}.toml"
+    r = CliRunner().invoke(app, ["init", kind, str(path)])
+    assert r.exit_code == 0 and f"fractaliso {command} {path} --quick" in r.output, r.output
+    assert CliRunner().invoke(app, ["init", kind, str(path)]).exit_code == 2  # no overwrite
+    r = CliRunner().invoke(app, [command, str(path), "--quick", "--out", str(tmp_path / "out"),
+                                 "--workers", "1", "--no-progress"])
+    assert r.exit_code == 0, r.output
+    assert list((tmp_path / "out").glob("*.h5"))
+
+
+def _without_grid(config):
+    import tomllib
+
+    raw = tomllib.loads(config.read_text())
+    raw.pop("grid")
+    return raw
+
+
+def test_explicit_points_give_the_phases_of_the_same_states_on_a_grid(tmp_path, config):
+    grid = fi.phase(config, progress=False, out=tmp_path / "grid")
+    picks = [(0, 0), (3, 2), (6, 1)]  # (x index, y index)
+    states = [[float(grid.x[i]), float(grid.y[j])] for i, j in picks]
+    raw = _without_grid(config)
+    pts = fi.phase(raw, progress=False, out=tmp_path / "pts", grid={"points": states})
+    assert pts.phase.dims == ("point",)
+    np.testing.assert_array_equal(pts.phase.values,
+                                  [grid.phase.values[j, i] for i, j in picks])
+    np.testing.assert_array_equal(pts.initial.values, states)
+    np.save(tmp_path / "states.npy", np.array(states))
+    from_file = fi.phase(raw, progress=False,
+                         grid={"points_file": str(tmp_path / "states.npy")})
+    np.testing.assert_array_equal(from_file.phase.values, pts.phase.values)
+    # the FTLE takes the same initial conditions
+    ftle = fi.ftle(raw, progress=False, grid={"points": states})
+    assert ftle.ftle.dims == ("point",) and np.all(np.isfinite(ftle.ftle.values))
+
+
+@pytest.mark.parametrize("grid, field", [
+    ({"points": [[1.0, 0.5, 2.0]]}, "grid.points.0"),
+    ({"points": [[1.0, float("nan")]]}, "grid.points"),
+    ({"points_file": "missing.npy"}, "grid.points_file"),
+])
+def test_bad_points_are_refused_naming_the_field(tmp_path, config, grid, field):
+    from fractaliso_cli.config import ConfigError
+
+    with pytest.raises(ConfigError, match=field.replace(".", r"\.")):
+        fi.phase(_without_grid(config), progress=False, grid=grid)
+
+
+SWEEP = """
+name = "sweep_vdp"
+[model]
+name = "vdp"
+[phase]
+horizon = 30.0
+rtol = 1e-8
+[grid.axes.x]
+start = -2.0
+stop = 2.0
+num = 5
+[grid.axes.y]
+start = -1.0
+stop = 1.0
+num = 3
+[sweep]
+of = "{of}"
+parameter = "mu"
+values = {values}
+"""
+
+
+def _sweep_config(tmp_path, of, values):
+    p = tmp_path / f"sweep_{of}.toml"
+    p.write_text(textwrap.dedent(SWEEP.format(of=of, values=values)))
+    return p
+
+
+def test_a_cycle_sweep_reproduces_separate_cycle_runs(tmp_path):
+    ds = fi.sweep(_sweep_config(tmp_path, "cycle", [0.5, 1.0, 2.0]), progress=False,
+                  workers=2)
+    assert ds.omega0.dims == ("mu",)
+    for mu in (0.5, 1.0, 2.0):
+        one = fi.cycle({"name": "c", "model": {"name": "vdp", "parameters": {"mu": mu}}})
+        assert ds.omega0.sel(mu=mu).item() == one.attrs["omega0"]
+        assert ds.period.sel(mu=mu).item() == one.attrs["period"]
+
+
+def test_a_phase_sweep_keeps_finished_values_and_resumes(tmp_path):
+    out = tmp_path / "out"
+    first = fi.sweep(_sweep_config(tmp_path, "phase", [0.5, 1.0]), out=out, progress=False)
+    assert first.phase.dims == ("mu", "y", "x") and first.attrs["how"] == '["computed", ' \
+        '"computed"]'
+    # more values (or a rerun after an interruption): only the missing ones are computed
+    more = fi.sweep(_sweep_config(tmp_path, "phase", [0.5, 1.0, 1.5]), out=out, progress=False)
+    assert more.attrs["how"] == '["reused", "reused", "computed"]'
+    np.testing.assert_array_equal(more.phase.values[:2], first.phase.values)
+    alone = fi.phase(_sweep_config(tmp_path, "phase", [1.5]), progress=False,
+                     model={"parameters": {"mu": 1.5}}, sweep=None)
+    np.testing.assert_array_equal(more.phase.values[2], alone.phase.values)
+
+
+def test_a_sweep_of_an_unknown_parameter_is_refused(tmp_path):
+    from fractaliso_cli.config import ConfigError
+
+    p = _sweep_config(tmp_path, "cycle", [1.0])
+    p.write_text(p.read_text().replace('parameter = "mu"', 'parameter = "nu"'))
+    with pytest.raises(ConfigError, match="sweep.parameter.*unknown parameter 'nu'"):
+        fi.sweep(p)
+
+
+def test_plot_redraws_a_phase_result_without_computing(tmp_path, config, monkeypatch):
+    from fractaliso_cli.experiments import phase as phase_experiment
+
+    out = tmp_path / "out"
+    args = ["phase", str(config), "--out", str(out), "--workers", "1", "--no-progress"]
+    assert CliRunner().invoke(app, args).exit_code == 0
+    monkeypatch.setattr(phase_experiment, "run", lambda *a, **k: pytest.fail("computed"))
+    r = CliRunner().invoke(app, ["plot", str(out / "api_vdp.h5"), "-o",
+                                 str(tmp_path / "again.png"), "--cmap", "twilight",
+                                 "--isochrons", "2"])
+    assert r.exit_code == 0, r.output
+    assert (tmp_path / "again.png").stat().st_size > 1000
+    # a result whose figure was deleted is redrawn, not recomputed
+    (out / "api_vdp.png").unlink()
+    r = CliRunner().invoke(app, args)
+    assert r.exit_code == 0 and "up to date" in r.output and (out / "api_vdp.png").exists()
+    r = CliRunner().invoke(app, ["plot", str(out / "api_vdp.h5"), "--cmap", "no_such_map"])
+    assert r.exit_code == 2 and "--cmap" in r.output

@@ -304,7 +304,7 @@ def test_reproduce_quick_section_two_end_to_end(tmp_path):
     # Fig. 6 window of the quick profile: the smallest pattern is 2.0e-5 wide (measured on the
     # full-size line at 6.67e-8 resolution), the paper's "of the order of 3e-5".
     assert ids["phase:fig6:delta_star"]["value"] == pytest.approx(1.97e-5, rel=0.05)
-    assert (tmp_path / "report.html").stat().st_size > 10_000
+    assert (tmp_path / "report.quick.html").stat().st_size > 10_000
     cost = report["section_costs"]["II"]
     assert cost["recorded"] == cost["jobs"] == 19
     assert cost["wall_s"] == pytest.approx(cost["this_run_s"], rel=1e-6) and cost["cpu_s"] > 0

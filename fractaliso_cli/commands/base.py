@@ -108,6 +108,7 @@ class Command:
     options: tuple[Option, ...] = ()
     loader: str = "config"  # "config" (load_config) or "network" (load_network)
     figures: tuple[str, ...] = ()  # suffixes of the files ``draw`` writes
+    read: Callable | None = None  # (path, ctx) → the result of a file, for redrawing
     resolved: Callable | None = None  # ctx → the resolved config stored (default: the config's)
 
 
@@ -125,6 +126,11 @@ def load(command: Command, config: Path, profile: str | None):
 def execute(command: Command, ctx: Context) -> Any:
     """Run ``command`` on ``ctx``: the one skeleton of every command.  Raises CommandError for
     a clean exit with a message, Interrupted on SIGINT/SIGTERM."""
+    from ..config.options import check_out_dir, check_scheduler
+
+    check_out_dir(ctx.out)  # the options first: nothing is computed for a bad one
+    if ctx.scheduler is not None:  # the Dask client itself would wait 30 s, then a traceback
+        check_scheduler(ctx.scheduler, timeout=5)
     if command.requires is not None:
         missing = command.requires(ctx.cfg)
         if missing:
@@ -148,9 +154,13 @@ def execute(command: Command, ctx: Context) -> Any:
 
 def up_to_date(command: Command, ctx: Context, path: Path) -> bool:
     """Whether ``path`` holds this run's result already: the same resolved config, package
-    version and revision, with every figure there.  The config text and profile recorded in
-    it are brought up to date (a comment edited in the config changes no number)."""
-    if not path.exists() or not all(ctx.out_path(s).exists() for s in command.figures):
+    version and revision, with every figure there (a command that can read its result back
+    redraws missing figures).  The config text and profile recorded in it are brought up to
+    date (a comment edited in the config changes no number)."""
+    if not path.exists():
+        return False
+    figures_there = all(ctx.out_path(s).exists() for s in command.figures)
+    if not figures_there and command.read is None:
         return False
     import h5py
 
@@ -172,6 +182,8 @@ def up_to_date(command: Command, ctx: Context, path: Path) -> bool:
     if same and stale_text:
         with h5py.File(path, "a") as f:
             f.attrs["config"], f.attrs["profile"] = ctx.text, ctx.profile or "default"
+    if same and not figures_there:
+        command.draw(command.read(path, ctx), ctx)
     return same
 
 
@@ -196,12 +208,14 @@ def _guarded(compute: Callable, ctx: Context):
     """``compute()`` with the errors a computation may end in turned into clean exits."""
     from ..analysis.cycle import CycleNotFound
     from ..config import ConfigError
-    from ..execution.checkpoint import CheckpointMismatch
+    from ..execution.checkpoint import CheckpointLocked, CheckpointMismatch
 
     try:
         return compute()
     except CycleNotFound as exc:
         raise CommandError(f"no cycle found: {exc}", 1) from None
+    except CheckpointLocked as exc:
+        raise CommandError(str(exc), 2) from None
     except CheckpointMismatch as exc:
         raise CommandError(f"config error in {ctx.config_path}: {exc}", 2) from None
     except ConfigError as exc:

@@ -28,6 +28,13 @@ def write(path, res, ctx):
     write_phase(path, res, **ctx.provenance())
 
 
+def read(path, ctx):
+    from ..experiments.common import resolve_model
+    from ..io.results import read_phase
+
+    return read_phase(path, resolve_model(ctx.cfg)[0])
+
+
 def draw(res, ctx):
     from ..plots.figure import save
     from ..plots.phase import plot_horizon_map, plot_phase
@@ -35,7 +42,7 @@ def draw(res, ctx):
     pl = ctx.cfg.plot
     png = ctx.out_path(".png")
     save(plot_phase(res, title=pl.title, isochrons=pl.isochrons, show_cycle=pl.show_cycle,
-                    cmap=pl.cmap, markers=pl.markers), png, dpi=pl.dpi)
+                    cmap=pl.cmap, markers=pl.markers, closeups=pl.closeups), png, dpi=pl.dpi)
     if res.problem.adaptive:
         save(plot_horizon_map(res), ctx.out_path(".horizon.png"), dpi=pl.dpi)
     return [png]
@@ -118,7 +125,7 @@ def _delta_star_row(job, result, attrs, section) -> Row:
 
 
 COMMAND = Command(
-    figures=(".png",),
+    figures=(".png",), read=read,
     name="phase", suffix=".h5", requires=requires, run=run, write=write, draw=draw, show=show,
     rows=rows,
     help="Compute the asymptotic phase on a grid; write <name>.h5 and <name>.png.\n\n"

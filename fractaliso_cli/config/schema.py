@@ -120,17 +120,35 @@ class Axis(_Strict):
 
 
 class GridSpec(_Strict):
-    """A uniform 1-D line or 2-D cross-section: varied axes by variable, the others fixed."""
+    """The initial conditions: a uniform 1-D line or 2-D cross-section (varied ``axes`` by
+    variable, the others ``fixed``), or explicit states (``points`` in the config, or
+    ``points_file``: a .npy or .csv file of one state per row)."""
 
-    axes: dict[str, Axis]
+    axes: dict[str, Axis] = Field(default_factory=dict)
     fixed: dict[str, float] = Field(default_factory=dict)
+    points: list[list[float]] | None = Field(
+        None, description="explicit initial states, one list of every variable per point")
+    points_file: str | None = Field(
+        None, description="a .npy or .csv file of initial states, one per row (relative "
+                          "paths: from the current folder)")
 
     @field_validator("axes")
     @classmethod
     def _one_or_two(cls, axes):
-        if not 1 <= len(axes) <= 2:
+        if len(axes) > 2:
             raise ValueError(f"give 1 or 2 varied axes, not {len(axes)}")
         return axes
+
+    @model_validator(mode="after")
+    def _one_kind(self):
+        given = [k for k, v in (("axes", self.axes), ("points", self.points),
+                                ("points_file", self.points_file)) if v]
+        if len(given) != 1:
+            raise ValueError("give exactly one of axes (a line or a cross-section), points or "
+                             f"points_file, not {' and '.join(given) or 'none'}")
+        if given[0] != "axes" and self.fixed:
+            raise ValueError("explicit points give every variable: leave out fixed")
+        return self
 
 
 class SegmentSpec(_Strict):
@@ -188,6 +206,12 @@ class PscSpec(_Strict):
     reference: float | Literal["paper"] | None = Field(
         None, description="the paper's beta, shown beside ours: \"paper\" (its value for this "
                           "model, from fractaliso_cli/paper.py) or a number")
+    sampling: Literal["uniform", "stratified"] = Field(
+        "uniform", description="\"uniform\": segment.num equally spaced points; \"stratified\": "
+                               "adaptive stratified sampling of the segment (analysis.stratified)")
+    budget: int | None = Field(None, ge=1, description="phase evaluations for stratified "
+                                                       "sampling (default: what the uniform "
+                                                       "grid of segment.num points costs)")
 
     @field_validator("epsilon")
     @classmethod
@@ -343,12 +367,31 @@ class NetworkSpec(_Strict):
     sort: Literal["beta", "config"] = "beta"
 
 
+class CloseupRegion(_Strict):
+    """A region of a 2-D phase portrait drawn as a rectangle (the window of a close-up): ``x``
+    on the horizontal axis (the grid's first axis), ``y`` on the vertical one."""
+
+    x: tuple[float, float]
+    y: tuple[float, float]
+    label: str = ""
+
+    @field_validator("x", "y")
+    @classmethod
+    def _ordered(cls, v):
+        if not v[0] < v[1]:
+            raise ValueError(f"give [low, high] with low < high, not {list(v)}")
+        return v
+
+
 class PlotSpec(_Strict):
     isochrons: int = Field(5, ge=0, le=64)
     show_cycle: bool = True
     cmap: str = "hsv"
     title: str | None = None
     markers: list[float] = Field(default_factory=list)
+    closeups: list[CloseupRegion] = Field(
+        default_factory=list, description="regions to mark with a rectangle on a 2-D phase "
+                                          "portrait, e.g. the window of a close-up config")
     dpi: int = Field(150, ge=10, le=MAX_DPI)
 
 
@@ -369,6 +412,40 @@ class ExecutionSpec(_Strict):
     progress: bool = True
     scheduler: str | None = Field(None, description="address of a running dask scheduler")
     cluster: ClusterSpec | None = None
+    lanes: Literal["auto", 1, 4, 8] = Field(
+        "auto", description="trajectories advanced in lockstep per vector register by the "
+                            "fixed-horizon ODE kernels (1: one at a time; the numbers are the "
+                            "same); auto: 8 with AVX-512, else 4")
+
+
+class SweepSpec(_Strict):
+    """A parameter sweep (`fractaliso sweep`): the command ``of`` at every value of one model
+    parameter, given as ``values`` or as ``start``/``stop``/``num`` (evenly spaced)."""
+
+    of: Literal["cycle", "phase", "psc"] = Field(description="the command swept")
+    parameter: str = Field(description="the model parameter varied")
+    values: list[float] | None = Field(None, description="the values, in order")
+    start: float | None = None
+    stop: float | None = None
+    num: int | None = Field(None, ge=2, le=100_000)
+
+    @model_validator(mode="after")
+    def _values_or_range(self):
+        ranged = (self.start, self.stop, self.num)
+        if (self.values is None) == all(v is None for v in ranged):
+            raise ValueError("give values, or start, stop and num")
+        if self.values is None and any(v is None for v in ranged):
+            raise ValueError("a range needs start, stop and num")
+        if self.values is not None and not 1 <= len(self.values) <= 100_000:
+            raise ValueError("give between 1 and 100000 values")
+        return self
+
+    @property
+    def grid(self) -> list[float]:
+        if self.values is not None:
+            return list(self.values)
+        return [self.start + (self.stop - self.start) * k / (self.num - 1)
+                for k in range(self.num)]
 
 
 class Config(_Strict):
@@ -384,6 +461,7 @@ class Config(_Strict):
     network: NetworkSpec | None = None
     ftle: FtleSpec | None = None
     trajectories: TrajectorySpec | None = None
+    sweep: SweepSpec | None = None
     cycle: CycleSpec = CycleSpec()
     check: CheckSpec = CheckSpec()
     plot: PlotSpec = PlotSpec()

@@ -38,7 +38,7 @@ def problem_attrs(pb) -> dict:
             "observable": pb.model.variables[pb.observable], "horizon": pb.horizon,
             "window": pb.window, "window_start": pb.window_start,
             "method": pb.integrator.method if pb.model.kind == "ode" else "map",
-            "rtol": pb.integrator.rtol, "atol": pb.integrator.atol,
+            "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
             "variables": ",".join(pb.model.variables),
             "parameters": ",".join(f"{k}={v!r}" for k, v in zip(pb.model.parameters,
                                                                  pb.params))}
@@ -46,6 +46,16 @@ def problem_attrs(pb) -> dict:
 
 def nan_if_none(v):
     return np.nan if v is None else float(v)
+
+
+def lanes_attr(pb) -> str:
+    """Which kernels integrated a phase problem: the lane count of the fixed-horizon ODE
+    kernels (1: one trajectory at a time; the same numbers either way)."""
+    if pb.model.kind != "ode" or pb.adaptive:
+        return "1"
+    from ..integrate.lanes import resolve_lanes
+
+    return str(resolve_lanes(pb.lanes))
 
 
 def base_attrs(command: str, config_text: str, config_json: str, profile: str | None,
@@ -63,7 +73,7 @@ def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: 
         "omega0_paper": pb.model.omega0_paper, "observable": pb.model.variables[pb.observable],
         "horizon": pb.horizon, "window": pb.window, "window_start": pb.window_start,
         "method": pb.integrator.method if pb.model.kind == "ode" else "map",
-        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol,
+        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
         "variables": ",".join(pb.model.variables),
         "parameters": ",".join(f"{k}={v!r}" for k, v in zip(pb.model.parameters, pb.params)),
         "fixed": ",".join(f"{k}={v!r}" for k, v in res.fixed.items()),
@@ -76,11 +86,14 @@ def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: 
         groups["cycle"], gattrs["cycle"] = _cycle_group(res.cycle, pb.model.variables)
     if res.check is not None:
         groups["convergence_check"], gattrs["convergence_check"] = _check_group(res.check)
-    return write_result(path, attrs=attrs, coords=res.coords,
-                        data={"phase": (dims, res.phase), "status": (dims, res.status),
-                              "nfev": (dims, res.nfev), "horizon_used": (dims, res.horizon),
-                              "converged": (dims, res.converged)},
-                        groups=groups, group_attrs=gattrs)
+    coords = dict(res.coords)
+    data = {"phase": (dims, res.phase), "status": (dims, res.status), "nfev": (dims, res.nfev),
+            "horizon_used": (dims, res.horizon), "converged": (dims, res.converged)}
+    if res.initial is not None:  # explicit points: their states, one row per point
+        coords["variable"] = np.arange(pb.model.dim)
+        data["initial"] = (("point", "variable"), res.initial)
+    return write_result(path, attrs=attrs, coords=coords, data=data, groups=groups,
+                        group_attrs=gattrs)
 
 
 def write_cycle(path: Path, cycle: CycleResult, *, model, omega0_paper: float, config_text: str,
@@ -110,7 +123,7 @@ def write_psc(path: Path, res, *, config_text: str, config_json: str,
     attrs.update({
         "omega0": pb.omega0, "omega0_source": res.omega0_source, "horizon": pb.horizon,
         "window": pb.window, "method": pb.integrator.method if pb.model.kind == "ode" else "map",
-        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol,
+        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
         "observable": pb.model.variables[pb.observable], "direction": res.direction,
         "alpha": s.fit.slope, "alpha_stderr": s.fit.stderr,
         "alpha_regression_stderr": s.fit.regression_stderr, "beta": s.beta,
@@ -232,3 +245,33 @@ def read_phase_grid(path: Path) -> dict:
         phase = f["phase"][()]
         names = [d.label for d in f["phase"].dims]
         return {"coords": [f[n][()] for n in names], "phase": phase, "names": names}
+
+
+def read_phase(path: Path, model):
+    """A phase result file back as a :class:`~fractaliso_cli.results.PhaseResult` of
+    ``model`` (for redrawing: the problem holds the model and the recorded settings, the run
+    statistics only its summary)."""
+    import types
+
+    import h5py
+
+    from ..results import PhaseResult
+
+    with h5py.File(path, "r") as f:
+        a = dict(f.attrs)
+        names = [d.label for d in f["phase"].dims]
+        coords = {n: f[n][()] for n in names}
+        arrays = {k: f[k][()] for k in ("phase", "status", "nfev", "horizon_used", "converged")}
+        cycle = types.SimpleNamespace(points=f["cycle/points"][()]) if "cycle" in f else None
+        initial = f["initial"][()] if "initial" in f else None
+    fixed = {}
+    for part in filter(None, str(a.get("fixed", "")).split(",")):
+        k, _, v = part.partition("=")
+        fixed[k] = float(v)
+    problem = types.SimpleNamespace(model=model, adaptive=bool(int(a.get("adaptive", 0))),
+                                    settle_tol=float(a.get("settle_tol", 0.0) or 0.0),
+                                    omega0=float(a["omega0"]))
+    stats = types.SimpleNamespace(summary=str(a.get("summary", "")))
+    return PhaseResult(problem, str(a.get("omega0_source", "")), coords, fixed,
+                       arrays["phase"], arrays["status"], arrays["nfev"], arrays["horizon_used"],
+                       arrays["converged"], cycle, stats, None, initial=initial)
