@@ -267,6 +267,18 @@ def test_report_only_works_from_any_directory(tmp_path, monkeypatch):
     assert "no configs/ folder" not in r.output
 
 
+def test_a_job_whose_config_does_not_load_fails_alone(tmp_path, monkeypatch):
+    from fractaliso_cli.reproduce.catalog import Job
+
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "bad"\n[model]\nname = "no_such_model"\n')
+    job = Job("cycle:bad", "II", "cycle", str(bad))
+    run = job_runner.run_job(job, tmp_path, True, ROOT)
+    assert not run.ok and "no_such_model" in run.log.read_text()
+    rows, _ = job_runner.rows_for(run)
+    assert judge_all(rows)[0].failed
+
+
 def test_only_updates_its_rows_within_the_existing_report():
     previous = json.loads(to_json([Row("cycle:vdp", "II", "ω0", 1.0, job="cycle:vdp"),
                                    Row("psc:vdp", "IV", "β", 0.0, band=(-0.1, 0.1),

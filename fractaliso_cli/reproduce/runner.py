@@ -122,15 +122,22 @@ def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
     interrupted, which raises KeyboardInterrupt, the caller's SIGTERM exception or
     :class:`JobInterrupted` after the job has exited.
     """
+    from ..config import ConfigError
+
     ledger = ledger or Ledger(out)
     profile = _profile(job, quick)
-    result = _result_path(job, out, quick, root)
     log = out / "logs" / f"{job.id.replace(':', '_')}.log"
     log.parent.mkdir(parents=True, exist_ok=True)
+    try:
+        result = _result_path(job, out, quick, root)
+        inputs = tuple(_result_path(BY_ID[n], out, quick, root) for n in job.needs)
+    except ConfigError as exc:  # the job fails (its row says why); the others still run
+        log.write_text(f"{exc}\n")
+        return JobRun(job, out / f"{job.id.replace(':', '_')}.invalid", False, 0.0, False, log,
+                      skipped=dry)
     text = (root / job.config).read_text()
     key = fingerprint(text, profile)
     figure_missing = bool(job.caption) and not result.with_suffix(".png").exists()
-    inputs = tuple(_result_path(BY_ID[n], out, quick, root) for n in job.needs)
     if _reusable(result, text, profile, inputs) and not figure_missing:
         return JobRun(job, result, True, 0.0, True, log, cost=ledger.cost(job.id, key))
     if dry:
