@@ -35,11 +35,12 @@ def show(res, ctx):
           + (f"  (rotation number nu0 = {1.0 / cyc.period:.12g})" if model.kind == "map"
              else ""))
     _echo(f"  omega0 computed  = {cyc.omega0:.12g}")
+    given = "paper" if ctx.cfg.model.kind is None else "config"  # model.omega0 of a user model
     if math.isfinite(model.omega0_paper):
-        _echo(f"  omega0 paper     = {model.omega0_paper:.12g}   (relative difference "
+        _echo(f"  omega0 {given:<9} = {model.omega0_paper:.12g}   (relative difference "
               f"{(model.omega0_paper - cyc.omega0) / cyc.omega0:+.2e})")
     else:
-        _echo("  omega0 paper     = not given (a user model without omega0)")
+        _echo("  omega0 config    = not given (a user model without omega0)")
     if model.reference is not None and not ctx.cfg.model.parameters:
         ref = model.reference
         _echo(f"  omega0 reference = {ref.omega0:.12g}   ({ref.source})")

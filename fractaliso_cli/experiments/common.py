@@ -109,13 +109,16 @@ def rough_period(model: Model, params: np.ndarray, start: np.ndarray, variable: 
 
 def phase_problem(cfg: Config, model: Model, params: np.ndarray,
                   cycle: CycleResult | None = None) -> tuple[PhaseProblem, str]:
-    """The phase problem of cfg and where its ω0 came from ('paper', 'computed', 'config')."""
+    """The phase problem of cfg and where its ω0 came from ('paper', 'model.omega0' for a
+    user-defined model's, 'computed', 'config')."""
     ph = cfg.phase
     if ph.omega0 == "paper":
         if not math.isfinite(model.omega0_paper):
             raise ValueError(f"model '{model.name}' has no omega0: use phase.omega0 = "
                              "\"computed\" or a number")
-        omega0, source = model.omega0_paper, "paper"
+        # a user-defined model's omega0 is the config's (model.omega0), not the paper's
+        omega0 = model.omega0_paper
+        source = "paper" if cfg.model.kind is None else "model.omega0"
     elif ph.omega0 == "computed":
         cycle = cycle or find_cycle(cfg, model, params)
         omega0, source = cycle.omega0, "computed"
