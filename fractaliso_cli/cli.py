@@ -84,6 +84,26 @@ def _load(config: Path, quick: bool, profile: str | None, command: Command | Non
     return cfg, text, chosen
 
 
+def _config_settings(cfg, model) -> str:
+    """What the config's [phase] makes of the model's defaults, in one line."""
+    ph = cfg.phase
+    if ph.omega0 == "computed":
+        omega = "computed from the cycle"
+    elif ph.omega0 == "paper":
+        where = "paper" if cfg.model.kind is None else "model.omega0"
+        omega = f"{model.omega0_paper:.12g} ({where})"
+    else:
+        omega = f"{float(ph.omega0):.12g} (phase.omega0)"
+    horizon = ph.horizon if ph.horizon is not None else model.horizon
+    rtol = ph.rtol if ph.rtol is not None else model.rtol
+    atol = ph.atol if ph.atol is not None else model.atol
+    return (f"  this config: g = {ph.observable or model.observable}, omega0 = {omega}, "
+            f"horizon T = {horizon:g}{' (adaptive)' if ph.adaptive else ''}, window = "
+            f"{ph.window or model.window}, " + ("map" if model.kind == "map" else
+                                                 f"{ph.method}, rtol = {rtol:g}, "
+                                                 f"atol = {atol:g}"))
+
+
 def _run_declared(command: Command, config: Path, quick: bool = False,
                   profile: str | None = None, out: Path = Path("outputs"),
                   workers: int | None = None, scheduler: str | None = None,
@@ -152,7 +172,9 @@ def models_cmd(
         from .experiments.common import resolve_model
         from .models.user import describe_model
 
-        typer.echo(describe_model(*resolve_model(cfg)))
+        model, params = resolve_model(cfg)
+        typer.echo(describe_model(model, params))
+        typer.echo(_config_settings(cfg, model))
         return
     from .models import all_models
 

@@ -30,7 +30,7 @@ def describe_model(model: Model, params=None) -> str:
         lines.append(f"  {model.summary}")
     omega = (f"{model.omega0_paper:.12g}" if math.isfinite(model.omega0_paper)
              else "not given (use phase.omega0 = \"computed\")")
-    lines.append(f"  observable g = {model.observable}, omega0 = {omega}, horizon T = "
+    lines.append(f"  model defaults: g = {model.observable}, omega0 = {omega}, horizon T = "
                  f"{model.horizon:g}, window = {model.window}, rtol = {model.rtol:g}, "
                  f"atol = {model.atol:g}")
     if isinstance(model, UserModel):
