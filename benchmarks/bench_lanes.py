@@ -27,7 +27,7 @@ import numba
 import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from bench_phase import floor_cost  # noqa: E402
+from bench_phase import _floor_loop  # noqa: E402
 
 from fractaliso_cli.analysis.phase import PhaseProblem  # noqa: E402
 from fractaliso_cli.integrate.api import Integrator, ode_fourier_averages  # noqa: E402
@@ -75,6 +75,22 @@ def points(w: Workload, model) -> np.ndarray:
     return x * (1.0 + w.spread * rng.uniform(-1.0, 1.0, (w.n, model.dim)))
 
 
+def floor_ns(problem: PhaseProblem, repeat: int = 3) -> float:
+    """bench_phase's floor (one compiled rhs + g cos/sin per evaluation) in thread CPU ns."""
+    model = problem.model
+    rhs, _ = model.compiled()
+    x0, period = np.array(model.reference.point), model.reference.period
+    p = np.asarray(problem.params, dtype=np.float64)
+    h = period / FLOOR_EVALS
+    _floor_loop(rhs, x0, p, problem.observable, problem.omega0, h, 10, True)
+    best = math.inf
+    for _ in range(repeat):
+        t0 = time.thread_time()
+        _floor_loop(rhs, x0, p, problem.observable, problem.omega0, h, FLOOR_EVALS, True)
+        best = min(best, time.thread_time() - t0)
+    return best / FLOOR_EVALS * 1e9
+
+
 def run_once(problem: PhaseProblem, x0, lanes: int):
     t0 = time.thread_time()
     res = ode_fourier_averages(problem.model, x0, np.asarray(problem.params),
@@ -99,11 +115,10 @@ def run_workload(w: Workload, lanes: int, repeat: int, log) -> dict:
     same = all(np.array_equal(getattr(res[1], f), getattr(res[lanes], f), equal_nan=True)
                for f in ("average", "status", "nfev", "final_state"))
     nfev = float(res[1].nfev.sum())
-    eval_cost, _ = floor_cost(problem, FLOOR_EVALS, 3)
     log(f"[{w.key}] scalar {best[1]:.3f} s, lanes {best[lanes]:.3f} s")
     return {"w": w, "scalar_rate": w.n / best[1], "lane_rate": w.n / best[lanes],
             "ns_scalar": best[1] / nfev * 1e9, "ns_lanes": best[lanes] / nfev * 1e9,
-            "ns_floor": eval_cost * 1e9, "speedup": best[1] / best[lanes],
+            "ns_floor": floor_ns(problem), "speedup": best[1] / best[lanes],
             "nfev": nfev / w.n, "failed": int(np.count_nonzero(res[1].status)), "same": same}
 
 

@@ -3,9 +3,10 @@
 This file is a template, completed by :mod:`.lanes`: the generated module is the scalar kernel
 module of :mod:`.codegen` (the marked import block below is replaced by it), followed by this
 text with the lane count and the unrolled lane stages filled in.  Arrays carry the lane as
-their last axis (state ``Y[k, l]``, stages ``K[i, k, l]``), so the stage combinations and the
-error norm are loops over lanes that LLVM vectorizes, and the model's scalar ``rhs`` is called
-on each lane's column (it is inlined and vectorized too where it uses no libm function).
+their last axis (state ``Y[k, l]``, stages ``K[i, k, l]``).  The stage combinations, error
+norms and quadrature polynomials are generated per lane as straight-line code that the SLP
+vectorizer packs into vector registers; the model's scalar ``rhs`` is called on each lane's
+column, inlined, and the L independent copies overlap in the CPU's pipelines.
 
 Every lane has its own t, step proposal and error estimate; accept/reject is a per-lane blend.
 A lane whose trajectory finishes (horizon, escape, step underflow, max steps) is refilled
@@ -68,13 +69,13 @@ def _lane_error(Y, Yn, K, S, meth, rtol, atol, err):
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def _lane_quad(G, S, meth, omega, ACC, mask, ct, st):
-    """Adds each masked lane's step quadrature to ACC[l] as the scalar ``_quad`` does
+def _lane_quad(G, S, meth, omega, ACC, mask, ct, st, W):
+    """Adds each masked lane's step quadrature to ACC[:, l] as the scalar ``_quad`` does
     (mask is consumed)."""
     if meth == 1:
-        _lane_quad_dop853(G, S, omega, ACC, mask, ct, st)
+        _lane_quad_dop853(G, S, omega, ACC, mask, ct, st, W)
     else:
-        _lane_quad_rk45(G, S, omega, ACC, mask, ct, st)
+        _lane_quad_rk45(G, S, omega, ACC, mask, ct, st, W)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -150,8 +151,8 @@ def _lane_load(i, l, x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t_window,
     S[REJ, l] = 0.0
     S[NFEV_L, l] = 0.0
     S[NSTEPS_L, l] = 0.0
-    ACC[l, 0] = acc0s[i, 0]
-    ACC[l, 1] = acc0s[i, 1]
+    ACC[0, l] = acc0s[i, 0]
+    ACC[1, l] = acc0s[i, 1]
     if _escaped(y1, radius):
         return ESCAPED
     if not t < t_end:
@@ -178,8 +179,8 @@ def _lane_load(i, l, x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t_window,
 def _lane_finish(i, l, status, h0, Y, S, ACC, out_acc, out_status, out_nfev, out_state,
                  out_h):
     n = Y.shape[0]
-    out_acc[i, 0] = ACC[l, 0]
-    out_acc[i, 1] = ACC[l, 1]
+    out_acc[i, 0] = ACC[0, l]
+    out_acc[i, 1] = ACC[1, l]
     out_status[i] = status
     out_nfev[i] = int(S[NFEV_L, l])
     out_h[i] = S[HPROP, l] if S[HPROP, l] > 0.0 else h0
@@ -243,10 +244,11 @@ def lane_fourier_batch(x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t_windo
     Yn = np.zeros((n, LANES))
     G = np.zeros((s, LANES))
     S = np.zeros((N_SLOTS, LANES))
-    ACC = np.zeros((LANES, 2))
+    ACC = np.zeros((2, LANES))
     err = np.zeros(LANES)
     ct = np.zeros(LANES)
     st = np.zeros(LANES)
+    QW = np.zeros((3, LANES))
     acc_mask = np.zeros(LANES)
     quad_mask = np.zeros(LANES)
     esc = np.zeros(LANES)
@@ -270,7 +272,7 @@ def lane_fourier_batch(x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t_windo
             quad_mask[l] = 1.0 if on else 0.0
             any_quad = any_quad or on
         if any_quad:
-            _lane_quad(G, S, meth, omega, ACC, quad_mask, ct, st)
+            _lane_quad(G, S, meth, omega, ACC, quad_mask, ct, st, QW)
         _lane_accept(Y, Yn, K, S, s, acc_mask, radius, esc)
         for l in range(LANES):
             i = rows[l]

@@ -29,6 +29,7 @@ ENV_VAR = "FRACTALISO_LANES"
 
 AVX512_LANES = 8  # float64 per 512-bit register
 AVX2_LANES = 4  # float64 per 256-bit register; also the default without either
+SLP_GROUP = 4  # lanes written out together in the quadrature (one 256-bit vector)
 
 _BEGIN = "# CODEGEN-BEGIN scalar kernels"
 _END = "# CODEGEN-END scalar kernels"
@@ -172,35 +173,43 @@ def unrolled_lane_source(tab, lanes: int) -> str:
     lines += ["", ""]
 
     # Quadrature: the scalar fast path (one cos/sin per step, _cis_small per stage) for
-    # lanes with |omega h| <= SMALL_ANGLE, the direct sum for the others.
+    # lanes with |omega h| <= SMALL_ANGLE, the direct sum for the others.  The sums live in
+    # W[0] (real), W[1] (imaginary), omega h in W[2]; each stage is written out in groups of
+    # SLP_GROUP lanes so that its loads and stores stay close enough for the vectorizer.
     lines += [deco,
-              f"def _lane_quad_{m}(G, S, omega, ACC, mask, ct, st):",
+              f"def _lane_quad_{m}(G, S, omega, ACC, mask, ct, st, W):",
               "    for l in range(LANES):",
               "        ct[l] = 1.0",
               "        st[l] = 0.0",
+              "        W[0, l] = 0.0",
+              "        W[1, l] = 0.0",
+              "        W[2, l] = omega * S[HH, l]",
               "        if mask[l] != 0.0:",
-              "            if abs(omega * S[HH, l]) > SMALL_ANGLE:",
-              f"                _quad_direct_{m}(G[:, l], S[T, l], S[HH, l], omega, ACC[l])",
+              "            if abs(W[2, l]) > SMALL_ANGLE:",
+              f"                _quad_direct_{m}(G[:, l], S[T, l], S[HH, l], omega, ACC[:, l])",
               "                mask[l] = 0.0",
               "            else:",
               "                ct[l] = math.cos(omega * S[T, l])",
-              "                st[l] = math.sin(omega * S[T, l])",
-              *_per_lane(lanes, "x{l} = omega * S[HH, {l}]"),
-              *_per_lane(lanes, "re{l} = 0.0"),
-              *_per_lane(lanes, "im{l} = 0.0")]
+              "                st[l] = math.sin(omega * S[T, l])"]
+    groups = [range(g, min(g + SLP_GROUP, lanes)) for g in range(0, lanes, SLP_GROUP)]
     for i in range(s):
         b, c = float(tab.B[i]), float(tab.C[i])
-        if b != 0.0:
-            lines += _per_lane(lanes, f"cs{{l}}, sn{{l}} = _cis_small({c!r} * x{{l}})")
-            lines += _per_lane(lanes, f"re{{l}} += {b!r} * G[{i}, {{l}}] * "
-                                      "(ct[{l}] * cs{l} - st[{l}] * sn{l})")
-            lines += _per_lane(lanes, f"im{{l}} -= {b!r} * G[{i}, {{l}}] * "
-                                      "(st[{l}] * cs{l} + ct[{l}] * sn{l})")
-    lines += _per_lane(lanes, "on{l} = mask[{l}] != 0.0")
-    lines += _per_lane(lanes, "a0_{l} = ACC[{l}, 0] + S[HH, {l}] * re{l}")
-    lines += _per_lane(lanes, "a1_{l} = ACC[{l}, 1] + S[HH, {l}] * im{l}")
-    lines += _per_lane(lanes, "ACC[{l}, 0] = a0_{l} if on{l} else ACC[{l}, 0]")
-    lines += _per_lane(lanes, "ACC[{l}, 1] = a1_{l} if on{l} else ACC[{l}, 1]")
+        if b == 0.0:
+            continue
+        for grp in groups:
+            lines += [f"    cs{l}, sn{l} = _cis_small({c!r} * W[2, {l}])" for l in grp]
+            lines += [f"    re{l} = W[0, {l}] + {b!r} * G[{i}, {l}] * "
+                      f"(ct[{l}] * cs{l} - st[{l}] * sn{l})" for l in grp]
+            lines += [f"    im{l} = W[1, {l}] - {b!r} * G[{i}, {l}] * "
+                      f"(st[{l}] * cs{l} + ct[{l}] * sn{l})" for l in grp]
+            lines += [f"    W[0, {l}] = re{l}" for l in grp]
+            lines += [f"    W[1, {l}] = im{l}" for l in grp]
+    for grp in groups:
+        lines += [f"    a0_{l} = ACC[0, {l}] + S[HH, {l}] * W[0, {l}]" for l in grp]
+        lines += [f"    a1_{l} = ACC[1, {l}] + S[HH, {l}] * W[1, {l}]" for l in grp]
+        lines += [f"    on{l} = mask[{l}] != 0.0" for l in grp]
+        lines += [f"    ACC[0, {l}] = a0_{l} if on{l} else ACC[0, {l}]" for l in grp]
+        lines += [f"    ACC[1, {l}] = a1_{l} if on{l} else ACC[1, {l}]" for l in grp]
     return "\n".join(lines) + "\n"
 
 
