@@ -8,6 +8,7 @@ module per (model, lane count).
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import importlib.util
 import os
@@ -65,6 +66,7 @@ def slp_vectorized():
                 config.SLP_VECTORIZE = _SLP["saved"]
 
 
+@functools.cache
 def host_lanes() -> int:
     """Lane count for this CPU: 8 with AVX-512F, else 4."""
     import llvmlite.binding as llvm
