@@ -142,7 +142,7 @@ def test_shipped_overviews_mark_their_closeup_windows(overview, closeup):
     (name_x, ax_x), (name_y, ax_y) = close.grid.axes.items()
     assert list(over.grid.axes) == [name_x, name_y]
     region, = over.plot.closeups
-    assert region.x == (ax_x.start, ax_x.stop) and region.y == (ax_y.start, ax_y.stop)
+    assert region.x == [ax_x.start, ax_x.stop] and region.y == [ax_y.start, ax_y.stop]
     assert region.label
 
 

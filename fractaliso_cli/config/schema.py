@@ -368,8 +368,8 @@ class CloseupRegion(_Strict):
     """A region of a 2-D phase portrait drawn as a rectangle (the window of a close-up): ``x``
     on the horizontal axis (the grid's first axis), ``y`` on the vertical one."""
 
-    x: tuple[float, float]
-    y: tuple[float, float]
+    x: list[float] = Field(min_length=2, max_length=2, description="[low, high]")
+    y: list[float] = Field(min_length=2, max_length=2, description="[low, high]")
     label: str = ""
 
     @field_validator("x", "y")
