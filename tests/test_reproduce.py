@@ -324,9 +324,9 @@ def test_reproduce_quick_section_two_end_to_end(tmp_path):
     r = runner.invoke(app, ["reproduce", "--quick", "--only", "II", "--out", str(tmp_path),
                             "--root", str(ROOT)])
     assert r.exit_code == 0 and r.output.count("reused") == cost["jobs"]
-    again = json.loads((tmp_path / "report.json").read_text())["section_costs"]["II"]
+    again = json.loads((tmp_path / "report.quick.json").read_text())["section_costs"]["II"]
     assert again["this_run_s"] == 0.0 and again["wall_s"] == pytest.approx(cost["wall_s"])
-    assert "## Compute time" in (tmp_path / "report.md").read_text()
+    assert "## Compute time" in (tmp_path / "report.quick.md").read_text()
 
 
 def test_ledger_adds_invocations_until_finished_and_restarts_for_a_new_config(tmp_path):
