@@ -53,7 +53,7 @@ class ModelSpec(_Strict):
     name: str = Field(description="a registered model (see `fractaliso models`), or the name "
                                   "of a user-defined model")
     parameters: dict[str, float] = Field(default_factory=dict)
-    # User-defined models only (issue 4); defaults are documented in models/user.py.
+    # User-defined models only; defaults are documented in models/user/.
     kind: Literal["ode", "map"] | None = None
     title: str | None = None
     variables: list[str] | None = None
@@ -245,7 +245,7 @@ class PscSpec(_Strict):
 
 
 class StudySpec(_Strict):
-    """β at several settings (issue 10): ``horizon`` (T continued from stored end states),
+    """β at several settings: ``horizon`` (T continued from stored end states),
     ``rtol`` (integration tolerance), ``sample_size`` (nested n_pt on the segment), or
     ``segments`` (several sets A: the paper's claim that β does not depend on A)."""
 
