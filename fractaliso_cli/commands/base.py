@@ -247,6 +247,15 @@ def _checkpointed(command: Command, ctx: Context, path: Path):
     return res
 
 
+def figure(ctx: Context, suffix: str, fig) -> list[Path]:
+    """Write ``fig`` as ``<name><suffix>`` at the config's dpi; [its path] for the summary."""
+    from ..plots.figure import save
+
+    png = ctx.out_path(suffix)
+    save(fig, png, dpi=ctx.cfg.plot.dpi)
+    return [png]
+
+
 def report_check(check) -> None:
     """Print a convergence check's summary and, if it failed, what to do."""
     if check is None:

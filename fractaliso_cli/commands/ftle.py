@@ -9,7 +9,7 @@ from typing import Annotated
 import typer
 
 from ..results.rows import Check, Row, settings_of
-from .base import Command, CommandError, Option, _echo
+from .base import Command, CommandError, Option, _echo, figure
 
 
 def requires(cfg):
@@ -55,7 +55,6 @@ def _phase_beside(ctx):
 
 
 def draw(res, ctx):
-    from ..plots.figure import save
     from ..plots.ftle import plot_ftle
 
     phase = _phase_beside(ctx)
@@ -65,9 +64,7 @@ def draw(res, ctx):
 
         model, params = resolve_model(ctx.cfg)
         orbit = find_cycle(ctx.cfg, model, params).points
-    png = ctx.out_path(".ftle.png")
-    save(plot_ftle(res, phase=phase, orbit=orbit), png, dpi=ctx.cfg.plot.dpi)
-    return [png]
+    return figure(ctx, ".ftle.png", plot_ftle(res, phase=phase, orbit=orbit))
 
 
 def show(res, ctx):

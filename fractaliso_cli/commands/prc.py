@@ -6,7 +6,7 @@ import math
 
 from ..paper import paper
 from ..results.rows import N_SIGMA, Row, band_around, settings_of
-from .base import Command, _echo, report_check
+from .base import Command, _echo, figure, report_check
 
 
 def requires(cfg):
@@ -30,12 +30,9 @@ def write(path, res, ctx):
 
 
 def draw(res, ctx):
-    from ..plots.figure import save
     from ..plots.prc import plot_prc
 
-    png = ctx.out_path(".prc.png")
-    save(plot_prc(res, title=ctx.cfg.plot.title), png, dpi=ctx.cfg.plot.dpi)
-    return [png]
+    return figure(ctx, ".prc.png", plot_prc(res, title=ctx.cfg.plot.title))
 
 
 def show(res, ctx):

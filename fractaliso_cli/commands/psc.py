@@ -6,7 +6,7 @@ import math
 
 from ..paper import paper, source
 from ..results.rows import N_SIGMA, Row, band_around, settings_of
-from .base import Command, _echo, report_check
+from .base import Command, _echo, figure, report_check
 from .place import write_placement
 
 
@@ -33,12 +33,9 @@ def write(path, res, ctx):
 
 
 def draw(res, ctx):
-    from ..plots.figure import save
     from ..plots.psc import plot_psc
 
-    png = ctx.out_path(".psc.png")
-    save(plot_psc(res), png, dpi=ctx.cfg.plot.dpi)
-    return [png]
+    return figure(ctx, ".psc.png", plot_psc(res))
 
 
 def show(res, ctx):

@@ -5,7 +5,7 @@ from __future__ import annotations
 import json
 
 from ..results.rows import N_SIGMA, Row, band_around, settings_of
-from .base import Command, _echo
+from .base import Command, _echo, figure
 from .place import write_placement
 
 
@@ -29,12 +29,9 @@ def write(path, res, ctx):
 
 
 def draw(res, ctx):
-    from ..plots.figure import save
     from ..plots.study import plot_study
 
-    png = ctx.out_path(".study.png")
-    save(plot_study(res), png, dpi=ctx.cfg.plot.dpi)
-    return [png]
+    return figure(ctx, ".study.png", plot_study(res))
 
 
 def show(res, ctx):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .base import Command, _echo
+from .base import Command, _echo, figure
 
 
 def requires(cfg):
@@ -27,12 +27,9 @@ def write(path, res, ctx):
 
 
 def draw(res, ctx):
-    from ..plots.figure import save
     from ..plots.sweep import plot_sweep
 
-    png = ctx.out_path(".sweep.png")
-    save(plot_sweep(res, title=ctx.cfg.plot.title), png, dpi=ctx.cfg.plot.dpi)
-    return [png]
+    return figure(ctx, ".sweep.png", plot_sweep(res, title=ctx.cfg.plot.title))
 
 
 def show(res, ctx):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from ..paper import REFERENCE
 from ..results.rows import Row, settings_of
-from .base import Command, _echo
+from .base import Command, _echo, figure
 
 
 def requires(cfg):
@@ -27,12 +27,9 @@ def write(path, res, ctx):
 
 
 def draw(res, ctx):
-    from ..plots.figure import save
     from ..plots.ftle import plot_trajectories
 
-    png = ctx.out_path(".traj.png")
-    save(plot_trajectories(res, title=ctx.cfg.plot.title), png, dpi=ctx.cfg.plot.dpi)
-    return [png]
+    return figure(ctx, ".traj.png", plot_trajectories(res, title=ctx.cfg.plot.title))
 
 
 def show(res, ctx):
