@@ -63,11 +63,12 @@ def run_command(name: str, config, *, profile: str | None = None, out=None,
                 **overrides):
     """Run the command ``name`` on ``config``; its result as an ``xarray.Dataset``."""
     from .commands import COMMANDS, Context, execute, load
-    from .commands.base import QUIET
+    from .commands.base import QUIET, check_options
 
     command = COMMANDS[name]
     with tempfile.TemporaryDirectory(prefix="fractaliso-") as tmp:
         folder = Path(out) if out is not None else Path(tmp)
+        check_options(folder, scheduler)
         folder.mkdir(parents=True, exist_ok=True)
         path, shown, load_profile = _config_file(config, profile, overrides, folder,
                                                  command.loader == "network")

@@ -110,9 +110,9 @@ def _run_declared(command: Command, config: Path, quick: bool = False,
                   fresh: bool = False, progress: bool = True, force: bool = False,
                   **options) -> None:
     from .commands import CommandError, Context, Interrupted, execute
-    from .config.options import check_out_dir
+    from .commands.base import check_options
 
-    check_out_dir(out)  # before the config is even loaded
+    check_options(out, scheduler)
     cfg, text, chosen = _load(config, quick, profile, command)
     ctx = Context(config, cfg, text, chosen, out, workers=workers, scheduler=scheduler,
                   fresh=fresh, progress=progress, options=options, force=force)
@@ -245,10 +245,9 @@ def plot_cmd(result: Annotated[Path, typer.Argument(help="a result file (.h5)")]
                  min=0, help="isochrons to draw (default: the config's)")] = None) -> None:
     """Redraw a phase result without computing (its config and numbers are in the file)."""
     import h5py
-    import tomllib
-    import yaml
 
     from .config import ConfigError, validate_config
+    from .config.loading import parse_config_text
     from .experiments.common import resolve_model
     from .io.results import read_phase
     from .plots.figure import save
@@ -265,11 +264,11 @@ def plot_cmd(result: Annotated[Path, typer.Argument(help="a result file (.h5)")]
               "commands redraw theirs when run again on an up-to-date result)", 2)
     try:
         try:
-            raw = tomllib.loads(text)
-        except tomllib.TOMLDecodeError:
-            raw = yaml.safe_load(text)
+            raw = parse_config_text(text, "TOML", result)
+        except ConfigError:  # the stored text of a YAML config
+            raw = parse_config_text(text, "YAML", result)
         cfg = validate_config(raw, None if profile == "default" else profile, str(result))
-    except (ConfigError, yaml.YAMLError) as exc:
+    except ConfigError as exc:
         _fail(f"the config stored in {result} no longer validates: {exc}", 2)
     res = read_phase(result, resolve_model(cfg)[0])
     pl = cfg.plot

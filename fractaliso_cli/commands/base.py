@@ -112,6 +112,16 @@ class Command:
     resolved: Callable | None = None  # ctx → the resolved config stored (default: the config's)
 
 
+def check_options(out: Path, scheduler: str | None) -> None:
+    """``--out`` and ``--scheduler`` checked before the config is loaded or anything computed
+    (OptionError, exit 2); the Dask client itself would wait 30 s, then raise a traceback."""
+    from ..config.options import check_out_dir, check_scheduler
+
+    check_out_dir(out)
+    if scheduler is not None:
+        check_scheduler(scheduler, timeout=5)
+
+
 def load(command: Command, config: Path, profile: str | None):
     """(cfg, text) of ``config`` under ``profile``; ConfigError on bad input."""
     if command.loader == "network":
@@ -124,13 +134,9 @@ def load(command: Command, config: Path, profile: str | None):
 
 
 def execute(command: Command, ctx: Context) -> Any:
-    """Run ``command`` on ``ctx``: the one skeleton of every command.  Raises CommandError for
-    a clean exit with a message, Interrupted on SIGINT/SIGTERM."""
-    from ..config.options import check_out_dir, check_scheduler
-
-    check_out_dir(ctx.out)  # the options first: nothing is computed for a bad one
-    if ctx.scheduler is not None:  # the Dask client itself would wait 30 s, then a traceback
-        check_scheduler(ctx.scheduler, timeout=5)
+    """Run ``command`` on ``ctx``: the one skeleton of every command (its options checked
+    first by :func:`check_options`).  Raises CommandError for a clean exit with a message,
+    Interrupted on SIGINT/SIGTERM."""
     if command.requires is not None:
         missing = command.requires(ctx.cfg)
         if missing:

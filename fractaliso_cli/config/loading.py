@@ -242,6 +242,12 @@ def read_config_text(path: str | Path) -> tuple[str, dict]:
     if "\x00" in text:
         raise ConfigError("file", f"{p} contains NUL bytes: it is not a text file; save the "
                           "config as UTF-8 text", str(p))
+    return text, parse_config_text(text, kind, p)
+
+
+def parse_config_text(text: str, kind: str, p: str | Path) -> dict:
+    """The mapping of a config's ``text`` (``kind`` "TOML" or "YAML"; ``p`` names it in
+    messages), with the nesting, duplicate-key, alias and shape limits of a config file."""
     if ("[" * 8 in text or "{" * 8 in text) and _bracket_depth(text, MAX_DEPTH) > MAX_DEPTH:
         raise ConfigError("file", f"{p} nests tables or lists more than {MAX_DEPTH} levels "
                           "deep; a config needs a few", str(p))
@@ -265,7 +271,7 @@ def read_config_text(path: str | Path) -> tuple[str, dict]:
     if not isinstance(raw, dict):
         raise ConfigError("file", f"{p} must hold a table of fields at top level", str(p))
     _check_shape(raw, p)
-    return text, raw
+    return raw
 
 
 def validate_config(raw: dict, profile: str | None = None, path: str = "") -> Config:

@@ -15,6 +15,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
+from .hdf5 import parse_fixed
 from .variables import describe
 
 
@@ -42,17 +43,6 @@ def _described(ds: h5py.Dataset, name: str, attrs: dict) -> dict:
            if k not in ("CLASS", "NAME", "REFERENCE_LIST", "DIMENSION_LIST", "DIMENSION_LABELS",
                          "_Netcdf4Dimid")}
     return {**describe(name, attrs), **own}
-
-
-def _fixed_coords(text: str) -> dict[str, float]:
-    out = {}
-    for part in filter(None, (text or "").split(",")):
-        name, _, value = part.partition("=")
-        try:
-            out[name.strip()] = float(value)
-        except ValueError:
-            continue
-    return out
 
 
 def open_result(path: str | Path):
@@ -83,7 +73,7 @@ def open_result(path: str | Path):
     ds = xr.Dataset({k: xr.Variable(d, v, a) for k, (d, v, a) in variables.items()},
                     coords={k: xr.Variable(d, v, a) for k, (d, v, a) in coords.items()},
                     attrs=attrs)
-    for name, value in _fixed_coords(str(attrs.get("fixed", ""))).items():
+    for name, value in parse_fixed(str(attrs.get("fixed", ""))).items():
         if name not in ds.coords:
             ds = ds.assign_coords({name: xr.Variable((), value, describe(name, attrs))})
     # the varied axes of a cross-section are state variables of the model

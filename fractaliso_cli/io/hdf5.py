@@ -79,3 +79,15 @@ def dataset_names(path: str | Path) -> set[str]:
     """The names of a result file's root datasets."""
     with h5py.File(path, "r") as f:
         return {k for k, v in f.items() if isinstance(v, h5py.Dataset)}
+
+
+def parse_fixed(text: str) -> dict[str, float]:
+    """The ``fixed`` attribute of a result ("z=319.0,y=0.0") as {variable: value}."""
+    out = {}
+    for part in filter(None, (text or "").split(",")):
+        name, _, value = part.partition("=")
+        try:
+            out[name.strip()] = float(value)
+        except ValueError:
+            continue
+    return out

@@ -9,7 +9,7 @@ import numpy as np
 
 from ..analysis.cycle import CycleResult
 from ..results import PhaseResult
-from .hdf5 import write_result
+from .hdf5 import parse_fixed, write_result
 from .provenance import provenance
 
 
@@ -264,10 +264,7 @@ def read_phase(path: Path, model):
         arrays = {k: f[k][()] for k in ("phase", "status", "nfev", "horizon_used", "converged")}
         cycle = types.SimpleNamespace(points=f["cycle/points"][()]) if "cycle" in f else None
         initial = f["initial"][()] if "initial" in f else None
-    fixed = {}
-    for part in filter(None, str(a.get("fixed", "")).split(",")):
-        k, _, v = part.partition("=")
-        fixed[k] = float(v)
+    fixed = parse_fixed(str(a.get("fixed", "")))
     problem = types.SimpleNamespace(model=model, adaptive=bool(int(a.get("adaptive", 0))),
                                     settle_tol=float(a.get("settle_tol", 0.0) or 0.0),
                                     omega0=float(a["omega0"]))
