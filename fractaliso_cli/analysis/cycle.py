@@ -22,6 +22,7 @@ import numpy as np
 from ..integrate import api
 from ..integrate.api import Integrator
 from ..models.base import Model
+from ..models.observable import Observable
 
 TWO_PI = 2.0 * math.pi
 
@@ -65,7 +66,7 @@ def _cycle_phase_of(model, params, point, period, omega, observable, integrator,
 
 
 def ode_cycle(model: Model, params: np.ndarray, start: np.ndarray, *, period_guess: float,
-              observable: int, integrator: Integrator, transient_periods: float = 100.0,
+              observable: Observable | int, integrator: Integrator, transient_periods: float = 100.0,
               returns: int = 5, n_points: int = 1000, range_samples: int = 200_000,
               section_variable: int = 0, return_tol: float = 1e-6) -> CycleResult:
     """Find the attracting cycle reached from ``start``.
@@ -123,7 +124,8 @@ def ode_cycle(model: Model, params: np.ndarray, start: np.ndarray, *, period_gue
                        float(dist[last - 1]))
 
 
-def map_circle(model: Model, params: np.ndarray, start: np.ndarray, *, observable: int,
+def map_circle(model: Model, params: np.ndarray, start: np.ndarray, *,
+               observable: Observable | int,
                angle_variable: int, n_transient: int = 100_000, n_average: int = 1_000_000,
                n_points: int = 1000) -> CycleResult:
     """The attracting invariant circle of a map and its rotation number."""

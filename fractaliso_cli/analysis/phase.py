@@ -17,18 +17,21 @@ import numpy as np
 from ..integrate import api
 from ..integrate.api import Integrator
 from ..models.base import Model
+from ..models.observable import Observable
 
 TWO_PI = 2.0 * math.pi
 
 
 @dataclass(frozen=True)
 class PhaseProblem:
-    """Everything needed to compute Θ for any batch of initial conditions (picklable)."""
+    """Everything needed to compute Θ for any batch of initial conditions (picklable).
+
+    ``observable``: g, an :class:`Observable` (an int is taken as that state variable)."""
 
     model: Model
     params: tuple[float, ...]
     omega0: float
-    observable: int
+    observable: Observable | int
     horizon: float
     window: Literal["full", "last_period"]
     integrator: Integrator
@@ -38,6 +41,12 @@ class PhaseProblem:
     settle_periods: int = 2
     min_horizon: float = 0.0
     lanes: int | str = "auto"  # fixed-horizon ODE kernels: "auto", 1 (scalar), 4 or 8
+
+    def __post_init__(self):
+        if not isinstance(self.observable, Observable):
+            index = int(self.observable)
+            object.__setattr__(self, "observable",
+                               Observable(text=self.model.variables[index], index=index))
 
     @property
     def window_start(self) -> float:

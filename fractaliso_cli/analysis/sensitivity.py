@@ -150,14 +150,14 @@ def _ols(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
 
 def fit_power_law(eps: np.ndarray, values: np.ndarray, *, lo: int | None = None,
                   hi: int | None = None, region: LargestLinearRegion | None = None,
-                  floor: float = 0.0) -> SlopeFit:
+                  floor: float = 0.0, first: int = 0) -> SlopeFit:
     """Least-squares slope of ln(values) against ln(eps) over [lo, hi] or an automatic range
-    (starting above ``FLOOR_MARGIN`` × ``floor``)."""
+    (from index ``first`` on, and starting above ``FLOOR_MARGIN`` × ``floor``)."""
     eps = np.asarray(eps, dtype=float)
     values = np.asarray(values, dtype=float)
     if lo is None or hi is None:
         above = np.flatnonzero(np.nan_to_num(values) > FLOOR_MARGIN * floor) if floor else [0]
-        start = min(int(above[0]) if len(above) else len(eps), len(eps) - 2)
+        start = min(max(int(above[0]) if len(above) else len(eps), first), len(eps) - 2)
         lo, hi = (region or LargestLinearRegion()).find(eps, values, start)
     sel = slice(lo, hi + 1)
     x = np.log(eps[sel])
@@ -227,6 +227,7 @@ class SensitivityResult:
     n_valid: int
     n_total: int
     tails: TailDiagnostics | None = None  # how many points ⟨f⟩ rests on, per ε
+    resolvable: float = 0.0  # smallest ε that double precision resolves at the points (0: any)
 
     @property
     def alpha(self) -> float:
@@ -240,11 +241,14 @@ class SensitivityResult:
 def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray,
                          eps: np.ndarray, *, delta_theta=(0.5,), fit_range=None,
                          region: LargestLinearRegion | None = None, n_boot: int = 200,
-                         rng: np.random.Generator | None = None) -> SensitivityResult:
+                         rng: np.random.Generator | None = None,
+                         resolvable: float = 0.0) -> SensitivityResult:
     """Both estimators of Sec. IV from the phases of the sample points and their neighbours.
 
     ``fit_range`` = (ε_min, ε_max) fixes the scaling range; None finds it automatically on
-    ⟨f⟩ and uses the same range for the M_δθ fits.
+    ⟨f⟩ and uses the same range for the M_δθ fits.  ε below ``resolvable`` (see
+    :func:`resolvable_epsilon`) are kept out of automatic fits; a fixed range that includes
+    them gets a warning.
     """
     eps = np.asarray(eps, dtype=float)
     order = np.argsort(eps)
@@ -253,13 +257,19 @@ def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray
     valid_rows = np.isfinite(center)
     f = f[valid_rows]
     mf = mean_sensitivity(f)
-    floor = noise_floor(eps, mf) if fit_range is None else 0.0
+    first = int(np.searchsorted(eps, resolvable)) if resolvable > 0 else 0
+    floor = noise_floor(eps[first:], mf[first:]) if fit_range is None else 0.0
     if fit_range is not None:
         lo = int(np.searchsorted(eps, fit_range[0] * (1 - 1e-9)))
         hi = int(np.searchsorted(eps, fit_range[1] * (1 + 1e-9), side="right") - 1)
         fit = fit_power_law(eps, mf, lo=lo, hi=hi)
+        if lo < first:
+            fit.warnings.append(_unresolved_warning(eps, first, resolvable, "are in the fit"))
     else:
-        fit = fit_power_law(eps, mf, region=region, floor=floor)
+        fit = fit_power_law(eps, mf, region=region, floor=floor, first=first)
+        if first:
+            fit.warnings.append(_unresolved_warning(eps, first, resolvable,
+                                                    "are left out of the fit"))
         if floor:
             fit.warnings.append(f"<f> levels off at {floor:.2e} rad at small epsilon "
                                 "(integration noise): those epsilon are left out of the fit; "
@@ -289,4 +299,27 @@ def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray
         _name_the_plateau(fit, tails, floor)
     return SensitivityResult(eps, f, mf, dts, frac, fit, floor, fits_m, 1.0 - slopes,
                              np.sqrt(eps[1:] * eps[:-1]), int(valid_rows.sum()), len(center),
-                             tails)
+                             tails, float(resolvable))
+
+
+RESOLUTION_ULPS = 1e3
+"""A perturbation ε is resolved when it is at least this many ulps of the state."""
+
+
+def resolvable_epsilon(points: np.ndarray) -> float:
+    """The smallest ε that double precision resolves along the paths from ``points``:
+    RESOLUTION_ULPS × ulp(max |x_k|) over the given states (the sample points and a point of
+    the cycle: a path that contracts onto the cycle is largest at one of them).  Below it the
+    rounding of x + ε e, and of every step after, is a sizeable part of ε (the map of
+    Sec. III.B on x = 1000: ulp(1000) = 1.1e-13, so ε < 1.1e-10)."""
+    finite = np.abs(np.asarray(points, dtype=float))
+    finite = finite[np.isfinite(finite)]
+    if not finite.size:
+        return 0.0
+    return float(RESOLUTION_ULPS * np.spacing(np.max(finite)))
+
+
+def _unresolved_warning(eps, first: int, resolvable: float, what: str) -> str:
+    return (f"epsilon below {resolvable:.2e} ({first} value{'s' if first > 1 else ''}, down to "
+            f"{eps[0]:.0e}) is under what double precision resolves at the sample points "
+            f"({RESOLUTION_ULPS:.0e} ulp of their largest component); those values {what}")

@@ -30,10 +30,11 @@ def check_against_model(cfg: Config, path: str) -> None:
             raise ConfigError("model.parameters", f"unknown parameter {unknown[0]!r}; model "
                               f"'{model.name}' has {', '.join(model.parameters)}", path)
     allowed = ", ".join(model.variables)
-    for field, var in (("phase.observable", cfg.phase.observable),
-                       ("cycle.section_variable", cfg.cycle.section_variable)):
-        if var is not None and var not in model.variables:
-            raise ConfigError(field, f"unknown variable {var!r}; allowed: {allowed}", path)
+    var = cfg.cycle.section_variable
+    if var is not None and var not in model.variables:
+        raise ConfigError("cycle.section_variable", f"unknown variable {var!r}; allowed: "
+                          f"{allowed}", path)
+    _check_observable(cfg, model, path)
     if cfg.cycle.start is not None and len(cfg.cycle.start) != model.dim:
         raise ConfigError("cycle.start", f"needs {model.dim} values ({allowed}), "
                           f"got {len(cfg.cycle.start)}", path)
@@ -381,3 +382,21 @@ def _check_prc_network(cfg: Config, model, path: str) -> None:
         if d is not None and d not in model.variables:
             raise ConfigError("network.direction", f"unknown variable {d!r}; allowed: "
                               f"{allowed}", path)
+
+
+def _check_observable(cfg: Config, model, path: str) -> None:
+    """phase.observable (or a user model's model.observable): a variable or an expression
+    that parses, checks and, if complex, splits into real and imaginary parts."""
+    from ..models.observable import observable_of
+    from ..models.user import UserModelError
+
+    spec, field = cfg.phase.observable, "phase.observable"
+    if spec is None:
+        spec, field = model.observable, "model.observable"
+    try:
+        observable_of(model, spec, field)
+    except UserModelError as exc:
+        raise ConfigError(exc.field, f"{exc.message} (an observable is a variable of the model "
+                          f"({', '.join(model.variables)}), an expression of its variables "
+                          "and parameters such as \"exp(2j*pi*y)\", or a pair [\"real part\", "
+                          "\"imaginary part\"])", path) from None

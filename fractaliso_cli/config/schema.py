@@ -5,7 +5,7 @@ Every problem is reported as :class:`ConfigError` naming the field and the allow
 
 from __future__ import annotations
 
-from typing import Any, Literal
+from typing import Annotated, Any, Literal
 
 from pydantic import (
     BaseModel,
@@ -17,6 +17,10 @@ from pydantic import (
     model_validator,
 )
 
+
+
+ObservablePair = Annotated[list[str], Field(min_length=2, max_length=2)]
+"""An observable as [real part, imaginary part]."""
 
 class ConfigError(ValueError):
     """A config problem; ``field`` is the dotted path of the offending entry."""
@@ -60,7 +64,7 @@ class ModelSpec(_Strict):
     equations: dict[str, str | float] | None = None
     auxiliary: dict[str, str | float] | None = None
     moduli: dict[str, PositiveFloat] | None = None
-    observable: str | None = None
+    observable: str | ObservablePair | None = None
     omega0: PositiveFloat | None = None
     horizon: PositiveFloat | None = None
     rtol: PositiveFloat | None = None
@@ -74,7 +78,11 @@ class ModelSpec(_Strict):
 class PhaseSpec(_Strict):
     """How Θ is computed; unset fields take the model's paper defaults."""
 
-    observable: str | None = None
+    observable: str | ObservablePair | None = Field(
+        None, description="g of the Fourier average: a state variable (\"y\"), an expression "
+        "of the variables and parameters, complex allowed (\"exp(2j*pi*y)\"), or a pair "
+        "[\"real part\", \"imaginary part\"]; unset: the model's (the paper's table of "
+        "simulation parameters)")
     omega0: Literal["paper", "computed"] | PositiveFloat = "paper"
     horizon: PositiveFloat | None = None
     window: Literal["full", "last_period"] | None = None

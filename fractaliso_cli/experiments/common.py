@@ -12,6 +12,7 @@ from ..config import Config, ExecutionSpec
 from ..execution.options import Execution
 from ..integrate.api import STATUS_NAMES, Integrator, sample_trajectories
 from ..models import Model, get_model
+from ..models.observable import Observable, observable_of
 
 TWO_PI = 2.0 * math.pi
 
@@ -61,12 +62,11 @@ def find_cycle(cfg: Config, model: Model, params: np.ndarray) -> CycleResult:
         start = np.array(model.reference.point, dtype=np.float64)
     else:
         raise ValueError(f"model '{model.name}' has no reference point: set cycle.start")
-    observable_name = cfg.phase.observable or model.observable
-    observable = model.index(observable_name)
+    observable = observable_of_config(cfg, model)
     if model.kind == "map":
         # The angle is the observable when it is reduced modulo a period (both paper maps).
-        angle = observable_name if observable_name in model.moduli else next(
-            iter(model.moduli), model.variables[-1])
+        name = observable.text if observable.is_variable else ""
+        angle = name if name in model.moduli else next(iter(model.moduli), model.variables[-1])
         return map_circle(model, params, start, observable=observable,
                           angle_variable=model.index(angle), n_points=cy.n_points)
     section = model.index(cy.section_variable) if cy.section_variable else 0
@@ -80,6 +80,13 @@ def find_cycle(cfg: Config, model: Model, params: np.ndarray) -> CycleResult:
                      integrator=Integrator(cy.method, cy.rtol, cy.atol),
                      transient_periods=cy.transient_periods, returns=cy.returns,
                      n_points=cy.n_points, section_variable=section)
+
+
+def observable_of_config(cfg: Config, model: Model) -> Observable:
+    """g of cfg: phase.observable, else the model's (a variable or an expression)."""
+    if cfg.phase.observable is not None:
+        return observable_of(model, cfg.phase.observable, "phase.observable")
+    return observable_of(model, model.observable, "model.observable")
 
 
 def rough_period(model: Model, params: np.ndarray, start: np.ndarray, variable: int,
@@ -128,7 +135,7 @@ def phase_problem(cfg: Config, model: Model, params: np.ndarray,
         model=model,
         params=tuple(float(v) for v in params),
         omega0=omega0,
-        observable=model.index(ph.observable or model.observable),
+        observable=observable_of_config(cfg, model),
         horizon=float(ph.horizon if ph.horizon is not None else model.horizon),
         window=ph.window or model.window,
         integrator=phase_integrator(cfg, model),

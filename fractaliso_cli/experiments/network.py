@@ -237,7 +237,7 @@ def markdown_tables(res: NetworkResult) -> str:
         lines.append(
             f"| {m.label} ({m.model}) | {'—' if m.beta is None else f'{m.beta:.2f}'} | "
             f"{m.beta_source} | {m.v_range:.6g} | {m.cycle.period:.6g} | {pb.omega0:.8g} "
-            f"({m.omega0_source}) | {pb.model.variables[pb.observable]} | {pb.horizon:g} | "
+            f"({m.omega0_source}) | {pb.observable.text} | {pb.horizon:g} | "
             f"{pb.integrator.rtol:g} | {m.n_failed}/{m.error.size} |")
     lines.append("")
     head = "| pulse size ‖e‖ | " + " | ".join(f"{lab} | paper" for lab in labels) + " |"

@@ -13,7 +13,12 @@ from pathlib import Path
 
 import numpy as np
 
-from ..analysis.sensitivity import LargestLinearRegion, SensitivityResult, estimate_sensitivity
+from ..analysis.sensitivity import (
+    LargestLinearRegion,
+    SensitivityResult,
+    estimate_sensitivity,
+    resolvable_epsilon,
+)
 from ..config import Config, ConfigError, SegmentSpec, resolved_json
 from ..execution.phases import run_phases
 from ..models import Model
@@ -63,13 +68,29 @@ def split_phases(phase: np.ndarray, n: int, m: int):
     return phase[:n], phase[n:n + n * m].reshape(n, m), phase[n + n * m:].reshape(n, m)
 
 
-def estimate(cfg: Config, center, minus, plus, eps) -> SensitivityResult:
-    """Both estimators with the config's fit settings and seed."""
+def estimate(cfg: Config, center, minus, plus, eps, points=None) -> SensitivityResult:
+    """Both estimators with the config's fit settings and seed; ε that double precision does
+    not resolve at ``points`` (default: the config's set A) stay out of automatic fits."""
     ps = cfg.psc
     fit_range = None if ps.fit_range == "auto" else tuple(ps.fit_range)
     return estimate_sensitivity(center, minus, plus, eps, delta_theta=ps.delta_theta,
                                 fit_range=fit_range, region=LargestLinearRegion(ps.fit_tolerance),
-                                n_boot=ps.bootstrap, rng=np.random.default_rng(cfg.seed))
+                                n_boot=ps.bootstrap, rng=np.random.default_rng(cfg.seed),
+                                resolvable=resolvable_at(cfg, points))
+
+
+def resolvable_at(cfg: Config, points=None) -> float:
+    """:func:`~..analysis.sensitivity.resolvable_epsilon` of ``points`` (default: the set A
+    of cfg) and of the model's reference point on the cycle, where it has one."""
+    model, _ = resolve_model(cfg)
+    if points is None:
+        if cfg.psc.segment == "auto":
+            return 0.0
+        _, points = segment_points(cfg.psc.segment, model)
+    states = [np.atleast_2d(np.asarray(points, dtype=float))]
+    if model.reference is not None:
+        states.append(np.atleast_2d(np.asarray(model.reference.point, dtype=float)))
+    return resolvable_epsilon(np.concatenate([s.ravel() for s in states]))
 
 
 def require_basin(center: np.ndarray, field: str = "psc.segment") -> None:
@@ -113,7 +134,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                              label=cfg.name)
     center, minus, plus = split_phases(res.phase, len(coord), len(eps))
     require_basin(center)
-    sens = estimate(cfg, center, minus, plus, eps)
+    sens = estimate(cfg, center, minus, plus, eps, x)
     check = None
     if cfg.check.sample:
         check = convergence_check(problem, batch, res.phase, cfg.check, cfg.seed,

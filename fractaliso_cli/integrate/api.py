@@ -13,6 +13,7 @@ from types import ModuleType
 import numpy as np
 
 from ..models.base import Model
+from ..models.observable import Observable
 from .codegen import kernels_for
 from .lanes import lane_kernels_for, resolve_lanes, slp_vectorized
 
@@ -22,10 +23,24 @@ METHOD_IDS = {"RK45": 0, "DOP853": 1}
 STATUS_NAMES = {0: "ok", 1: "escaped", 2: "step_underflow", 3: "max_steps", 4: "zero_average", 5: "nonfinite_input", 6: "nonfinite_average"}  # noqa: E501 (4-6: set after the kernel, analysis/phase.py)
 
 
-def kernels(model: Model) -> ModuleType:
-    """The compiled kernel module specialised to ``model``."""
+def kernels(model: Model, observable: Observable | None = None) -> ModuleType:
+    """The compiled kernel module specialised to ``model`` (and to an expression
+    ``observable``; None or a state variable: the model's common module)."""
     return kernels_for(model.module, model.rhs_name, model.jac_name,
-                       getattr(model, "cache_key", ""))
+                       getattr(model, "cache_key", ""), observable)
+
+
+def _observed(model: Model, observable: Observable | int) -> tuple[ModuleType, int, bool]:
+    """(kernel module, the kernels' ``obs`` index, whether lane kernels may run) for g.
+
+    g is a state variable (an index or a variable :class:`Observable`) or an expression; the
+    lane kernels read a state variable only, so an expression runs on the scalar kernels.
+    """
+    if isinstance(observable, Observable):
+        if not observable.is_variable:
+            return kernels(model, observable), 0, False
+        observable = observable.index
+    return kernels(model), int(observable), True
 
 
 def lane_kernels(model: Model, lanes: int) -> ModuleType:
@@ -84,15 +99,17 @@ def _as_batch(model: Model, x0) -> np.ndarray:
     return x0
 
 
-def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, observable: int,
+def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
+                         observable: Observable | int,
                          t_end: float, t_window: float, integrator: Integrator,
                          radius: float | None = None, lanes="auto") -> FourierAverages:
     """(1/(t_end - t_window)) ∫_{t_window}^{t_end} g(φ(t, x0)) e^{-i omega t} dt for each x0.
 
     The paper's eq. (Fourier_av) over [0, T] (``t_window`` = 0) or its last-period variant of
-    Appendix C (``t_window`` = T - T0), with g = x[observable].  ``lanes``: "auto", 1 (the
-    scalar kernels), 4 or 8 trajectories in lockstep (see :func:`.lanes.resolve_lanes`); the
-    results are bitwise the same for every choice.
+    Appendix C (``t_window`` = T - T0), with g = x[observable] or an expression
+    (:mod:`fractaliso_cli.models.observable`).  ``lanes``: "auto", 1 (the scalar kernels),
+    4 or 8 trajectories in lockstep (see :func:`.lanes.resolve_lanes`); the results are
+    bitwise the same for every choice.  An expression observable runs on the scalar kernels.
     """
     x0 = _as_batch(model, x0)
     m = x0.shape[0]
@@ -102,18 +119,19 @@ def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, 
     state = np.empty_like(x0)
     p = np.ascontiguousarray(params, dtype=np.float64)
     r = float(radius or model.domain_radius)
-    n_lanes = resolve_lanes(lanes, m)
+    module, obs, lanes_ok = _observed(model, observable)
+    n_lanes = resolve_lanes(lanes, m) if lanes_ok else 1
     if n_lanes > 1:
         with slp_vectorized():
             lane_kernels(model, n_lanes).lane_fourier_batch(
                 x0, np.zeros(m), np.full(m, float(integrator.first_step)), np.zeros((m, 2)), p,
                 integrator.method_id, integrator.rtol, integrator.atol, float(t_end),
-                float(t_window), float(omega), int(observable), r, int(integrator.max_steps),
+                float(t_window), float(omega), obs, r, int(integrator.max_steps),
                 float(integrator.max_step), acc, status, nfev, state, np.zeros(m))
     else:
-        kernels(model).ode_fourier_batch(
+        module.ode_fourier_batch(
             x0, p, integrator.method_id, integrator.rtol, integrator.atol, float(t_end),
-            float(t_window), float(omega), int(observable), r, int(integrator.max_steps),
+            float(t_window), float(omega), obs, r, int(integrator.max_steps),
             float(integrator.first_step), float(integrator.max_step), acc, status, nfev, state,
         )
     average = (acc[:, 0] + 1j * acc[:, 1]) / (t_end - t_window)
@@ -144,8 +162,8 @@ class FourierContinuation:
 
 
 def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.ndarray, *,
-                         omega: float, observable: int, t_end: float, t_window: float,
-                         integrator: Integrator, radius: float | None = None,
+                         omega: float, observable: Observable | int, t_end: float,
+                         t_window: float, integrator: Integrator, radius: float | None = None,
                          lanes="auto") -> FourierContinuation:
     """Continue every trajectory of ``prev`` that is still OK to t_end, adding the Fourier
     quadrature over [max(t, t_window), t_end] to what it holds.
@@ -167,16 +185,17 @@ def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.nda
     nfev = np.zeros(m, dtype=np.int64)
     state = np.empty((m, model.dim))
     h = np.zeros(m)
-    n_lanes = resolve_lanes(lanes, m)
+    module, obs, lanes_ok = _observed(model, observable)
+    n_lanes = resolve_lanes(lanes, m) if lanes_ok else 1
     kernel = (lane_kernels(model, n_lanes).lane_fourier_batch if n_lanes > 1
-              else kernels(model).ode_fourier_resume_batch)
+              else module.ode_fourier_resume_batch)
     with slp_vectorized() if n_lanes > 1 else nullcontext():
         kernel(
             np.ascontiguousarray(prev.state[ok]), np.ascontiguousarray(prev.t[ok]),
             np.ascontiguousarray(prev.h[ok]), np.ascontiguousarray(prev.acc[ok]),
             np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
             integrator.rtol, integrator.atol, float(t_end), float(t_window), float(omega),
-            int(observable), float(radius or model.domain_radius), int(integrator.max_steps),
+            obs, float(radius or model.domain_radius), int(integrator.max_steps),
             float(integrator.max_step), acc, status, nfev, state, h)
     out.t[ok] = np.where(status == 0, t_end, np.nan)
     out.state[ok], out.h[ok], out.acc[ok], out.status[ok] = state, h, acc, status
@@ -184,8 +203,8 @@ def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.nda
     return out
 
 
-def map_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, observable: int,
-                         n_iter: int, n_window: int = 0,
+def map_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
+                         observable: Observable | int, n_iter: int, n_window: int = 0,
                          radius: float | None = None) -> FourierAverages:
     """(1/(n_iter - n_window + 1)) Σ_{t=n_window}^{n_iter} g(x_t) e^{-i omega t}.
 
@@ -196,9 +215,10 @@ def map_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, 
     acc = np.zeros((m, 2))
     status = np.zeros(m, dtype=np.int64)
     state = np.empty_like(x0)
-    kernels(model).map_fourier_batch(
+    module, obs, _ = _observed(model, observable)
+    module.map_fourier_batch(
         x0, np.ascontiguousarray(params, dtype=np.float64), model.modulus_vector(),
-        int(n_iter), int(n_window), float(omega), int(observable),
+        int(n_iter), int(n_window), float(omega), obs,
         float(radius or model.domain_radius), acc, status, state,
     )
     average = (acc[:, 0] + 1j * acc[:, 1]) / (n_iter - n_window + 1)
@@ -299,7 +319,7 @@ class AdaptiveAverages(FourierAverages):
 
 
 def ode_adaptive_averages(model: Model, x0, params: np.ndarray, *, omega: float,
-                          observable: int, t_min: float, t_max: float, tol: float,
+                          observable: Observable | int, t_min: float, t_max: float, tol: float,
                           settle: int, integrator: Integrator,
                           radius: float | None = None) -> AdaptiveAverages:
     """Last-period averages, each trajectory stopped once its per-period phase has settled to
@@ -313,10 +333,11 @@ def ode_adaptive_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     horizon = np.zeros(m)
     converged = np.zeros(m, dtype=np.int64)
     period = 2.0 * np.pi / omega
-    kernels(model).ode_adaptive_batch(
+    module, obs, _ = _observed(model, observable)
+    module.ode_adaptive_batch(
         x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
         integrator.rtol, integrator.atol, float(period), float(t_min), float(t_max), float(tol),
-        int(settle), float(omega), int(observable), float(radius or model.domain_radius),
+        int(settle), float(omega), obs, float(radius or model.domain_radius),
         int(integrator.max_steps), float(integrator.first_step), float(integrator.max_step),
         acc, status, nfev, state, horizon, converged)
     average = (acc[:, 0] + 1j * acc[:, 1]) / period

@@ -32,6 +32,7 @@ MAX_FACTOR = 10.0  # an accepted step grows by at most 10x
 EPS = 2.220446049250313e-16
 
 N_STAGES_MAX = 12
+STRIDE = N_STAGES_MAX  # gst[STRIDE + i]: Im g at stage i (models/observable.py writes it)
 
 # Solver state carried between calls (float64 vector): step proposal, last-step-rejected flag,
 # RHS evaluations, accepted+rejected steps.
@@ -39,6 +40,16 @@ H, REJECTED, NFEV, NSTEPS = 0, 1, 2, 3
 
 
 SMALL_ANGLE = 0.3  # |ω h| below which the quadrature uses _cis_small
+
+
+@njit(cache=True, nogil=True)
+def _observe_variable(y, p, obs, g, k):
+    """g = x[obs] (real): the default observable, a state variable."""
+    g[k] = y[obs]
+
+
+_observe = _observe_variable  # CODEGEN: the observable
+COMPLEX_OBSERVABLE = False  # CODEGEN: whether g has an imaginary part
 
 
 @njit(cache=True, nogil=True)
@@ -240,9 +251,9 @@ def _step(y, t, t_stop, p, meth, rtol, atol, max_step, st, K, ytmp, ynew, gst, o
 @njit(cache=True, nogil=True)
 def _workspace(size):
     """Scratch of one integration of a ``size``-vector: stages K, two stage states, the
-    observable at each stage, and the solver state (H, REJECTED, NFEV, NSTEPS)."""
+    observable at each stage (real parts, then imaginary parts), and the solver state (H, REJECTED, NFEV, NSTEPS)."""
     return (np.empty((N_STAGES_MAX + 1, size)), np.empty(size), np.empty(size),
-            np.empty(N_STAGES_MAX), np.zeros(4))
+            np.zeros(2 * N_STAGES_MAX), np.zeros(4))
 
 
 @njit(cache=True, nogil=True)
@@ -657,6 +668,7 @@ def map_fourier_batch(x0s, p, moduli, n_iter, n_window, omega, obs, radius, out_
     m, n = x0s.shape
     y = np.empty(n)
     ynew = np.empty(n)
+    g = np.zeros(2 * N_STAGES_MAX)
     for i in range(m):
         for k in range(n):
             y[k] = x0s[i, k]
@@ -669,8 +681,15 @@ def map_fourier_batch(x0s, p, moduli, n_iter, n_window, omega, obs, radius, out_
                 break
             if it >= n_window:
                 ang = omega * it
-                re += y[obs] * math.cos(ang)
-                im -= y[obs] * math.sin(ang)
+                _observe(y, p, obs, g, 0)
+                if COMPLEX_OBSERVABLE:  # g e^{-iθ} = (u cos θ + v sin θ) + i (v cos θ - u sin θ)
+                    c = math.cos(ang)
+                    s = math.sin(ang)
+                    re += g[0] * c + g[STRIDE] * s
+                    im += g[STRIDE] * c - g[0] * s
+                else:
+                    re += g[0] * math.cos(ang)
+                    im -= g[0] * math.sin(ang)
             if it < n_iter:
                 _map_step(y, p, moduli, ynew)
                 for k in range(n):

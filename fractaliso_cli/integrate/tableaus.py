@@ -58,7 +58,17 @@ def _lin(terms: list[tuple[float, str]]) -> str:
     return " + ".join(parts) if parts else "0.0"
 
 
-def unrolled_source(tab: Tableau) -> str:
+def _term(b: float, i: int, cos: str, sin: str, complex_observable: bool) -> list[str]:
+    """Lines adding b g_i e^{-iθ} to (re, im), e^{-iθ} = cos - i sin: for real g as
+    b g cos and -b g sin; for complex g = u + iv as b(u cos + v sin) and b(v cos - u sin)."""
+    if not complex_observable:
+        return [f"    re += {b!r} * gst[{i}] * {cos}", f"    im -= {b!r} * gst[{i}] * {sin}"]
+    return [f"    c_, s_ = {cos}, {sin}",
+            f"    re += {b!r} * (gst[{i}] * c_ + gst[STRIDE + {i}] * s_)",
+            f"    im += {b!r} * (gst[STRIDE + {i}] * c_ - gst[{i}] * s_)"]
+
+
+def unrolled_source(tab: Tableau, complex_observable: bool = False) -> str:
     """Source of the stage, error and quadrature functions of ``tab`` with literal coefficients.
 
     Written out like Hairer's Fortran/C codes: one loop over components per stage and zero
@@ -68,19 +78,20 @@ def unrolled_source(tab: Tableau) -> str:
     ``_attempt_<m>(y, h, p, K, ytmp, ynew, gst, obs, sysid)``: one step (the template's
     _attempt); ``sysid`` selects the model (0) or its variational system (1).
     ``_error_terms_<m>(K, k)``: the error combinations (E·K[:, k], E3·K[:, k]).
-    ``_quad_<m>(gst, t, h, omega, acc)``: adds h Σ b_i g_i e^{-i omega (t + c_i h)} to acc.
+    ``_quad_<m>(gst, t, h, omega, acc)``: adds h Σ b_i g_i e^{-i omega (t + c_i h)} to acc,
+    g_i = gst[i] (+ i gst[STRIDE + i] if ``complex_observable``).
     """
     m = tab.name.lower()
     s = tab.n_stages
     lines = ["@njit(cache=True, nogil=True)",
              f"def _attempt_{m}(y, h, p, K, ytmp, ynew, gst, obs, sysid):",
              "    n = y.shape[0]",
-             "    gst[0] = y[obs]"]
+             "    _observe(y, p, obs, gst, 0)"]
     for i in range(1, s):
         combo = _lin([(float(tab.A[i, j]), f"K[{j}, k]") for j in range(i)])
         lines += ["    for k in range(n):",
                   f"        ytmp[k] = y[k] + h * ({combo})",
-                  f"    gst[{i}] = ytmp[obs]",
+                  f"    _observe(ytmp, p, obs, gst, {i})",
                   f"    _f(ytmp, p, K[{i}], sysid)"]
     combo = _lin([(float(tab.B[j]), f"K[{j}, k]") for j in range(s)])
     lines += ["    for k in range(n):",
@@ -100,8 +111,7 @@ def unrolled_source(tab: Tableau) -> str:
         b, c = float(tab.B[i]), float(tab.C[i])
         if b != 0.0:
             lines += [f"    ang = omega * (t + {c!r} * h)",
-                      f"    re += {b!r} * gst[{i}] * math.cos(ang)",
-                      f"    im -= {b!r} * gst[{i}] * math.sin(ang)"]
+                      *_term(b, i, "math.cos(ang)", "math.sin(ang)", complex_observable)]
     lines += ["    acc[0] += h * re",
               "    acc[1] += h * im",
               ""]
@@ -122,8 +132,8 @@ def unrolled_source(tab: Tableau) -> str:
         b, c = float(tab.B[i]), float(tab.C[i])
         if b != 0.0:
             fast += [f"    cs, sn = _cis_small({c!r} * x)",
-                     f"    re += {b!r} * gst[{i}] * (ct * cs - st * sn)",
-                     f"    im -= {b!r} * gst[{i}] * (st * cs + ct * sn)"]
+                     *_term(b, i, "(ct * cs - st * sn)", "(st * cs + ct * sn)",
+                            complex_observable)]
     fast += ["    acc[0] += h * re",
              "    acc[1] += h * im",
              ""]

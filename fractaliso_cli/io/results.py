@@ -35,7 +35,7 @@ def _check_group(check) -> tuple[dict, dict]:
 
 def problem_attrs(pb) -> dict:
     return {"omega0": pb.omega0, "omega0_paper": pb.model.omega0_paper,
-            "observable": pb.model.variables[pb.observable], "horizon": pb.horizon,
+            "observable": pb.observable.text, "horizon": pb.horizon,
             "window": pb.window, "window_start": pb.window_start,
             "method": pb.integrator.method if pb.model.kind == "ode" else "map",
             "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
@@ -70,7 +70,7 @@ def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: 
     attrs = base_attrs("phase", config_text, config_json, profile, pb.model.name)
     attrs.update({
         "omega0": pb.omega0, "omega0_source": res.omega0_source,
-        "omega0_paper": pb.model.omega0_paper, "observable": pb.model.variables[pb.observable],
+        "omega0_paper": pb.model.omega0_paper, "observable": pb.observable.text,
         "horizon": pb.horizon, "window": pb.window, "window_start": pb.window_start,
         "method": pb.integrator.method if pb.model.kind == "ode" else "map",
         "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
@@ -124,7 +124,8 @@ def write_psc(path: Path, res, *, config_text: str, config_json: str,
         "omega0": pb.omega0, "omega0_source": res.omega0_source, "horizon": pb.horizon,
         "window": pb.window, "method": pb.integrator.method if pb.model.kind == "ode" else "map",
         "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
-        "observable": pb.model.variables[pb.observable], "direction": res.direction,
+        "observable": pb.observable.text, "observable_complex": int(pb.observable.is_complex),
+        "direction": res.direction, "epsilon_resolvable": s.resolvable,
         "alpha": s.fit.slope, "alpha_stderr": s.fit.stderr,
         "alpha_regression_stderr": s.fit.regression_stderr, "beta": s.beta,
         "fit_range": np.array(s.fit.eps_range), "fit_decades": s.fit.decades,
@@ -150,6 +151,7 @@ def write_psc(path: Path, res, *, config_text: str, config_json: str,
         "phase_minus": ((res.variable, "epsilon"), res.phase_minus),
         "phase_plus": ((res.variable, "epsilon"), res.phase_plus),
         "infinitesimal_coefficient": (("epsilon_mid",), s.infinitesimal),
+        "resolved": (("epsilon",), (s.epsilon >= s.resolvable).astype(np.int8)),
     }
     attrs.update(tail_attrs(s))
     data.update(tail_data(s))

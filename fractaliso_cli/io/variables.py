@@ -19,6 +19,7 @@ _KNOWN = {
     "ftle": ("largest finite-time Lyapunov exponent", "1/model time unit"),
     "epsilon": ("perturbation size ε", "model units"),
     "f_mean": ("mean phase difference ⟨f⟩(ε)", "rad"),
+    "resolved": ("ε resolved by double precision at the sample points (1) or not (0)", "1"),
     "cycle_phase": ("phase on the cycle", "rad"),
     "theta": ("phase θ on the cycle", "rad"),
     "z": ("finite phase response Z_e(θ)", "rad"),

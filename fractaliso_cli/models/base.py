@@ -44,7 +44,9 @@ class Model:
     variables : ordered state variable names.
     parameters : ordered parameter names and the paper's default values.
     module, rhs_name, jac_name : where the compiled ``rhs`` and ``jac`` live.
-    observable : default observable g, the name of a state variable (Table table_simu).
+    observable : default observable g: the name of a state variable (the paper's table of
+        simulation parameters) or, for a user-defined model, an expression or a pair
+        (:mod:`.observable`).
     omega0_paper : the frequency printed in the paper (Table table_simu).
     horizon, rtol, atol, window : the paper's settings for the phase (Appendix C).
     moduli : for maps, variable name -> period of the modulo reduction.
@@ -61,7 +63,7 @@ class Model:
     module: str
     rhs_name: str
     jac_name: str
-    observable: str
+    observable: str | tuple[str, str]
     omega0_paper: float
     horizon: float
     rtol: float = 1e-6

@@ -22,6 +22,10 @@ def plot_psc(res, *, title: str | None = None):
         ax.loglog(e, np.exp(s.fit.intercept) * e ** s.fit.slope, "-", color="black", lw=1.2,
                   label=fr"slope $\alpha$ = {s.fit.slope:.3f} ± {s.fit.stderr:.3f}")
         ax.axvspan(e[0], e[-1], color="0.92", zorder=0)
+    resolvable = getattr(s, "resolvable", 0.0)
+    if resolvable > s.epsilon[0]:
+        ax.axvspan(s.epsilon[0] / 1.5, resolvable, color="tab:orange", alpha=0.15, zorder=0,
+                   label="not resolved in double precision")
     ax.set_xlabel(r"$\epsilon$")
     ax.set_ylabel(r"$\langle f(x,\epsilon)\rangle_{A\cap B}$")
     ref = f", paper {res.reference_beta:.2f}" if res.reference_beta is not None else ""

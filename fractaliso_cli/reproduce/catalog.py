@@ -82,8 +82,10 @@ JOBS: list[Job] = [
     Job("psc:lorenz", "IV", "psc", "configs/lorenz.toml", caption="Figs. 8-9: Lorenz",
         paper="beta:lorenz", tol=0.05),
     *[Job(f"psc:mezic_x{x}", "IV", "psc", f"configs/psc_mezic_map_x{x}.toml",
-          caption=f"Fig. 10: the map on x = {x}", paper="beta:mezic_map", tol=0.05)
-      for x in (2, 10, 100, 1000)],
+          caption=f"Fig. 10: the map on x = {x}, g = exp(2 pi i y)", paper="beta:mezic_map",
+          tol=0.05) for x in (2, 10, 100, 1000)],
+    *[Job(f"psc:mezic_x{x}:paper", "IV", "psc", f"configs/psc_mezic_map_x{x}.toml",
+          profile="paper", paper="beta:mezic_map", tol=0.05) for x in (2, 10, 100, 1000)],
     Job("psc:fig1b_map", "IV", "psc", "configs/psc_fig1b_map.toml",
         caption="Fig. 10: the map of Fig. 1(b)", paper="beta:fig1b_map", tol=0.05),
     # V: both the converged default and the paper's settings

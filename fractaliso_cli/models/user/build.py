@@ -164,10 +164,10 @@ def _build(d: dict) -> UserModel:
         if not (isinstance(period, (int, float)) and math.isfinite(period) and period > 0):
             raise UserModelError(f"model.moduli.{v}", f"the period must be a positive number, "
                                                       f"not {period!r}")
+    # a variable or an expression (models/observable.py, checked with the rest of the config)
     observable = d.get("observable") or variables[0]
-    if observable not in variables:
-        raise UserModelError("model.observable", f"unknown variable {observable!r}; the "
-                                                 f"variables are {', '.join(variables)}")
+    if isinstance(observable, list):
+        observable = tuple(observable)
     omega0 = d.get("omega0")
     horizon = d.get("horizon")
     if horizon is None:

@@ -58,8 +58,10 @@ def int_literal(node) -> int | None:
 
 
 class _Checker:
-    def __init__(self, field: str, text: str, scope: dict[str, str], later: set[str]):
+    def __init__(self, field: str, text: str, scope: dict[str, str], later: set[str],
+                 allow_complex: bool = False):
         self.field, self.text, self.scope, self.later = field, text, scope, later
+        self.allow_complex = allow_complex
 
     def segment(self, node) -> str:
         token = ast.get_source_segment(self.text, node) if hasattr(node, "col_offset") else None
@@ -113,10 +115,12 @@ class _Checker:
     def _visit(self, node, depth) -> str:
         if isinstance(node, ast.Constant):
             value = node.value
-            if type(value) not in (int, float):
+            if type(value) is complex and not self.allow_complex:
+                self.fail(node, "imaginary numbers are allowed only in an observable", _HINT)
+            if type(value) not in (int, float, complex):
                 self.fail(node, "only numbers are allowed as constants", _HINT)
             try:
-                if not math.isfinite(float(value)):
+                if not all(math.isfinite(float(v)) for v in _parts(value)):
                     raise OverflowError
             except OverflowError:
                 self.fail(node, "number too large")
@@ -186,9 +190,16 @@ class _Checker:
         raise AssertionError  # pragma: no cover
 
 
+def _parts(value) -> tuple:
+    return (value.real, value.imag) if type(value) is complex else (value,)
+
+
 def parse_expression(field: str, text, scope: dict[str, str],
-                     later: set[str] | frozenset = frozenset()) -> CheckedExpression:
-    """Parse and check ``text``; ``scope`` maps the names it may use to their kind."""
+                     later: set[str] | frozenset = frozenset(),
+                     allow_complex: bool = False) -> CheckedExpression:
+    """Parse and check ``text``; ``scope`` maps the names it may use to their kind.
+
+    ``allow_complex`` admits imaginary literals (``2j``), as an observable may use."""
     if isinstance(text, (int, float)) and not isinstance(text, bool):
         text = repr(float(text))
     if not isinstance(text, str):
@@ -211,7 +222,7 @@ def parse_expression(field: str, text, scope: dict[str, str],
     except (RecursionError, MemoryError, ValueError) as exc:
         raise UserModelError(field, f"cannot parse the expression {text[:80]!r}: "
                                     f"{type(exc).__name__}") from None
-    _Checker(field, text, scope, set(later)).visit(tree.body)
+    _Checker(field, text, scope, set(later), allow_complex).visit(tree.body)
     return CheckedExpression(field, text, tree.body)
 
 

@@ -11,7 +11,7 @@ from .lowering import kernel_code
 RHS_NAME = "user_rhs"
 JAC_NAME = "user_jac"
 
-_HELPERS = '''
+HELPERS = '''
 import math as _math
 
 from numba import njit as _njit
@@ -58,4 +58,4 @@ def module_source(variables, parameters, aux, eqs, jac_lines) -> str:
               "# Do not edit: the file name is a hash of this text, i.e. of the model's content\n"
               f"# (variables {', '.join(variables)}; parameters {', '.join(parameters) or '-'})"
               ".\n# noqa\n")
-    return "\n".join([header + _HELPERS, "", *rhs, "", "", *jac, ""])
+    return "\n".join([header + HELPERS, "", *rhs, "", "", *jac, ""])

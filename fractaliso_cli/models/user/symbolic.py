@@ -84,6 +84,9 @@ class _Sympy(ExpressionFold):
         self.sp = self.ns.sp
 
     def number(self, value):
+        if type(value) is complex:  # an observable's imaginary literal, e.g. 2j
+            re, im = (int(v) if v.is_integer() else v for v in (value.real, value.imag))
+            return self.number(re) + self.sp.I * self.number(im)
         if type(value) is int and abs(value) <= 2 ** 53:
             return self.sp.Integer(value)
         return self.sp.Float(float(value))

@@ -1,0 +1,156 @@
+"""The observable g of the Fourier average (paper eq. Fourier_av): a state variable or an
+expression, real or complex.
+
+The paper uses one state variable (Table table_simu).  Any function g with a non-zero first
+Fourier coefficient on the cycle gives the same isochrons; the choice changes only the phase
+origin and how the average behaves numerically.  On a circle variable y (mod 1) the paper's
+g = y jumps at y = 0, while g = e^{2πiy} is smooth, so a complex observable can remove the
+small-ε noise of the map of Sec. III.A (Fig. 10).
+
+Written in a config as
+
+- ``"y"``: the state variable y (the compiled kernels read x[index]; no extra code);
+- an expression of the variables and parameters, real (``"x**2 + y"``) or complex through an
+  imaginary literal (``"exp(2j*pi*y)"``: sympy splits it into real and imaginary parts);
+- a pair ``["cos(2*pi*y)", "sin(2*pi*y)"]``: the real and imaginary parts.
+
+An expression becomes a small generated module with one compiled function
+``observe(x, p, obs, g, k)`` that writes Re g to ``g[k]`` and Im g to ``g[k + STRIDE]``; the
+kernel generator imports it in place of the default x[obs], so kernels compile once per
+observable (cached on disk by the module's content hash).
+"""
+
+from __future__ import annotations
+
+import hashlib
+import threading
+from dataclasses import dataclass, field
+
+from .user.checking import parse_expression
+from .user.errors import UserModelError
+from .user.lowering import kernel_code
+from .user.source import HELPERS
+
+STRIDE = 12
+"""Offset of the imaginary part in a kernel's stage buffer (the template's N_STAGES_MAX)."""
+
+OBSERVE_NAME = "observe"
+
+_LOCK = threading.RLock()
+_COMPILED: dict[str, Observable] = {}
+
+
+@dataclass(frozen=True)
+class Observable:
+    """g as the kernels see it.
+
+    ``text``: as written in the config (a pair is joined as "re, im"); ``index``: the state
+    variable's position, or -1 for an expression; ``is_complex``: whether Im g can be non-zero;
+    ``module``: the generated module defining ``observe`` ("" for a state variable);
+    ``parts``: numba source of Re g and Im g (empty for a state variable); ``source``: the
+    generated module's text, so that another process (a worker) can load it again.
+    """
+
+    text: str
+    index: int
+    is_complex: bool = False
+    module: str = ""
+    parts: tuple[str, ...] = ()
+    source: str = field(default="", repr=False)
+
+    @property
+    def is_variable(self) -> bool:
+        return not self.module
+
+    def load(self) -> None:
+        """Import the generated module (a no-op once imported in this process)."""
+        if self.module:
+            from .generated import load_generated
+
+            load_generated(self.module, lambda: self.source)
+
+    def __str__(self) -> str:
+        return self.text
+
+
+def variable_observable(model, name: str) -> Observable:
+    """g = the state variable ``name`` of ``model``."""
+    return Observable(text=name, index=model.index(name))
+
+
+def observable_of(model, spec, field: str = "phase.observable") -> Observable:
+    """The observable of ``spec`` (None: the model's default variable) for ``model``.
+
+    Raises :class:`UserModelError` naming ``field`` for an expression that does not check.
+    """
+    if spec is None:
+        spec = model.observable
+    if isinstance(spec, str) and spec.strip() in model.variables:
+        return variable_observable(model, spec.strip())
+    scope = {**{v: "variable" for v in model.variables},
+             **{p: "parameter" for p in model.parameters}}
+    if isinstance(spec, (list, tuple)):
+        if len(spec) != 2:
+            raise UserModelError(field, f"a pair [real part, imaginary part] has two "
+                                        f"expressions, not {len(spec)}")
+        checked = [parse_expression(f"{field}[{i}]", t, scope) for i, t in enumerate(spec)]
+        parts = tuple(kernel_code(c.tree) for c in checked)
+        text = ", ".join(c.text for c in checked)
+        return _compiled(model, text, parts, is_complex=True)
+    checked = parse_expression(field, spec, scope, allow_complex=True)
+    if not _has_imaginary(checked.tree):
+        return _compiled(model, checked.text, (kernel_code(checked.tree),), is_complex=False)
+    return _compiled(model, checked.text, _split_complex(field, checked, model),
+                     is_complex=True)
+
+
+def _has_imaginary(tree) -> bool:
+    import ast
+
+    return any(isinstance(n, ast.Constant) and type(n.value) is complex for n in ast.walk(tree))
+
+
+def _split_complex(field: str, checked, model) -> tuple[str, str]:
+    """numba source of Re g and Im g of a complex expression (all names real)."""
+    from .user.symbolic import _NotCompilable, namespace, sym_code, to_sympy
+
+    sp = namespace().sp
+    names = (*model.variables, *model.parameters)
+    syms = {n: sp.Symbol(n, real=True) for n in names}
+    try:
+        expr = to_sympy(checked.tree, syms)
+        re, im = (sp.simplify(part) for part in sp.expand_complex(expr).as_real_imag())
+        code = {s: n for n, s in syms.items()}
+        return sym_code(re, code), sym_code(im, code)
+    except (_NotCompilable, TypeError, ValueError) as exc:
+        raise UserModelError(field, f"cannot split {checked.text!r} into real and imaginary "
+                                    f"parts ({type(exc).__name__}); give them as a pair "
+                                    "[\"real part\", \"imaginary part\"]") from None
+
+
+def module_source(model, parts: tuple[str, ...], text: str) -> str:
+    """Text of the generated module: ``observe(_x, _p, _obs, _g, _k)``."""
+    unpack = [f"    {v} = _x[{i}]" for i, v in enumerate(model.variables)]
+    unpack += [f"    {p} = _p[{i}]" for i, p in enumerate(model.parameters)]
+    imaginary = parts[1] if len(parts) > 1 else "0.0"
+    body = [f"    _g[_k] = {parts[0]}", f"    _g[_k + {STRIDE}] = {imaginary}"]
+    header = ("# Generated by fractaliso from an observable of a config (phase.observable).\n"
+              f"# g = {' '.join(text.split())}\n# noqa\n")
+    deco = '@_njit(cache=True, nogil=True, error_model="numpy")'
+    lines = [header + HELPERS, "", deco, f"def {OBSERVE_NAME}(_x, _p, _obs, _g, _k):",
+             '    """Re g to _g[_k], Im g to _g[_k + STRIDE]."""', *unpack, *body, ""]
+    return "\n".join(lines)
+
+
+def _compiled(model, text: str, parts: tuple[str, ...], *, is_complex: bool) -> Observable:
+    source = module_source(model, parts, text)
+    digest = hashlib.sha256(source.encode()).hexdigest()[:16]
+    module = f"fractaliso_observable_{digest}"
+    with _LOCK:
+        found = _COMPILED.get(module)
+        if found is None:
+            found = Observable(text=text, index=-1, is_complex=is_complex, module=module,
+                               parts=parts, source=source)
+            found.load()
+            _COMPILED[module] = found
+    return found
