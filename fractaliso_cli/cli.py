@@ -236,52 +236,33 @@ def schema_cmd(markdown: Annotated[bool, typer.Option(
 
 
 @app.command("plot")
-def plot_cmd(result: Annotated[Path, typer.Argument(help="a result file (.h5)")],
+def plot_cmd(result: Annotated[Path, typer.Argument(help="a result file (.h5) of any command")],
              output: Annotated[Path | None, typer.Option(
-                 "-o", "--output", help="the PNG to write (default: beside the result)")] = None,
-             cmap: Annotated[str | None, typer.Option(help="colour map (default: the "
-                                                           "config's)")] = None,
+                 "-o", "--output", help="the PNG to write (default: beside the result, named "
+                                        "as the command names it); any other file the "
+                                        "command draws goes beside it")] = None,
+             cmap: Annotated[str | None, typer.Option(
+                 help="colour map of a phase portrait (default: the config's plot.cmap)")
+             ] = None,
              isochrons: Annotated[int | None, typer.Option(
-                 min=0, help="isochrons to draw (default: the config's)")] = None) -> None:
-    """Redraw a phase result without computing (its config and numbers are in the file)."""
-    import h5py
+                 min=0, help="isochrons drawn on a phase portrait (default: the config's)")
+             ] = None,
+             closeups: Annotated[bool | None, typer.Option(
+                 "--closeups/--no-closeups", help="mark the config's close-up regions "
+                                                  "(plot.closeups) on a phase portrait, or not "
+                                                  "(default: as the config says)")] = None
+             ) -> None:
+    """Redraw the figures of a result file without computing: its config, profile and numbers
+    are in the file (phase, cycle, psc, place, study, sweep, ftle, trajectories, prc and
+    network results)."""
+    from .commands import CommandError
+    from .commands.redraw import redraw
 
-    from .config import ConfigError, validate_config
-    from .config.loading import parse_config_text
-    from .experiments.common import resolve_model
-    from .io.results import read_phase
-    from .plots.figure import save
-    from .plots.phase import plot_phase
-
     try:
-        with h5py.File(result, "r") as f:
-            command, text = f.attrs.get("command"), f.attrs.get("config")
-            profile = f.attrs.get("profile", "default")
-    except OSError as exc:
-        _fail(f"{result} is not a readable result file ({exc})", 2)
-    if command != "phase":
-        _fail(f"{result} is a {command} result; plot redraws phase results (the other "
-              "commands redraw theirs when run again on an up-to-date result)", 2)
-    try:
-        try:
-            raw = parse_config_text(text, "TOML", result)
-        except ConfigError:  # the stored text of a YAML config
-            raw = parse_config_text(text, "YAML", result)
-        cfg = validate_config(raw, None if profile == "default" else profile, str(result))
-    except ConfigError as exc:
-        _fail(f"the config stored in {result} no longer validates: {exc}", 2)
-    res = read_phase(result, resolve_model(cfg)[0])
-    pl = cfg.plot
-    try:
-        fig = plot_phase(res, title=pl.title, isochrons=pl.isochrons if isochrons is None
-                         else isochrons, show_cycle=pl.show_cycle, cmap=cmap or pl.cmap,
-                         markers=pl.markers, closeups=pl.closeups)
-    except ValueError as exc:
-        _fail(f"option --cmap: {exc}", 2)
-    output = output or result.with_suffix(".png")
-    output.parent.mkdir(parents=True, exist_ok=True)
-    save(fig, output, dpi=pl.dpi)
-    typer.echo(f"wrote {output}")
+        figures = redraw(result, output, cmap=cmap, isochrons=isochrons, closeups=closeups)
+    except CommandError as exc:
+        _fail(exc.message, exc.code)
+    typer.echo("wrote " + ", ".join(str(p) for p in figures))
 
 
 @app.command("init")

@@ -323,3 +323,56 @@ def test_plot_redraws_a_phase_result_without_computing(tmp_path, config, monkeyp
     assert r.exit_code == 0 and "up to date" in r.output and (out / "api_vdp.png").exists()
     r = CliRunner().invoke(app, ["plot", str(out / "api_vdp.h5"), "--cmap", "no_such_map"])
     assert r.exit_code == 2 and "--cmap" in r.output
+
+
+LINE = """
+name = "line"
+[model]
+name = "vdp"
+[phase]
+omega0 = "computed"
+horizon = 30.0
+rtol = 1e-8
+[grid]
+fixed = { y = 0.5 }
+[grid.axes.x]
+start = -1.0
+stop = 1.0
+num = 5
+"""
+
+
+def test_fixed_values_and_the_cycle_are_coordinates_h5py_and_xarray_see(tmp_path):
+    import xarray as xr
+
+    cfg = tmp_path / "line.toml"
+    cfg.write_text(textwrap.dedent(LINE))
+    ds = fi.phase(cfg, progress=False, out=tmp_path)
+    path = tmp_path / "line.h5"
+    with h5py.File(path) as f:
+        assert f["y"].shape == () and f["y"][()] == 0.5
+        assert f["y"].attrs["long_name"] == "state variable y" and "units" in f["y"].attrs
+        assert f["phase"].attrs["coordinates"] == "y"
+        assert [d.label for d in f["cycle/points"].dims] == ["time", "variable"]
+        t = f["cycle/time"][()]
+        assert np.allclose(t * f.attrs["omega0"], f["cycle/phases"][()])
+    plain = xr.open_dataset(path, engine="h5netcdf")
+    assert "y" in plain.coords and plain.y.item() == 0.5 and plain.phase.dims == ("x",)
+    assert plain.y.attrs["long_name"] == "state variable y"
+    cycle = xr.open_dataset(path, engine="h5netcdf", group="cycle")
+    assert cycle.points.dims == ("time", "variable") and cycle.time.attrs["units"]
+    assert ds.y.item() == 0.5 and ds["cycle.points"].dims == ("cycle.time", "cycle.variable")
+    assert "cycle.time" in ds.coords
+
+
+def test_files_with_the_fixed_attribute_are_still_read(tmp_path):
+    cfg = tmp_path / "line.toml"
+    cfg.write_text(textwrap.dedent(LINE))
+    fi.phase(cfg, progress=False, out=tmp_path)
+    path = tmp_path / "line.h5"
+    with h5py.File(path, "a") as f:  # as files were written before scalar coordinates
+        del f["y"], f.attrs["fixed_coordinates"]
+        for name in ("phase", "status", "nfev", "horizon_used", "converged"):
+            del f[name].attrs["coordinates"]
+        f.attrs["fixed"] = "y=0.5"
+    assert fi.open_result(path).y.item() == 0.5

@@ -47,12 +47,16 @@ class Context:
     progress: bool = True
     options: dict = field(default_factory=dict)  # the command's own options (e.g. --compare)
     force: bool = False  # recompute even if an up-to-date result is there
+    stem: str | None = None  # the files' name (default: the config's name)
+    redirect: dict = field(default_factory=dict)  # suffix → path (`plot -o`)
 
     @property
     def name(self) -> str:
-        return self.cfg.name
+        return self.stem or self.cfg.name
 
     def out_path(self, suffix: str) -> Path:
+        if suffix in self.redirect:
+            return self.redirect[suffix]
         self.out.mkdir(parents=True, exist_ok=True)
         return self.out / f"{self.name}{suffix}"
 

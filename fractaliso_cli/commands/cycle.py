@@ -5,7 +5,7 @@ from __future__ import annotations
 import math
 
 from ..results.rows import Row
-from .base import Command, CommandError, _echo
+from .base import Command, CommandError, _echo, figure
 
 
 def run(ctx, path):
@@ -25,6 +25,20 @@ def write(path, res, ctx):
     model, cyc = res
     write_cycle(path, cyc, model=model, omega0_paper=model.omega0_paper, **ctx.provenance(),
                 reference=None if ctx.cfg.model.parameters else model.reference)
+
+
+def read(path, ctx):
+    from ..experiments.common import resolve_model
+    from ..io.readback import read_cycle
+
+    return read_cycle(path, resolve_model(ctx.cfg)[0])
+
+
+def draw(res, ctx):
+    from ..plots.cycle import plot_cycle
+
+    model, cyc = res
+    return figure(ctx, ".cycle.png", plot_cycle(model, cyc, title=ctx.cfg.plot.title))
 
 
 def show(res, ctx):
@@ -88,6 +102,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    figures=(".cycle.png",), read=read, draw=draw,
     name="cycle", suffix=".cycle.h5", batch=False, run=run, write=write, show=show, rows=rows,
     help="Find the limit cycle (or invariant circle): T0, omega0, variable ranges, phase "
-         "points.")
+         "points; write <name>.cycle.h5 and <name>.cycle.png.")

@@ -20,15 +20,31 @@ def requires(cfg):
 
 
 def run(ctx, path):
+    from dataclasses import replace
+
     from ..experiments import ftle
 
-    return ftle.run(ctx.cfg, checkpoint_for=path, **ctx.run_options())
+    res = ftle.run(ctx.cfg, checkpoint_for=path, **ctx.run_options())
+    if res.model.kind == "map" and ctx.cfg.plot.show_cycle:  # drawn over the field
+        from ..experiments.common import find_cycle, resolve_model
+
+        model, params = resolve_model(ctx.cfg)
+        res = replace(res, cycle=find_cycle(ctx.cfg, model, params))
+    return res
 
 
 def write(path, res, ctx):
     from ..io.results import write_ftle
 
     write_ftle(path, res, **ctx.provenance())
+
+
+def read(path, ctx):
+    """An FTLE result file back as what :func:`draw` needs (nothing integrated)."""
+    from ..experiments.common import resolve_model
+    from ..io.readback import read_ftle
+
+    return read_ftle(path, resolve_model(ctx.cfg)[0])
 
 
 def _phase_beside(ctx):
@@ -58,12 +74,7 @@ def draw(res, ctx):
     from ..plots.ftle import plot_ftle
 
     phase = _phase_beside(ctx)
-    orbit = None
-    if res.model.kind == "map" and ctx.cfg.plot.show_cycle:
-        from ..experiments.common import find_cycle, resolve_model
-
-        model, params = resolve_model(ctx.cfg)
-        orbit = find_cycle(ctx.cfg, model, params).points
+    orbit = res.cycle.points if res.cycle is not None and ctx.cfg.plot.show_cycle else None
     return figure(ctx, ".ftle.png", plot_ftle(res, phase=phase, orbit=orbit))
 
 
@@ -98,7 +109,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
-    figures=(".ftle.png",),
+    figures=(".ftle.png",), read=read,
     name="ftle", suffix=".ftle.h5", requires=requires, run=run, write=write, draw=draw,
     show=show, rows=rows,
     options=(Option("compare", Annotated[Path | None, typer.Option(

@@ -32,6 +32,16 @@ def write(path, res, ctx):
                   profile=ctx.profile)
 
 
+def read(path, ctx):
+    from ..experiments.common import resolve_model
+    from ..io.readback import read_network
+
+    models = [resolve_model(c)[0] for c in ctx.cfg.members]
+    observables = [m.index(c.phase.observable or m.observable)
+                   for m, c in zip(models, ctx.cfg.members)]
+    return read_network(path, models, observables, ctx.cfg.name, ctx.cfg.description)
+
+
 def draw(res, ctx):
     from ..experiments import network
     from ..io.network import write_text
@@ -103,7 +113,7 @@ def rows(job, result, attrs, section):
 
 COMMAND = Command(
     resolved=_config_json,
-    figures=(".network.md", ".network.csv", ".network.png"),
+    figures=(".network.md", ".network.csv", ".network.png"), read=read,
     name="network", suffix=".network.h5", loader="network", run=run, write=write, draw=draw,
     show=show, rows=rows,
     help="Network reliability under a common pulse with tiny noise (Fig. 13, Appendix D), for "

@@ -106,9 +106,9 @@ DELTA_STAR_RTOL = 0.5
 def _delta_star_row(job, result, attrs, section) -> Row:
     """Fig. 6: Δ*, the smallest complete self-similar pattern on the line."""
     from ..analysis.patterns import smallest_pattern
-    from ..io.hdf5 import dataset_names, read_datasets
+    from ..io.hdf5 import dims_of, read_datasets
 
-    axis = next(k for k in ("y", "x") if k in dataset_names(result))
+    axis = dims_of(result, "phase")[0]
     data = read_datasets(result, axis, "phase")
     delta, resolution, widths = smallest_pattern(data[axis], data["phase"])
     key = job.paper

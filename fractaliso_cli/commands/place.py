@@ -2,20 +2,29 @@
 
 from __future__ import annotations
 
-from .base import Command, _echo
+from .base import Command, _echo, figure
 
 
 def write_placement(found, ctx, rank: int):
     """Write <name>.place.h5 and .place.png (also for psc and study with placed sets A)."""
+    h5 = _write_h5(found, ctx)
+    _draw(found, ctx, rank)
+    return h5
+
+
+def _write_h5(found, ctx):
     from ..execution.checkpoint import remove_checkpoint
     from ..io.study import write_placement as write_h5
-    from ..plots.figure import save
-    from ..plots.study import plot_placement
 
     h5 = write_h5(ctx.out_path(".place.h5"), found, **ctx.provenance())
     remove_checkpoint(h5)
-    save(plot_placement(found, chosen=rank), ctx.out_path(".place.png"), dpi=ctx.cfg.plot.dpi)
     return h5
+
+
+def _draw(found, ctx, rank: int):
+    from ..plots.study import plot_placement
+
+    return figure(ctx, ".place.png", plot_placement(found, chosen=rank))
 
 
 def requires(cfg):
@@ -32,11 +41,18 @@ def run(ctx, path):
 
 
 def write(path, found, ctx):
-    write_placement(found, ctx, ctx.cfg.psc.placement.rank)
+    _write_h5(found, ctx)
+
+
+def read(path, ctx):
+    from ..experiments.common import resolve_model
+    from ..io.readback import read_placement
+
+    return read_placement(path, resolve_model(ctx.cfg)[0])
 
 
 def draw(found, ctx):
-    return [ctx.out_path(".place.png")]
+    return _draw(found, ctx, ctx.cfg.psc.placement.rank)
 
 
 def show(found, ctx):
@@ -46,7 +62,7 @@ def show(found, ctx):
 
 
 COMMAND = Command(
-    figures=(".place.png",),
+    figures=(".place.png",), read=read,
     name="place", suffix=".place.h5", requires=requires, run=run, write=write, draw=draw,
     show=show,
     help="Propose sets A for psc: compute the coarse phase field of the config's "

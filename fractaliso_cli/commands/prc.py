@@ -29,6 +29,13 @@ def write(path, res, ctx):
     write_prc(path, res, **ctx.provenance())
 
 
+def read(path, ctx):
+    from ..experiments.common import resolve_model
+    from ..io.readback import read_prc
+
+    return read_prc(path, resolve_model(ctx.cfg)[0])
+
+
 def draw(res, ctx):
     from ..plots.prc import plot_prc
 
@@ -83,7 +90,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
-    figures=(".prc.png",),
+    figures=(".prc.png",), read=read,
     name="prc", suffix=".prc.h5", requires=requires, run=run, write=write, draw=draw,
     show=show, rows=rows,
     help="Finite phase response curve Z_e(theta) = Theta(x(theta) + e) - theta on the cycle "

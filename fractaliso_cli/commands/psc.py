@@ -32,6 +32,62 @@ def write(path, res, ctx):
     write_psc(path, res, **ctx.provenance())
 
 
+def read(path, ctx):
+    """A psc result file back as what :func:`draw` needs: its curves as stored, the fitted
+    lines through them at the stored slopes (nothing integrated)."""
+    import types
+
+    import numpy as np
+
+    from ..analysis.sensitivity import SensitivityResult
+    from ..experiments.common import resolve_model
+    from ..io.hdf5 import read_attrs, read_datasets
+
+    a = read_attrs(path)
+    d = read_datasets(path, "epsilon", "mean_f", "delta_theta", "frac_above", "f",
+                      "epsilon_mid", "infinitesimal_coefficient")
+    eps, ps = d["epsilon"], ctx.cfg.psc
+    lo, hi = (float(v) for v in a["fit_range"])
+    fit = _stored_fit(eps, d["mean_f"], float(a["alpha"]), float(a["alpha_stderr"]),
+                      (np.searchsorted(eps, lo * (1 - 1e-9)),
+                       np.searchsorted(eps, hi * (1 + 1e-9), side="right") - 1))
+    fits_m = [_stored_fit(eps, frac, float(slope), float(se),
+                          (fit.lo, fit.hi) if ps.fit_range != "auto" else ps.fit_tolerance)
+              for frac, slope, se in zip(d["frac_above"], np.atleast_1d(a["alpha_mdelta"]),
+                                         np.atleast_1d(a["alpha_mdelta_stderr"]))]
+    f = d["f"][np.any(np.isfinite(d["f"]), axis=1)]
+    sens = SensitivityResult(eps, f, d["mean_f"], d["delta_theta"], d["frac_above"], fit,
+                             float(a.get("noise_floor", 0.0)), fits_m,
+                             d["infinitesimal_coefficient"], d["epsilon_mid"],
+                             int(a["n_valid"]), int(a["n_total"]))
+    problem = types.SimpleNamespace(model=resolve_model(ctx.cfg)[0])
+    return types.SimpleNamespace(problem=problem, sensitivity=sens,
+                                 reference_beta=float(a["beta_paper"]) if "beta_paper" in a
+                                 else None)
+
+
+def _stored_fit(eps, values, slope, stderr, where):
+    """The fit of ``values`` over ``where`` ((lo, hi) indices, or the tolerance of the largest
+    linear region) with the stored ``slope`` and ``stderr``, its line through the centroid of
+    the fitted points."""
+    import numpy as np
+
+    from ..analysis.sensitivity import LargestLinearRegion, fit_power_law
+
+    if isinstance(where, float):
+        fm = fit_power_law(eps, values, region=LargestLinearRegion(where))
+    else:
+        fm = fit_power_law(eps, values, lo=int(where[0]), hi=int(where[1]))
+    x = np.log(eps[fm.lo:fm.hi + 1])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y = np.log(values[fm.lo:fm.hi + 1])
+    ok = np.isfinite(y)
+    if ok.any() and np.isfinite(slope):
+        fm.intercept = float(np.mean(y[ok]) - slope * np.mean(x[ok]))
+    fm.slope, fm.stderr = slope, stderr
+    return fm
+
+
 def draw(res, ctx):
     from ..plots.psc import plot_psc
 
@@ -143,7 +199,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
-    figures=(".psc.png",),
+    figures=(".psc.png",), read=read,
     name="psc", suffix=".psc.h5", requires=requires, run=run, write=write, draw=draw,
     show=show, rows=rows,
     help="Phase sensitivity coefficient beta = 1 - alpha on the set A of the config's psc "

@@ -28,6 +28,13 @@ def write(path, res, ctx):
     write_study(path, res, **ctx.provenance())
 
 
+def read(path, ctx):
+    from ..experiments.common import resolve_model
+    from ..io.readback import read_study
+
+    return read_study(path, resolve_model(ctx.cfg)[0])
+
+
 def draw(res, ctx):
     from ..plots.study import plot_study
 
@@ -105,7 +112,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
-    figures=(".study.png",),
+    figures=(".study.png",), read=read,
     name="study", suffix=".study.h5", requires=requires, run=run, write=write, draw=draw,
     show=show, rows=rows,
     help="beta at several settings (the config's study table: horizon, rtol, sample_size or "

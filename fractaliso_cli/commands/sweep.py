@@ -26,6 +26,12 @@ def write(path, res, ctx):
     write_sweep(path, res, **ctx.provenance())
 
 
+def read(path, ctx):
+    from ..io.readback import read_sweep
+
+    return read_sweep(path)
+
+
 def draw(res, ctx):
     from ..plots.sweep import plot_sweep
 
@@ -51,7 +57,7 @@ def show(res, ctx):
 
 
 COMMAND = Command(
-    figures=(".sweep.png",),
+    figures=(".sweep.png",), read=read,
     name="sweep", suffix=".sweep.h5", requires=requires, run=run, write=write, draw=draw,
     show=show,
     help="Run cycle, phase or psc at every value of one model parameter (the config's sweep "

@@ -26,6 +26,14 @@ def write(path, res, ctx):
     write_trajectories(path, res, **ctx.provenance())
 
 
+def read(path, ctx):
+    from ..experiments.common import resolve_model
+    from ..io.readback import read_trajectories
+
+    model = resolve_model(ctx.cfg)[0]
+    return read_trajectories(path, model, ctx.cfg.trajectories.variable or model.variables[0])
+
+
 def draw(res, ctx):
     from ..plots.ftle import plot_trajectories
 
@@ -44,9 +52,10 @@ PHASE_ATOL = 2e-3
 
 def rows(job, result, attrs, section):
     from ..io.hdf5 import read_datasets
+    from ..io.readback import trajectory_labels
 
     phase = read_datasets(result, "phase")["phase"]
-    labels = str(attrs["labels"]).split(",")
+    labels = trajectory_labels(str(attrs["labels"]))
     out = []
     for k, label in enumerate(labels):
         key = f"fig3:{label}"
@@ -62,7 +71,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
-    figures=(".traj.png",),
+    figures=(".traj.png",), read=read,
     name="trajectories", suffix=".traj.h5", batch=False, requires=requires, run=run,
     write=write, draw=draw, show=show, rows=rows,
     help="Integrate the initial conditions of the config's trajectories table, store them "

@@ -2,10 +2,12 @@
 
 Root datasets become variables with their dimension scales as named coordinates; fields on a
 cross-section end in (second axis, first axis), so ``ds.phase.plot()`` draws the first axis
-across as the figures do; the values of the ``fixed`` coordinates become scalar coordinates;
-every group (the cycle, the convergence check, ...) becomes variables ``<group>.<name>``; the root
-attributes are the Dataset's attributes.  Variables carry ``long_name``/``units`` and
-``status`` its ``flag_values``/``flag_meanings`` (see :mod:`.variables`).
+across as the figures do; the variables held fixed are scalar coordinates (in files written
+before they were scalar datasets: from the ``fixed`` attribute); every group (the cycle, the
+convergence check, ...) becomes variables and coordinates ``<group>.<name>`` on dimensions
+``<group>.<dim>``; the root attributes are the Dataset's attributes.  Variables carry
+``long_name``/``units`` and ``status`` its ``flag_values``/``flag_meanings`` (see
+:mod:`.variables`).
 """
 
 from __future__ import annotations
@@ -15,7 +17,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from .hdf5 import parse_fixed
+from .hdf5 import read_fixed
 from .variables import describe
 
 
@@ -41,8 +43,22 @@ def _described(ds: h5py.Dataset, name: str, attrs: dict) -> dict:
     :func:`describe` says, for files written before they carried them."""
     own = {k: _attr(v) for k, v in ds.attrs.items()
            if k not in ("CLASS", "NAME", "REFERENCE_LIST", "DIMENSION_LIST", "DIMENSION_LABELS",
-                         "_Netcdf4Dimid")}
+                         "_Netcdf4Dimid", "coordinates")}
     return {**describe(name, attrs), **own}
+
+
+def _members(where: h5py.Group, prefix: str, attrs: dict, skip=()) -> tuple[dict, dict]:
+    """(coords, variables) of the datasets of ``where``, named ``prefix + name``; a group's
+    dimensions are prefixed too (a dimension without a scale: ``<name>_dim<i>``)."""
+    coords, variables = {}, {}
+    for name, obj in where.items():
+        if not isinstance(obj, h5py.Dataset) or name in skip:
+            continue
+        dims = (prefix + name,) if obj.is_scale else \
+            tuple(prefix + d.rsplit("/", 1)[-1] for d in _dims_of(obj, name))
+        entry = (dims, obj[()], _described(obj, name, attrs))
+        (coords if obj.is_scale else variables)[prefix + name] = entry
+    return coords, variables
 
 
 def open_result(path: str | Path):
@@ -50,36 +66,29 @@ def open_result(path: str | Path):
     import xarray as xr
 
     path = Path(path)
-    coords, variables, attrs = {}, {}, {}
     with h5py.File(path, "r") as f:
         attrs = {k: _attr(v) for k, v in f.attrs.items()}
-        scale_names = {name for name, obj in f.items()
-                       if isinstance(obj, h5py.Dataset) and obj.is_scale}
-        for name in scale_names:
-            coords[name] = (name, f[name][()], _described(f[name], name, attrs))
+        fixed = read_fixed(f)
+        coords, variables = _members(f, "", attrs, skip=fixed)
         for name, obj in f.items():
-            if isinstance(obj, h5py.Dataset) and name not in scale_names:
-                variables[name] = (_dims_of(obj, name), obj[()], _described(obj, name, attrs))
-            elif isinstance(obj, h5py.Group):
-                for key, item in obj.items():
-                    if isinstance(item, h5py.Dataset):
-                        full = f"{name}.{key}"
-                        dims = tuple(f"{full}_dim{i}" for i in range(item.ndim))
-                        variables[full] = (dims, item[()], {
-                            **describe(key, attrs), **{k: _attr(v) for k, v in
-                                                       item.attrs.items()}})
+            if isinstance(obj, h5py.Group):
+                c, v = _members(obj, f"{name}.", attrs)
+                coords.update(c)
+                variables.update(v)
                 for key, value in obj.attrs.items():
                     attrs[f"{name}.{key}"] = _attr(value)
+        fixed_attrs = {n: _described(f[n], n, attrs) if n in f else describe(n, attrs)
+                       for n in fixed}
     ds = xr.Dataset({k: xr.Variable(d, v, a) for k, (d, v, a) in variables.items()},
                     coords={k: xr.Variable(d, v, a) for k, (d, v, a) in coords.items()},
                     attrs=attrs)
-    for name, value in parse_fixed(str(attrs.get("fixed", ""))).items():
+    for name, value in fixed.items():
         if name not in ds.coords:
-            ds = ds.assign_coords({name: xr.Variable((), value, describe(name, attrs))})
+            ds = ds.assign_coords({name: xr.Variable((), value, fixed_attrs[name])})
     # the varied axes of a cross-section are state variables of the model
     state = set(str(attrs.get("variables", "")).split(","))
     for v in list(ds.data_vars):
         dims = ds[v].dims
-        if len(dims) >= 2 and dims[-2] in state and dims[-1] in state:
+        if len(dims) >= 2 and dims[-2] in state and dims[-1] in state and "." not in v:
             ds[v] = ds[v].transpose(*dims[:-2], dims[-1], dims[-2])
     return ds

@@ -48,7 +48,9 @@ def write_prc(path: Path, res, *, config_text: str, config_json: str,
         coords["theta_closeup"] = c.theta
         data.update({"z_closeup": (("amplitude", "theta_closeup"), c.z),
                      "phase_closeup": (("amplitude", "theta_closeup"), c.phase),
-                     "status_closeup": (("amplitude", "theta_closeup"), c.status)})
+                     "status_closeup": (("amplitude", "theta_closeup"), c.status),
+                     "reference_phase_closeup": (("theta_closeup",), c.reference),
+                     "states_closeup": (("theta_closeup", "variable"), c.states)})
         attrs["closeup_window"] = np.array(c.window)
         attrs["box_dimension_closeup"] = np.array([nan_if_none(b.dimension if b else None)
                                                    for b in c.box])
@@ -57,9 +59,10 @@ def write_prc(path: Path, res, *, config_text: str, config_json: str,
         attrs["n_settled"] = int(np.count_nonzero(res.converged == 1))
         attrs["horizon_used_median"] = float(np.nanmedian(res.horizon_used))
         attrs["horizon_used_max"] = float(np.nanmax(res.horizon_used))
-    groups, gattrs = {}, {}
-    groups["cycle"], gattrs["cycle"] = _cycle_group(res.cycle, pb.model.variables)
+    groups, gattrs, gcoords = {}, {}, {}
+    groups["cycle"], gattrs["cycle"], gcoords["cycle"] = _cycle_group(res.cycle,
+                                                                      pb.model.variables)
     if res.check is not None:
         groups["convergence_check"], gattrs["convergence_check"] = _check_group(res.check)
     return write_result(path, attrs=attrs, coords=coords, data=data, groups=groups,
-                        group_attrs=gattrs)
+                        group_attrs=gattrs, group_coords=gcoords)

@@ -9,17 +9,22 @@ import numpy as np
 
 from ..analysis.cycle import CycleResult
 from ..results import PhaseResult
-from .hdf5 import parse_fixed, write_result
+from .hdf5 import read_fixed, write_result
 from .provenance import provenance
 
 
-def _cycle_group(cycle: CycleResult, variables) -> tuple[dict, dict]:
-    members = {"phases": cycle.phases, "points": cycle.points, "ranges": cycle.ranges,
-               "point": cycle.point}
+def _cycle_group(cycle: CycleResult, variables) -> tuple[dict, dict, dict]:
+    """The cycle as a group (members, attributes, coordinates): its points along ``time``
+    from its phase-0 point (t = θ/ω0), each variable's range (``bound`` 0: min, 1: max)."""
+    coords = {"time": np.asarray(cycle.phases) / cycle.omega0,
+              "variable": np.arange(len(variables)), "bound": np.arange(2)}
+    members = {"phases": (("time",), cycle.phases), "points": (("time", "variable"), cycle.points),
+               "ranges": (("variable", "bound"), cycle.ranges),
+               "point": (("variable",), cycle.point)}
     attrs = {"period": cycle.period, "omega0": cycle.omega0,
              "phase_of_point": cycle.phase_of_point, "returns": cycle.returns,
              "return_error": cycle.return_error, "variables": ",".join(variables)}
-    return members, attrs
+    return members, attrs, coords
 
 
 def _check_group(check) -> tuple[dict, dict]:
@@ -76,14 +81,14 @@ def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: 
         "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
         "variables": ",".join(pb.model.variables),
         "parameters": ",".join(f"{k}={v!r}" for k, v in zip(pb.model.parameters, pb.params)),
-        "fixed": ",".join(f"{k}={v!r}" for k, v in res.fixed.items()),
         "n_total": res.phase.size, "n_failed": res.n_failed, "summary": res.summary,
     })
     attrs["adaptive"] = int(pb.adaptive)
     dims = tuple(res.coords)
-    groups, gattrs = {}, {}
+    groups, gattrs, gcoords = {}, {}, {}
     if res.cycle is not None:
-        groups["cycle"], gattrs["cycle"] = _cycle_group(res.cycle, pb.model.variables)
+        groups["cycle"], gattrs["cycle"], gcoords["cycle"] = _cycle_group(res.cycle,
+                                                                          pb.model.variables)
     if res.check is not None:
         groups["convergence_check"], gattrs["convergence_check"] = _check_group(res.check)
     coords = dict(res.coords)
@@ -93,23 +98,24 @@ def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: 
         coords["variable"] = np.arange(pb.model.dim)
         data["initial"] = (("point", "variable"), res.initial)
     return write_result(path, attrs=attrs, coords=coords, data=data, groups=groups,
-                        group_attrs=gattrs)
+                        group_attrs=gattrs, group_coords=gcoords, fixed=res.fixed)
 
 
 def write_cycle(path: Path, cycle: CycleResult, *, model, omega0_paper: float, config_text: str,
                 config_json: str, profile: str | None, reference) -> Path:
     attrs = base_attrs("cycle", config_text, config_json, profile, model.name)
-    members, cattrs = _cycle_group(cycle, model.variables)
+    members, cattrs, gcoords = _cycle_group(cycle, model.variables)
     attrs.update(cattrs)
     attrs["omega0_paper"] = omega0_paper
     if reference is not None:
         attrs["omega0_reference"] = reference.omega0
         attrs["omega0_reference_source"] = reference.source
-    phase_coord = {"cycle_phase": cycle.phases}
-    data = {"points": (("cycle_phase", "variable"), cycle.points)}
-    coords = {**phase_coord, "variable": np.arange(model.dim)}
-    return write_result(path, attrs=attrs, coords=coords, data=data,
-                        groups={"cycle": {"ranges": cycle.ranges, "point": cycle.point}})
+    coords = {"cycle_phase": cycle.phases, "variable": np.arange(model.dim)}
+    data = {"points": (("cycle_phase", "variable"), cycle.points),
+            "cycle_time": (("cycle_phase",), np.asarray(cycle.phases) / cycle.omega0)}
+    group = {k: members[k] for k in ("ranges", "point")}
+    return write_result(path, attrs=attrs, coords=coords, data=data, groups={"cycle": group},
+                        group_coords={"cycle": {k: gcoords[k] for k in ("variable", "bound")}})
 
 
 def write_psc(path: Path, res, *, config_text: str, config_json: str,
@@ -211,15 +217,19 @@ def write_ftle(path: Path, res, *, config_text: str, config_json: str,
                   "method": res.integrator.method if res.model.kind == "ode" else "map",
                   "rtol": res.integrator.rtol, "atol": res.integrator.atol,
                   "variables": ",".join(res.model.variables),
-                  "fixed": ",".join(f"{k}={v!r}" for k, v in res.fixed.items()),
                   "n_total": res.ftle.size, "n_failed": int(np.count_nonzero(res.status)),
                   "summary": res.stats.summary})
     if res.threshold is not None:
         attrs["threshold"] = res.threshold
     dims = tuple(res.coords)
+    groups, gattrs, gcoords = {}, {}, {}
+    if res.cycle is not None:
+        groups["cycle"], gattrs["cycle"], gcoords["cycle"] = _cycle_group(res.cycle,
+                                                                          res.model.variables)
     return write_result(path, attrs=attrs, coords=res.coords,
                         data={"ftle": (dims, res.ftle), "status": (dims, res.status),
-                              "nfev": (dims, res.nfev)})
+                              "nfev": (dims, res.nfev)}, groups=groups, group_attrs=gattrs,
+                        group_coords=gcoords, fixed=res.fixed)
 
 
 def write_trajectories(path: Path, res, *, config_text: str, config_json: str,
@@ -227,7 +237,7 @@ def write_trajectories(path: Path, res, *, config_text: str, config_json: str,
     pb = res.problem
     attrs = base_attrs("trajectories", config_text, config_json, profile, pb.model.name)
     attrs.update({"omega0": pb.omega0, "omega0_source": res.omega0_source,
-                  "horizon": pb.horizon, "labels": ",".join(res.labels),
+                  "horizon": pb.horizon, "labels": json.dumps(list(res.labels)),
                   "variables": ",".join(pb.model.variables)})
     coords = {"trajectory": np.arange(len(res.labels)), "time": res.time,
               "variable": np.arange(pb.model.dim)}
@@ -264,7 +274,7 @@ def read_phase(path: Path, model):
         arrays = {k: f[k][()] for k in ("phase", "status", "nfev", "horizon_used", "converged")}
         cycle = types.SimpleNamespace(points=f["cycle/points"][()]) if "cycle" in f else None
         initial = f["initial"][()] if "initial" in f else None
-    fixed = parse_fixed(str(a.get("fixed", "")))
+        fixed = read_fixed(f)
     problem = types.SimpleNamespace(model=model, adaptive=bool(int(a.get("adaptive", 0))),
                                     settle_tol=float(a.get("settle_tol", 0.0) or 0.0),
                                     omega0=float(a["omega0"]))

@@ -24,6 +24,13 @@ _KNOWN = {
     "z": ("finite phase response Z_e(θ)", "rad"),
     "error": ("phase error Δθ", "rad"),
     "time": ("time", "model time units"),
+    "cycle_time": ("time along the cycle from its phase-0 point", "model time units"),
+    "variable": ("index of the state variable (in the order of the variables attribute)", "1"),
+    "bound": ("0: minimum, 1: maximum", "1"),
+    "phases": ("phase θ on the cycle", "rad"),
+    "points": ("states on the cycle", "model units"),
+    "point": ("a state on the cycle", "model units"),
+    "ranges": ("range of each variable on the cycle", "model units"),
 }
 
 

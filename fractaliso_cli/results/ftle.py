@@ -24,6 +24,7 @@ class FtleResult:
     nfev: np.ndarray
     integrator: Integrator
     stats: RunStats
+    cycle: object | None = None  # a map's invariant circle (a CycleResult), drawn over the field
 
 
 @dataclass
