@@ -198,19 +198,13 @@ def overlay_cmd(output: Annotated[Path, typer.Argument(help="the PNG to write")]
                 results: Annotated[list[Path], typer.Argument(help="psc result files (.psc.h5)")],
                 title: Annotated[str | None, typer.Option(help="figure title")] = None) -> None:
     """Draw several psc results in one figure (paper Figs. 10 and 11)."""
-    from .io.results import read_psc_curve
-    from .plots.figure import save
-    from .plots.psc import plot_overlay
+    from .commands import CommandError
+    from .commands.overlay import draw_overlay
 
-    curves = []
-    for path in results:
-        try:
-            curves.append(read_psc_curve(path))
-        except (OSError, KeyError) as exc:
-            _fail(f"{path} is not a readable psc result file ({exc})", 2)
-    curves.sort(key=lambda c: c["beta"])
-    output.parent.mkdir(parents=True, exist_ok=True)
-    save(plot_overlay(curves, title=title), output)
+    try:
+        curves = draw_overlay(results, output, title=title)
+    except CommandError as exc:
+        _fail(exc.message, exc.code)
     for c in curves:
         typer.echo(f"{c['label']}: beta = {c['beta']:.3f} +- {c['alpha_stderr']:.3f}"
                    + (f" (paper {c['beta_paper']:.2f})" if c["beta_paper"] is not None else ""))
@@ -415,6 +409,8 @@ def reproduce_cmd(
         r, f = runner.rows_for(run)
         rows += r
         figures += f
+    overlays = runner.overlay_figures(runs, out)
+    figures += overlays
     if record:
         incomplete = [r.job.id for r in runs if r.skipped or not r.ok]
         if incomplete:
@@ -445,7 +441,8 @@ def reproduce_cmd(
             previous = json.loads(previous_json.read_text())
         except ValueError:
             previous = {}
-        rows, figures = merge(previous, rows, figures, {j.id for j in jobs},
+        rows, figures = merge(previous, rows, figures,
+                              {j.id for j in jobs} | {f.job for f in overlays},
                               [j.id for j in JOBS])
         for sec, d in (previous.get("section_costs") or {}).items():
             if sec not in costs:

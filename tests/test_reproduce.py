@@ -401,3 +401,36 @@ def test_workers_and_scheduler_reach_the_batch_commands_only(tmp_path):
     assert psc[-5:] == ["--no-progress", "--workers", "4", "--scheduler", "tcp://head:8786"]
     cycle = job_runner._command(by_id["cycle:lorenz"], tmp_path, True, 4, "tcp://head:8786")
     assert "--workers" not in cycle and "--scheduler" not in cycle and cycle[-1] == "--quick"
+
+
+def _curve_file(path: Path, model: str, beta: float):
+    """A psc result holding what an overlay draws: ⟨f⟩ ~ ε^(1 − β)."""
+    eps = np.geomspace(1e-6, 1e-2, 6)
+    with h5py.File(path, "w") as f:
+        f.attrs.update({"model": model, "alpha": 1 - beta, "alpha_stderr": 0.01, "beta": beta,
+                        "fit_range": np.array([1e-6, 1e-2]),
+                        "config_resolved": json.dumps({"description": f"{model}: psc"})})
+        f["epsilon"] = eps
+        f["mean_f"] = eps ** (1 - beta)
+
+
+def test_reproduce_draws_the_combined_figures_10_and_11(tmp_path):
+    from fractaliso_cli.reproduce.catalog import OVERLAYS
+
+    fig11 = next(o for o in OVERLAYS if o.id == "overlay:fig11")
+    runs = []
+    for k, job_id in enumerate(fig11.jobs[:3]):
+        path = tmp_path / f"{job_id.split(':')[1]}.psc.h5"
+        _curve_file(path, job_id.split(":")[1], 0.1 * (k + 1))
+        runs.append(job_runner.JobRun(BY_ID[job_id], path, False, 0.0, True, tmp_path / "l"))
+    # one of Fig. 10's maps only: no overlay of a single curve
+    one = tmp_path / "x2.psc.h5"
+    _curve_file(one, "mezic_map", 0.5)
+    runs.append(job_runner.JobRun(BY_ID["psc:mezic_x2"], one, False, 0.0, True, tmp_path / "l"))
+    figures = job_runner.overlay_figures(runs, tmp_path)
+    assert [(f.job, f.path) for f in figures] == [("overlay:fig11", fig11.file)]
+    assert f"(3 of its {len(fig11.jobs)} results)" in figures[0].caption
+    assert figures[0].section.startswith("V.")
+    assert (tmp_path / fig11.file).stat().st_size > 1000
+    md = to_markdown([], figures, title="t", preamble="", costs=[], quick=True)
+    assert fig11.file in md and "Fig. 11" in md

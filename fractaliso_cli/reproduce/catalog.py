@@ -115,3 +115,24 @@ JOBS: list[Job] = [
 ]
 
 BY_ID = {j.id: j for j in JOBS}
+
+
+@dataclass(frozen=True)
+class Overlay:
+    """A figure of the paper that overlays the ⟨f⟩(ε) curves of several psc jobs (drawn as
+    `fractaliso overlay` draws it, into ``file`` in --out)."""
+
+    id: str
+    section: str
+    caption: str
+    jobs: tuple[str, ...]
+    file: str
+
+
+OVERLAYS: list[Overlay] = [
+    Overlay("overlay:fig10", "IV", "Fig. 10: ⟨f⟩(ε) of the maps, with their slopes α",
+            tuple(f"psc:mezic_x{x}" for x in (2, 10, 100, 1000)) + ("psc:fig1b_map",),
+            "fig10_overlay.png"),
+    Overlay("overlay:fig11", "V", "Fig. 11: ⟨f⟩(ε) of the bursting neurons, with their "
+            "slopes α", tuple(f"psc:{m}" for m in _BURSTING), "fig11_overlay.png"),
+]

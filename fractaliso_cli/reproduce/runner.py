@@ -17,7 +17,7 @@ import h5py
 
 from ..commands import COMMANDS, load
 from ..io.hdf5 import read_attrs
-from .catalog import BY_ID, JOBS, SECTIONS, Job
+from .catalog import BY_ID, JOBS, OVERLAYS, SECTIONS, Job
 from .ledger import Cost, Ledger, fingerprint
 from .report import Figure, Row
 
@@ -187,6 +187,25 @@ def rows_for(run: JobRun) -> tuple[list[Row], list[Figure]]:
     for f in figures:
         f.job = job.id
     return rows, figures
+
+
+def overlay_figures(runs: list[JobRun], out: Path) -> list[Figure]:
+    """The combined figures (catalog.OVERLAYS) of the psc results among ``runs``: each drawn
+    into ``out`` from the results of its jobs that are there (at least two)."""
+    from ..commands.overlay import draw_overlay
+
+    done = {r.job.id: r.result for r in runs
+            if not r.skipped and r.ok and r.result.exists()}
+    figures = []
+    for ov in OVERLAYS:
+        results = [done[j] for j in ov.jobs if j in done]
+        if len(results) < 2:
+            continue
+        draw_overlay(results, out / ov.file)
+        caption = ov.caption + ("" if len(results) == len(ov.jobs) else
+                                f" ({len(results)} of its {len(ov.jobs)} results)")
+        figures.append(Figure(SECTIONS[ov.section], caption, ov.file, job=ov.id))
+    return figures
 
 
 # --quick: the runs are seeded and independent of the chunking and the number of cores, so
