@@ -148,3 +148,32 @@ def test_resume_with_changed_config_is_refused(tmp_path):
     assert "field 'phase.horizon'" in r.output and "6.0" in r.output and "--fresh" in r.output
     r = runner.invoke(app, ["phase", str(cfg), "--out", str(out), "--no-progress", "--fresh"])
     assert r.exit_code == 0, r.output
+
+
+def test_progress_is_drawn_in_a_notebook(monkeypatch):
+    """A Jupyter kernel's stderr is no terminal: the bar is redrawn with carriage returns (no
+    ANSI codes, which a notebook shows as text), at the terminal's rate, then cleared."""
+    import io
+    import sys
+    import types
+
+    from fractaliso_cli.execution import progress
+
+    class ZMQInteractiveShell:  # what a notebook's get_ipython() returns
+        pass
+
+    shell = ZMQInteractiveShell()
+    monkeypatch.setitem(sys.modules, "IPython", types.SimpleNamespace(get_ipython=lambda: shell))
+    assert progress.in_notebook()
+    monkeypatch.setattr(progress, "BAR_INTERVAL_S", 0.0)  # every update, as a slow run's
+    stream = io.StringIO()  # isatty() is False, as for the kernel's stream
+    bar = progress.Progress(100, "phases", stream=stream)
+    bar.update(40)  # a plain log would wait PLAIN_INTERVAL_S for its first line
+    bar.update(60)
+    summary = bar.close(workers=1)
+    text = stream.getvalue()
+    assert text.count("\r[") == 2 and "40/100" in text and "100/100" in text
+    assert "\033" not in text and text.endswith("\r") and "\n" not in text
+    assert summary.startswith("phases: 100 traj")
+    monkeypatch.setitem(sys.modules, "IPython", types.SimpleNamespace(get_ipython=lambda: None))
+    assert not progress.in_notebook()
