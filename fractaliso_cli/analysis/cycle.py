@@ -66,7 +66,8 @@ def _cycle_phase_of(model, params, point, period, omega, observable, integrator,
 
 
 def ode_cycle(model: Model, params: np.ndarray, start: np.ndarray, *, period_guess: float,
-              observable: Observable | int, integrator: Integrator, transient_periods: float = 100.0,
+              observable: Observable | int, integrator: Integrator,
+              transient_periods: float = 100.0,
               returns: int = 5, n_points: int = 1000, range_samples: int = 200_000,
               section_variable: int = 0, return_tol: float = 1e-6) -> CycleResult:
     """Find the attracting cycle reached from ``start``.

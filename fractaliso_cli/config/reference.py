@@ -50,7 +50,8 @@ MEANINGS = {
         "equations": "one expression per variable: x' (ode) or the next value (map)",
         "auxiliary": "named sub-expressions the equations may use",
         "moduli": "variables taken modulo a period after each map step",
-        "observable": "g, a variable name (default: the first)",
+        "observable": "g: a variable name (default: the first), or an expression or a "
+                      "[real, imaginary] pair as for phase.observable",
         "omega0": "the cycle's angular frequency if known (else computed)",
         "horizon": "default T", "rtol": "default relative tolerance",
         "atol": "default absolute tolerance", "window": "default Fourier window",

@@ -17,8 +17,6 @@ from pydantic import (
     model_validator,
 )
 
-
-
 ObservablePair = Annotated[list[str], Field(min_length=2, max_length=2)]
 """An observable as [real part, imaginary part]."""
 

@@ -251,7 +251,8 @@ def _step(y, t, t_stop, p, meth, rtol, atol, max_step, st, K, ytmp, ynew, gst, o
 @njit(cache=True, nogil=True)
 def _workspace(size):
     """Scratch of one integration of a ``size``-vector: stages K, two stage states, the
-    observable at each stage (real parts, then imaginary parts), and the solver state (H, REJECTED, NFEV, NSTEPS)."""
+    observable at each stage (real parts, then imaginary parts) and the solver state (H,
+    REJECTED, NFEV, NSTEPS)."""
     return (np.empty((N_STAGES_MAX + 1, size)), np.empty(size), np.empty(size),
             np.zeros(2 * N_STAGES_MAX), np.zeros(4))
 
