@@ -133,3 +133,101 @@ def test_imaginary_literal_refused_in_equations():
     with pytest.raises(UserModelError, match="only in an observable"):
         user_model({"name": "cplx", "kind": "ode", "variables": ["x"],
                     "equations": {"x": "-x + 1j"}, "start": [1.0]})
+
+
+def test_resolvable_epsilon_at_x_1000():
+    from fractaliso_cli.analysis.sensitivity import resolvable_epsilon
+
+    assert resolvable_epsilon(np.array([[1000.0, 0.5]])) == pytest.approx(
+        1e3 * np.spacing(1000.0))
+    assert 1.1e-10 < resolvable_epsilon(np.array([[1000.0, 0.9]])) < 1.2e-10
+    assert resolvable_epsilon(np.array([[np.nan, np.inf]])) == 0.0
+
+
+def _synthetic(eps, n=400, seed=0):
+    """Phases whose differences grow like ε (slope 1) above 1e-9 and sit on a floor below."""
+    rng = np.random.default_rng(seed)
+    center = rng.uniform(0.0, 1.0, n)
+    d = np.maximum(eps, 1e-9)[None, :] * rng.uniform(0.5, 1.5, (n, len(eps)))
+    return center, center[:, None] - d, center[:, None] + d
+
+
+def test_unresolved_epsilon_stays_out_of_automatic_fits():
+    from fractaliso_cli.analysis.sensitivity import estimate_sensitivity
+
+    eps = np.logspace(-11, -5, 13)
+    center, minus, plus = _synthetic(eps)
+    free = estimate_sensitivity(center, minus, plus, eps, n_boot=0)
+    kept = estimate_sensitivity(center, minus, plus, eps, n_boot=0, resolvable=2e-9)
+    assert kept.fit.eps_range[0] >= 2e-9
+    assert kept.fit.slope == pytest.approx(1.0, abs=0.02)
+    assert any("double precision" in w for w in kept.fit.warnings)
+    assert kept.resolvable == 2e-9 and free.resolvable == 0.0
+    fixed = estimate_sensitivity(center, minus, plus, eps, n_boot=0, fit_range=(1e-11, 1e-5),
+                                 resolvable=2e-9)
+    assert any("are in the fit" in w for w in fixed.fit.warnings)
+
+
+def test_psc_file_records_observable_and_resolution(tmp_path):
+    import h5py
+    from typer.testing import CliRunner
+
+    from fractaliso_cli.cli import app
+
+    cfg = tmp_path / "m.toml"
+    cfg.write_text(
+        'name = "m1000"\n[model]\nname = "mezic_map"\n[phase]\nobservable = "exp(2j*pi*y)"\n'
+        'horizon = 300\n[psc]\ndirection = "y"\n'
+        'epsilon = { start = 1e-10, stop = 1e-4, num = 7 }\nfit_range = "auto"\n'
+        '[psc.segment]\nvariable = "y"\nstart = 0.0\nstop = 1.0\nnum = 40\n'
+        'fixed = { x = 1000.0 }\n')
+    r = CliRunner().invoke(app, ["psc", str(cfg), "--out", str(tmp_path), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    with h5py.File(tmp_path / "m1000.psc.h5") as f:
+        assert f.attrs["observable"] == "exp(2j*pi*y)" and f.attrs["observable_complex"] == 1
+        assert f.attrs["epsilon_resolvable"] == pytest.approx(1e3 * np.spacing(1000.0), rel=0.01)
+        assert list(f["resolved"][:]) == [0, 1, 1, 1, 1, 1, 1]
+        assert f.attrs["fit_range"][0] > 1.1e-10
+
+
+def test_bad_observable_refused_by_the_cli(tmp_path):
+    from typer.testing import CliRunner
+
+    from fractaliso_cli.cli import app
+
+    cfg = tmp_path / "bad.toml"
+    cfg.write_text('name = "bad"\n[model]\nname = "vdp"\n[phase]\nobservable = "x + q"\n'
+                   '[grid.axes]\nx = { start = -1, stop = 1, num = 3 }\n'
+                   'y = { start = -1, stop = 1, num = 3 }\n')
+    r = CliRunner().invoke(app, ["phase", str(cfg), "--out", str(tmp_path)])
+    assert r.exit_code == 2, r.output
+    assert "phase.observable" in r.output and "unknown name" in r.output
+    assert "Traceback" not in r.output
+
+
+def test_user_model_with_expression_observable(tmp_path):
+    """A user-defined map whose model.observable is complex: x' = x/2, y' = y + w + x/10
+    (mod 1) has the analytic phase Θ = 2π (y + x/5) + const (y_∞ = y + x/5 + w t)."""
+    import h5py
+    from typer.testing import CliRunner
+
+    from fractaliso_cli.cli import app
+
+    w = 0.1234
+    cfg = tmp_path / "u.toml"
+    cfg.write_text(
+        f'name = "rot"\n[model]\nname = "my_rot"\nkind = "map"\nvariables = ["x", "y"]\n'
+        f'parameters = {{ w = {w} }}\nequations = {{ x = "0.5*x", y = "y + w + 0.1*x" }}\n'
+        f'moduli = {{ y = 1.0 }}\nobservable = "exp(2j*pi*y)"\nomega0 = {TWO_PI * w!r}\n'
+        'start = [0.0, 0.0]\nhorizon = 2000\n[phase]\nomega0 = "paper"\n'
+        '[grid.axes]\nx = { start = 0.0, stop = 1.0, num = 3 }\n'
+        'y = { start = 0.0, stop = 0.9, num = 4 }\n')
+    r = CliRunner().invoke(app, ["phase", str(cfg), "--out", str(tmp_path), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    with h5py.File(tmp_path / "rot.h5") as f:
+        phase = f["phase"][:]
+        x, y = f["x"][:], f["y"][:]
+    X, Y = np.meshgrid(x, y, indexing="ij") if phase.shape == (len(x), len(y)) else \
+        np.meshgrid(x, y)
+    d = np.angle(np.exp(1j * (phase - TWO_PI * (Y + X / 5))))
+    assert np.max(np.abs(np.angle(np.exp(1j * (d - d.flat[0]))))) < 2e-3

@@ -89,6 +89,9 @@ def observable_of(model, spec, field: str = "phase.observable") -> Observable:
         return variable_observable(model, spec.strip())
     scope = {**{v: "variable" for v in model.variables},
              **{p: "parameter" for p in model.parameters}}
+    if isinstance(spec, str) and spec.strip().isidentifier() and spec.strip() not in scope:
+        raise UserModelError(field, f"unknown variable {spec.strip()!r}; allowed: "
+                                    f"{', '.join(model.variables)}")
     if isinstance(spec, (list, tuple)):
         if len(spec) != 2:
             raise UserModelError(field, f"a pair [real part, imaginary part] has two "
