@@ -37,7 +37,7 @@ class PhaseProblem:
     settle_tol: float = 1e-8  # rad, between successive per-period estimates
     settle_periods: int = 2
     min_horizon: float = 0.0
-    lanes: int | str = "auto"  # fixed-horizon ODE kernels: "auto", 1 (scalar), 4 or 8
+    lanes: int | str = "auto"  # trajectories in lockstep: "auto", 1 (scalar), 4 or 8
 
     @property
     def window_start(self) -> float:
@@ -95,7 +95,8 @@ def compute_phases(problem: PhaseProblem, x0: np.ndarray) -> PhaseChunk:
                                         observable=problem.observable,
                                         t_min=problem.min_horizon, t_max=problem.horizon,
                                         tol=problem.settle_tol, settle=problem.settle_periods,
-                                        integrator=problem.integrator, radius=problem.radius)
+                                        integrator=problem.integrator, radius=problem.radius,
+                                        lanes=problem.lanes)
         status = phase_status(res.average, res.status, x0)
         return PhaseChunk(phase_from_average(res.average, status), status.astype(np.int8),
                           res.nfev, res.horizon, res.converged.astype(np.int8))
@@ -103,7 +104,8 @@ def compute_phases(problem: PhaseProblem, x0: np.ndarray) -> PhaseChunk:
         res = api.map_fourier_averages(problem.model, x0, params, omega=problem.omega0,
                                        observable=problem.observable,
                                        n_iter=int(problem.horizon),
-                                       n_window=int(problem.window_start), radius=problem.radius)
+                                       n_window=int(problem.window_start), radius=problem.radius,
+                                       lanes=problem.lanes)
     else:
         res = api.ode_fourier_averages(problem.model, x0, params, omega=problem.omega0,
                                        observable=problem.observable, t_end=problem.horizon,

@@ -20,10 +20,10 @@ FTLE_FIELDS = {"ftle": (np.float64, np.nan), "status": (np.int8, 0), "nfev": (np
 
 
 def ftle_arrays(model: Model, params: tuple, horizon: float, integrator: Integrator,
-                radius: float, x0: np.ndarray) -> dict[str, np.ndarray]:
+                radius: float, x0: np.ndarray, lanes="auto") -> dict[str, np.ndarray]:
     """One chunk of FTLEs (picklable for Dask)."""
     res = api.ftle(model, x0, np.asarray(params), horizon=horizon, integrator=integrator,
-                   radius=radius)
+                   radius=radius, lanes=lanes)
     return {"ftle": res.ftle, "status": res.status.astype(np.int8), "nfev": res.nfev}
 
 
@@ -40,7 +40,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     coords, x0 = grid_points(cfg, model)
     ex = execution_of(cfg.execution, workers, scheduler, progress)
     compute = partial(ftle_arrays, model, tuple(float(v) for v in params), float(fs.horizon),
-                      integ, radius)
+                      integ, radius, lanes=cfg.execution.lanes)
     out, stats = run_chunked(compute, x0, FTLE_FIELDS,
                              **ex.chunked(),
                              checkpoint_for=checkpoint_for,

@@ -186,24 +186,27 @@ def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.nda
 
 def map_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float, observable: int,
                          n_iter: int, n_window: int = 0,
-                         radius: float | None = None) -> FourierAverages:
+                         radius: float | None = None, lanes="auto") -> FourierAverages:
     """(1/(n_iter - n_window + 1)) Σ_{t=n_window}^{n_iter} g(x_t) e^{-i omega t}.
 
     The paper's eq. (Fourier_av2), which divides by T instead (immaterial for the angle).
+    ``lanes`` as in :func:`ode_fourier_averages` (bitwise the same results).
     """
     x0 = _as_batch(model, x0)
     m = x0.shape[0]
     acc = np.zeros((m, 2))
     status = np.zeros(m, dtype=np.int64)
     state = np.empty_like(x0)
-    kernels(model).map_fourier_batch(
-        x0, np.ascontiguousarray(params, dtype=np.float64), model.modulus_vector(),
-        int(n_iter), int(n_window), float(omega), int(observable),
-        float(radius or model.domain_radius), acc, status, state,
-    )
+    n_lanes = resolve_lanes(lanes, m)
+    kernel = (lane_kernels(model, n_lanes).lane_map_fourier_batch if n_lanes > 1
+              else kernels(model).map_fourier_batch)
+    with slp_vectorized() if n_lanes > 1 else nullcontext():
+        kernel(x0, np.ascontiguousarray(params, dtype=np.float64), model.modulus_vector(),
+               int(n_iter), int(n_window), float(omega), int(observable),
+               float(radius or model.domain_radius), acc, status, state)
     average = (acc[:, 0] + 1j * acc[:, 1]) / (n_iter - n_window + 1)
     nfev = np.full(m, n_iter, dtype=np.int64)
-    return FourierAverages(average, status, nfev, state)
+    return FourierAverages(average, status, nfev, state, n_lanes)
 
 
 def sample_trajectories(model: Model, x0, params: np.ndarray, times, *,
@@ -267,8 +270,11 @@ class FtleBatch:
 
 
 def ftle(model: Model, x0, params: np.ndarray, *, horizon: float,
-         integrator: Integrator | None = None, radius: float | None = None) -> FtleBatch:
-    """log σ_max(M(T)) / T with M the fundamental matrix (ODE) or the Jacobian product (map)."""
+         integrator: Integrator | None = None, radius: float | None = None,
+         lanes="auto") -> FtleBatch:
+    """log σ_max(M(T)) / T with M the fundamental matrix (ODE) or the Jacobian product (map).
+
+    ``lanes`` (ODEs) as in :func:`ode_fourier_averages` (bitwise the same results)."""
     x0 = _as_batch(model, x0)
     m = x0.shape[0]
     out = np.empty(m)
@@ -283,10 +289,13 @@ def ftle(model: Model, x0, params: np.ndarray, *, horizon: float,
         nfev[:] = int(horizon)
     else:
         integ = integrator or Integrator()
-        kernels(model).ode_ftle_batch(x0, p, integ.method_id, integ.rtol, integ.atol,
-                                      float(horizon), r, int(integ.max_steps),
-                                      float(integ.first_step), float(integ.max_step), out,
-                                      status, nfev, state)
+        n_lanes = resolve_lanes(lanes, m)
+        kernel = (lane_kernels(model, n_lanes).lane_ftle_batch if n_lanes > 1
+                  else kernels(model).ode_ftle_batch)
+        with slp_vectorized() if n_lanes > 1 else nullcontext():
+            kernel(x0, p, integ.method_id, integ.rtol, integ.atol, float(horizon), r,
+                   int(integ.max_steps), float(integ.first_step), float(integ.max_step), out,
+                   status, nfev, state)
     return FtleBatch(out, status, nfev, state)
 
 
@@ -301,9 +310,11 @@ class AdaptiveAverages(FourierAverages):
 def ode_adaptive_averages(model: Model, x0, params: np.ndarray, *, omega: float,
                           observable: int, t_min: float, t_max: float, tol: float,
                           settle: int, integrator: Integrator,
-                          radius: float | None = None) -> AdaptiveAverages:
+                          radius: float | None = None, lanes="auto") -> AdaptiveAverages:
     """Last-period averages, each trajectory stopped once its per-period phase has settled to
-    ``tol`` for ``settle`` successive periods (and t >= t_min), else at t_max."""
+    ``tol`` for ``settle`` successive periods (and t >= t_min), else at t_max.  ``lanes`` as
+    in :func:`ode_fourier_averages` (bitwise the same results, except that the lane kernels
+    leave the average of a point outside the domain at 0)."""
     x0 = _as_batch(model, x0)
     m = x0.shape[0]
     acc = np.zeros((m, 2))
@@ -313,11 +324,17 @@ def ode_adaptive_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     horizon = np.zeros(m)
     converged = np.zeros(m, dtype=np.int64)
     period = 2.0 * np.pi / omega
-    kernels(model).ode_adaptive_batch(
-        x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
-        integrator.rtol, integrator.atol, float(period), float(t_min), float(t_max), float(tol),
-        int(settle), float(omega), int(observable), float(radius or model.domain_radius),
-        int(integrator.max_steps), float(integrator.first_step), float(integrator.max_step),
-        acc, status, nfev, state, horizon, converged)
+    n_lanes = resolve_lanes(lanes, m)
+    kernel = (lane_kernels(model, n_lanes).lane_adaptive_batch if n_lanes > 1
+              else kernels(model).ode_adaptive_batch)
+    with slp_vectorized() if n_lanes > 1 else nullcontext():
+        kernel(
+            x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
+            integrator.rtol, integrator.atol, float(period), float(t_min), float(t_max),
+            float(tol), int(settle), float(omega), int(observable),
+            float(radius or model.domain_radius), int(integrator.max_steps),
+            float(integrator.first_step), float(integrator.max_step), acc, status, nfev, state,
+            horizon, converged)
     average = (acc[:, 0] + 1j * acc[:, 1]) / period
-    return AdaptiveAverages(average, status, nfev, state, horizon=horizon, converged=converged)
+    return AdaptiveAverages(average, status, nfev, state, n_lanes, horizon=horizon,
+                            converged=converged)

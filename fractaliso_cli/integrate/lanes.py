@@ -34,6 +34,8 @@ _END = "# CODEGEN-END scalar kernels"
 _LANES_LINE = "LANES = 8  # CODEGEN: lane count"
 _STAGES_LINE = "_lane_attempt_rk45 = _lane_attempt_dop853 = None  # CODEGEN: unrolled lane stages"
 _TERMS_LINE = "_lane_error_rk45 = _lane_error_dop853 = None  # CODEGEN: with the stages"
+_VAR_LINE = ("_lane_attempt_var_rk45 = _lane_attempt_var_dop853 = None  "
+             "# CODEGEN: with the stages")
 _QUAD_LINE = "_lane_quad_rk45 = _lane_quad_dop853 = None  # CODEGEN: with the stages"
 _LOCK = threading.Lock()
 
@@ -105,24 +107,18 @@ def _per_lane(lanes: int, template: str, indent: str = "    ") -> list[str]:
     return [indent + template.replace("{l}", str(l)) for l in range(lanes)]
 
 
-def unrolled_lane_source(tab, lanes: int) -> str:
-    """``_lane_attempt_<m>``, ``_lane_error_<m>`` and ``_lane_quad_<m>`` for ``tab``.
-
-    The arithmetic of :func:`.tableaus.unrolled_source` and of the scalar error norm and
-    quadrature, operation for operation, written out per lane as straight-line code that
-    loads every lane's operands before it stores any result, so that LLVM's SLP vectorizer
-    can pack the lanes into vector registers (it may not reorder a load past a store to an
-    array it cannot prove distinct).  The model's rhs is still called lane by lane.
-    """
-    m = tab.name.lower()
+def _attempt_lines(tab, lanes: int, name: str, field: str, observe: bool) -> list[str]:
+    """``name(Y, S, p, K, Yt, Yn, G, obs)``: one RK attempt of every lane, the vector field
+    ``field`` (the model's rhs or ``_variational``) called lane by lane; with ``observe``
+    G[i, l] is the observable at stage i."""
     s = tab.n_stages
-    deco = '@njit(cache=True, nogil=True, error_model="numpy")'
-    lines = [deco,
-             f"def _lane_attempt_{m}(Y, S, p, K, Yt, Yn, G, obs):",
+    lines = ['@njit(cache=True, nogil=True, error_model="numpy")',
+             f"def {name}(Y, S, p, K, Yt, Yn, G, obs):",
              "    n = Y.shape[0]",
-             *_per_lane(lanes, "h{l} = S[HH, {l}]"),
-             "    for l in range(LANES):",
-             "        G[0, l] = Y[obs, l]"]
+             *_per_lane(lanes, "h{l} = S[HH, {l}]")]
+    if observe:
+        lines += ["    for l in range(LANES):",
+                  "        G[0, l] = Y[obs, l]"]
 
     def combo_block(target, coeffs):
         out = ["    for k in range(n):"]
@@ -134,18 +130,37 @@ def unrolled_lane_source(tab, lanes: int) -> str:
 
     for i in range(1, s):
         lines += combo_block("Yt", [float(tab.A[i, j]) for j in range(i)])
-        lines += ["    for l in range(LANES):",
-                  f"        G[{i}, l] = Yt[obs, l]",
-                  f"        rhs(Yt[:, l], p, K[{i}, :, l])"]
+        lines += ["    for l in range(LANES):"]
+        if observe:
+            lines += [f"        G[{i}, l] = Yt[obs, l]"]
+        lines += [f"        {field}(Yt[:, l], p, K[{i}, :, l])"]
     lines += combo_block("Yn", [float(tab.B[j]) for j in range(s)])
     lines += ["    for l in range(LANES):",
-              f"        rhs(Yn[:, l], p, K[{s}, :, l])", "", ""]
+              f"        {field}(Yn[:, l], p, K[{s}, :, l])", "", ""]
+    return lines
+
+
+def unrolled_lane_source(tab, lanes: int) -> str:
+    """``_lane_attempt_<m>`` (the model), ``_lane_attempt_var_<m>`` (its variational system,
+    Sec. III.A), ``_lane_error_<m>`` (norm over the first n components) and ``_lane_quad_<m>``
+    for ``tab``.
+
+    The arithmetic of :func:`.tableaus.unrolled_source` and of the scalar error norm and
+    quadrature, operation for operation, written out per lane as straight-line code that
+    loads every lane's operands before it stores any result, so that LLVM's SLP vectorizer
+    can pack the lanes into vector registers (it may not reorder a load past a store to an
+    array it cannot prove distinct).  The model's rhs is still called lane by lane.
+    """
+    m = tab.name.lower()
+    s = tab.n_stages
+    deco = '@njit(cache=True, nogil=True, error_model="numpy")'
+    lines = _attempt_lines(tab, lanes, f"_lane_attempt_{m}", "rhs", True)
+    lines += _attempt_lines(tab, lanes, f"_lane_attempt_var_{m}", "_variational", False)
 
     e5 = [float(c) for c in tab.E]
     e3 = [float(c) for c in tab.E3]
     lines += [deco,
-              f"def _lane_error_{m}(Y, Yn, K, S, rtol, atol, err):",
-              "    n = Y.shape[0]",
+              f"def _lane_error_{m}(Y, Yn, K, S, rtol, atol, err, n):",
               *_per_lane(lanes, "s5_{l} = 0.0"),
               *_per_lane(lanes, "s3_{l} = 0.0"),
               "    for k in range(n):"]
@@ -216,7 +231,7 @@ def lane_source(rhs_module: str, rhs_name: str, jac_name: str, lanes: int) -> st
     from .tableaus import TABLEAUS
 
     template = Path(lane_template.__file__).read_text()
-    for line in (_BEGIN, _END, _LANES_LINE, _STAGES_LINE, _TERMS_LINE, _QUAD_LINE):
+    for line in (_BEGIN, _END, _LANES_LINE, _STAGES_LINE, _TERMS_LINE, _VAR_LINE, _QUAD_LINE):
         if line not in template:
             raise RuntimeError(f"lane template lost its CODEGEN line {line!r}")
     head, rest = template.split(_BEGIN, 1)
@@ -224,7 +239,7 @@ def lane_source(rhs_module: str, rhs_name: str, jac_name: str, lanes: int) -> st
     stages = "\n\n".join(unrolled_lane_source(TABLEAUS[k], lanes) for k in ("RK45", "DOP853"))
     tail = tail.replace(_LANES_LINE, f"LANES = {int(lanes)}")
     tail = tail.replace(_STAGES_LINE, "\n" + stages).replace(_TERMS_LINE, "")
-    tail = tail.replace(_QUAD_LINE, "")
+    tail = tail.replace(_QUAD_LINE, "").replace(_VAR_LINE, "")
     scalar = codegen.module_source(rhs_module, rhs_name, jac_name)
     return scalar + "\n\n# ---- lane kernels (lane_template.py) ----\n" + head + tail
 

@@ -49,10 +49,8 @@ def nan_if_none(v):
 
 
 def lanes_attr(pb) -> str:
-    """Which kernels integrated a phase problem: the lane count of the fixed-horizon ODE
-    kernels (1: one trajectory at a time; the same numbers either way)."""
-    if pb.model.kind != "ode" or pb.adaptive:
-        return "1"
+    """Which kernels integrated a phase problem: the lane count (1: one trajectory at a time;
+    the same numbers either way)."""
     from ..integrate.lanes import resolve_lanes
 
     return str(resolve_lanes(pb.lanes))
