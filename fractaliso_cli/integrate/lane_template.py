@@ -43,7 +43,7 @@ from .kernel_template import (  # noqa: F401
     _initial_step,
     _log_largest_singular_value,
     _rescale_matrix,
-    _variational,
+    jac,
     rhs,
 )
 
@@ -72,13 +72,28 @@ def _lane_attempt(Y, S, p, meth, K, Yt, Yn, G, obs):
         _lane_attempt_rk45(Y, S, p, K, Yt, Yn, G, obs)
 
 
+@njit(cache=True, nogil=True)
+def _lane_variational(u, p, du, JW):
+    """The scalar ``_variational`` (x' = F(x), M' = J(x) M, same operations) with the
+    Jacobian written to the lane's scratch JW (n, n) instead of a new array per evaluation."""
+    n = JW.shape[0]
+    rhs(u[:n], p, du[:n])
+    jac(u[:n], p, JW)
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(n):
+                acc += JW[i, k] * u[n + k * n + j]
+            du[n + i * n + j] = acc
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
-def _lane_attempt_var(Y, S, p, meth, K, Yt, Yn, G):
+def _lane_attempt_var(Y, S, p, meth, K, Yt, Yn, G, JW):
     """_lane_attempt for the variational system u = (x, M), u' = (F(x), J(x) M)."""
     if meth == 1:
-        _lane_attempt_var_dop853(Y, S, p, K, Yt, Yn, G, 0)
+        _lane_attempt_var_dop853(Y, S, p, K, Yt, Yn, G, JW)
     else:
-        _lane_attempt_var_rk45(Y, S, p, K, Yt, Yn, G, 0)
+        _lane_attempt_var_rk45(Y, S, p, K, Yt, Yn, G, JW)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
@@ -579,6 +594,7 @@ def lane_ftle_batch(x0s, p, meth, rtol, atol, t_end, radius, max_steps, first_st
     esc = np.zeros(LANES)
     rows = np.full(LANES, IDLE, dtype=np.int64)
     Mv = np.empty((n, n))
+    JW = np.empty((LANES, n, n))  # a Jacobian per lane: the lanes' evaluations stay apart
     y1 = np.empty(size)
     f1 = np.empty(size)
     w1 = np.empty(size)
@@ -589,7 +605,7 @@ def lane_ftle_batch(x0s, p, meth, rtol, atol, t_end, radius, max_steps, first_st
                               first_step, max_step, Y, K, S, ACC, rows, Mv, y1, f1, w1, w2,
                               out_ftle, out_status, out_nfev, out_state)
     while _lane_mirror(Y, K, S, rows):
-        _lane_attempt_var(Y, S, p, meth, K, Yt, Yn, G)
+        _lane_attempt_var(Y, S, p, meth, K, Yt, Yn, G, JW)
         _lane_settle(Y, Yn, K, S, G, ACC, rows, meth, rtol, atol, n, 0.0, radius, err,
                      acc_mask, quad_mask, esc, ct, st, QW)
         for l in range(LANES):

@@ -107,13 +107,14 @@ def _per_lane(lanes: int, template: str, indent: str = "    ") -> list[str]:
     return [indent + template.replace("{l}", str(l)) for l in range(lanes)]
 
 
-def _attempt_lines(tab, lanes: int, name: str, field: str, observe: bool) -> list[str]:
-    """``name(Y, S, p, K, Yt, Yn, G, obs)``: one RK attempt of every lane, the vector field
-    ``field`` (the model's rhs or ``_variational``) called lane by lane; with ``observe``
-    G[i, l] is the observable at stage i."""
+def _attempt_lines(tab, lanes: int, name: str, call: str, last: str,
+                   observe: bool) -> list[str]:
+    """``name(Y, S, p, K, Yt, Yn, G, <last>)``: one RK attempt of every lane, the vector
+    field evaluated lane by lane by ``call`` (``{y}``, ``{k}``: the lane's state and stage
+    columns); with ``observe`` G[i, l] is the observable ``obs`` at stage i."""
     s = tab.n_stages
     lines = ['@njit(cache=True, nogil=True, error_model="numpy")',
-             f"def {name}(Y, S, p, K, Yt, Yn, G, obs):",
+             f"def {name}(Y, S, p, K, Yt, Yn, G, {last}):",
              "    n = Y.shape[0]",
              *_per_lane(lanes, "h{l} = S[HH, {l}]")]
     if observe:
@@ -133,10 +134,10 @@ def _attempt_lines(tab, lanes: int, name: str, field: str, observe: bool) -> lis
         lines += ["    for l in range(LANES):"]
         if observe:
             lines += [f"        G[{i}, l] = Yt[obs, l]"]
-        lines += [f"        {field}(Yt[:, l], p, K[{i}, :, l])"]
+        lines += ["        " + call.format(y="Yt[:, l]", k=f"K[{i}, :, l]")]
     lines += combo_block("Yn", [float(tab.B[j]) for j in range(s)])
     lines += ["    for l in range(LANES):",
-              f"        {field}(Yn[:, l], p, K[{s}, :, l])", "", ""]
+              "        " + call.format(y="Yn[:, l]", k=f"K[{s}, :, l]"), "", ""]
     return lines
 
 
@@ -154,8 +155,9 @@ def unrolled_lane_source(tab, lanes: int) -> str:
     m = tab.name.lower()
     s = tab.n_stages
     deco = '@njit(cache=True, nogil=True, error_model="numpy")'
-    lines = _attempt_lines(tab, lanes, f"_lane_attempt_{m}", "rhs", True)
-    lines += _attempt_lines(tab, lanes, f"_lane_attempt_var_{m}", "_variational", False)
+    lines = _attempt_lines(tab, lanes, f"_lane_attempt_{m}", "rhs({y}, p, {k})", "obs", True)
+    lines += _attempt_lines(tab, lanes, f"_lane_attempt_var_{m}",
+                            "_lane_variational({y}, p, {k}, JW[l])", "JW", False)
 
     e5 = [float(c) for c in tab.E]
     e3 = [float(c) for c in tab.E3]
