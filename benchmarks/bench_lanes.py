@@ -28,6 +28,7 @@ from __future__ import annotations
 import argparse
 import dataclasses
 import math
+import os
 import platform
 import sys
 import time
@@ -231,29 +232,35 @@ def run_other(key: str, lanes: int, repeat: int, log) -> dict:
     return out
 
 
-def run_scipy(key: str, lanes: int, repeat: int, log) -> dict:
-    """bench_phase's scipy baseline and run_phases on all cores, scalar and lanes."""
+def run_scipy(key: str, lanes: int, repeat: int, n: int, log) -> dict:
+    """bench_phase's scipy baseline (its points and subset) and run_phases on all cores on
+    n points of the same line, scalar and lanes."""
     w = bench_phase.WORKLOADS[key]
     problem = bench_phase.make_problem(w)
     x0 = w.points(w.n_default)
     common = np.unique(np.linspace(0, len(x0) - 1, w.nb_default).round().astype(int))
     log(f"[scipy {key}] solve_ivp on {len(common)} trajectories ...")
-    _, secs_b, _, _, _, _ = bench_phase.baseline_phases(w, problem, x0[common], 1e-12)
+    _, secs_b, cpu_b, _, _, _ = bench_phase.baseline_phases(w, problem, x0[common], 1e-12)
     base_rate = 1.0 / float(np.mean(secs_b))
+    cores = available_cores()
+    x0 = w.points(n)
     out = {"key": key, "n": len(x0), "base_n": len(common), "base_rate": base_rate,
-           "cores": available_cores()}
+           "cores": cores}
     phases = {}
     for nl in (1, lanes):
         pb = dataclasses.replace(problem, lanes=nl)
         run_phases(pb, x0[:2], workers=1, progress=False)
-        best = math.inf
+        best, cpu = math.inf, math.inf
         for _ in range(repeat):
-            t0 = time.perf_counter()
+            c0, t0 = time.process_time(), time.perf_counter()
             res, _ = run_phases(pb, x0, workers=0, progress=False)
             best = min(best, time.perf_counter() - t0)
+            cpu = min(cpu, time.process_time() - c0)
         phases[nl] = res.phase
         out[f"rate_{nl}"] = len(x0) / best
         out[f"ratio_{nl}"] = (len(x0) / best) / base_rate
+        # CPU-time ratio: what the cores give without other load (perfect scaling assumed)
+        out[f"cpu_ratio_{nl}"] = len(x0) * cores * float(np.mean(cpu_b)) / cpu
         log(f"[scipy {key}]   lanes={nl}: {best:.3f} s on all cores")
     out["same"] = bool(np.array_equal(phases[1], phases[lanes], equal_nan=True))
     return out
@@ -278,6 +285,9 @@ def main(argv=None) -> int:
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--scipy", action="store_true",
                     help="also the ratio to scipy's solve_ivp for Lorenz and FR, all cores")
+    ap.add_argument("--scipy-n", type=int, default=1000,
+                    help="fractaliso trajectories of the scipy comparison (default 1000: the "
+                         "run on all cores lasts long enough to amortise its start)")
     args = ap.parse_args(argv)
     lanes = args.lanes or host_lanes()
     repeat = max(1, args.repeat)
@@ -292,8 +302,8 @@ def main(argv=None) -> int:
         ap.error(f"unknown workload(s) {', '.join(unknown)}")
     results = [run_workload(WORKLOADS[k], lanes, repeat, log) for k in keys if k in WORKLOADS]
     others = [run_other(k, lanes, repeat, log) for k in keys if k in OTHER]
-    scipy_rows = [run_scipy(k, lanes, repeat, log) for k in SCIPY_TARGETS] if args.scipy \
-        else []
+    scipy_rows = [run_scipy(k, lanes, repeat, args.scipy_n, log) for k in SCIPY_TARGETS] \
+        if args.scipy else []
     print(f"fractaliso lane benchmark: python {platform.python_version()}, numba "
           f"{numba.__version__}, {lanes} lanes, DOP853, one thread (thread CPU time, best of "
           f"{repeat}); total {time.perf_counter() - t_start:.0f} s")
@@ -334,13 +344,18 @@ def main(argv=None) -> int:
               f"run_phases on {cores} cores (wall time)")
         print(_table(
             ["workload", "N", "base n", "base traj/s", "scalar traj/s", "lanes traj/s",
-             "scalar/base", "lanes/base", "target", "phases equal"],
+             "scalar/base", "lanes/base", "scalar/base cpu", "lanes/base cpu", "target",
+             "phases equal"],
             [[r["key"], r["n"], r["base_n"], f"{r['base_rate']:.3g}",
               f"{r['rate_1']:,.0f}", f"{r[f'rate_{lanes}']:,.0f}",
               f"{r['ratio_1']:,.0f}x", f"{r[f'ratio_{lanes}']:,.0f}x",
+              f"{r['cpu_ratio_1']:,.0f}x", f"{r[f'cpu_ratio_{lanes}']:,.0f}x",
               f">={SCIPY_TARGETS[r['key']]:.0f}x "
               f"{'PASS' if r[f'ratio_{lanes}'] >= SCIPY_TARGETS[r['key']] else 'FAIL'}",
               "yes" if r["same"] else "NO"] for r in scipy_rows]))
+        print(f"  (target on lanes/base, wall time; 'cpu' = the same ratio in process CPU "
+              f"time times {cores} cores, robust to other load; 1-min load average "
+              f"{os.getloadavg()[0]:.2f})")
     everything = [(r["w"].key, r["speedup"]) for r in results] + \
         [(r["key"], r["speedup"]) for r in others]
     print("target >= {:.0f}x per core: {}".format(TARGET, ", ".join(
