@@ -130,6 +130,7 @@ num = 5
     with h5py.File(tmp_path / "t_ftle.ftle.h5") as f:
         assert f["ftle"].shape == (6, 5)
         assert f.attrs["horizon"] == 5.0 and f.attrs["threshold"] == 0.1
+        assert f.attrs["lanes"] in ("4", "8")  # the lane kernels ran ([execution] lanes auto)
         x = np.array([f["x"][2], f["y"][3]])
         direct = ftle(get_model("vdp"), x[None, :], get_model("vdp").parameter_vector(),
                       horizon=5.0, integrator=Integrator("DOP853", 1e-6, 1e-50)).ftle[0]

@@ -212,6 +212,10 @@ def write_ftle(path: Path, res, *, config_text: str, config_json: str,
                   "fixed": ",".join(f"{k}={v!r}" for k, v in res.fixed.items()),
                   "n_total": res.ftle.size, "n_failed": int(np.count_nonzero(res.status)),
                   "summary": res.stats.summary})
+    if res.model.kind == "ode":
+        from ..integrate.lanes import resolve_lanes
+
+        attrs["lanes"] = str(resolve_lanes(res.lanes))
     if res.threshold is not None:
         attrs["threshold"] = res.threshold
     dims = tuple(res.coords)

@@ -24,6 +24,7 @@ class FtleResult:
     nfev: np.ndarray
     integrator: Integrator
     stats: RunStats
+    lanes: int | str = "auto"  # the kernels' lane setting ([execution] lanes)
 
 
 @dataclass
