@@ -400,6 +400,7 @@ def ode_adaptive_batch(x0s, p, meth, rtol, atol, period, t_min, t_max, tol, sett
         for k in range(n):
             y[k] = x0s[i, k]
         st[:] = 0.0
+        acc[:] = 0.0  # a row that starts outside the domain reports 0, not the last row's
         status = ESCAPED if _escaped(y, radius) else OK
         t = 0.0
         previous = np.nan

@@ -54,10 +54,8 @@ def nan_if_none(v):
 
 
 def lanes_attr(pb) -> str:
-    """Which kernels integrated a phase problem: the lane count of the fixed-horizon ODE
-    kernels (1: one trajectory at a time; the same numbers either way)."""
-    if pb.model.kind != "ode" or pb.adaptive:
-        return "1"
+    """Which kernels integrated a phase problem: the lane count (1: one trajectory at a time;
+    the same numbers either way)."""
     from ..integrate.lanes import resolve_lanes
 
     return str(resolve_lanes(pb.lanes))
@@ -221,6 +219,10 @@ def write_ftle(path: Path, res, *, config_text: str, config_json: str,
                   "variables": ",".join(res.model.variables),
                   "n_total": res.ftle.size, "n_failed": int(np.count_nonzero(res.status)),
                   "summary": res.stats.summary})
+    if res.model.kind == "ode":
+        from ..integrate.lanes import resolve_lanes
+
+        attrs["lanes"] = str(resolve_lanes(res.lanes))
     if res.threshold is not None:
         attrs["threshold"] = res.threshold
     dims = tuple(res.coords)

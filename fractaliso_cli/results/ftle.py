@@ -25,6 +25,7 @@ class FtleResult:
     integrator: Integrator
     stats: RunStats
     cycle: object | None = None  # a map's invariant circle (a CycleResult), drawn over the field
+    lanes: int | str = "auto"  # the kernels' lane setting ([execution] lanes)
 
 
 @dataclass
