@@ -13,9 +13,10 @@ from fractaliso_cli.analysis.sensitivity import estimate_sensitivity
 from fractaliso_cli.analysis.study import (
     drift_verdict,
     invariance_verdict,
-    nested_grid,
+    level_rows,
     nested_size_study,
     new_indices,
+    size_grid,
 )
 from fractaliso_cli.cli import app
 from fractaliso_cli.integrate import api
@@ -81,16 +82,18 @@ def test_invariance_verdict():
 
 def test_nested_grids_contain_each_other():
     sizes = [100, 200, 800]
-    fine = nested_grid(0.0, 1.0, 800)
+    fine = size_grid(0.0, 1.0, 800)
+    np.testing.assert_array_equal(fine, np.linspace(0.0, 1.0, 800))  # a psc run's grid
     seen = np.concatenate(new_indices(sizes))
     assert sorted(seen) == list(range(800))
     for n in sizes:
-        np.testing.assert_allclose(fine[::800 // n], nested_grid(0.0, 1.0, n))
+        np.testing.assert_array_equal(fine[level_rows(800, n)], fine[::800 // n])
+        assert len(level_rows(800, n)) == n
 
 
 def test_size_study_on_a_known_fractal_converges_and_the_tails_stay_quiet():
     eps = np.geomspace(1e-6, 1e-2, 13)
-    xs = nested_grid(0.0, 1.0, 64_000)
+    xs = size_grid(0.0, 1.0, 64_000)
     calls = []
 
     def phases_of(idx):
@@ -217,7 +220,8 @@ fixed = {{ y = {y} }}""" for a, b, y in ((-0.5, 0.5, 0.0), (0.5, 1.5, 0.5)))
 
 @pytest.mark.parametrize("study,field,words", [
     ('kind = "horizon"\nhorizons = [40.0, 20.0]', "study.horizons", "increasing"),
-    ('kind = "sample_size"\nsizes = [100, 250]', "study.sizes", "not a larger multiple"),
+    ('kind = "sample_size"\nsizes = [100, 250]', "study.sizes", "not a multiple of 100"),
+    ('kind = "sample_size"\nsizes = [40, 20]', "study.sizes", "must increase"),
     ('kind = "segments"', "study.segments", "at least two"),
     ('kind = "segments"\nauto_segments = 2', "study.auto_segments", "[psc.placement]"),
     ('kind = "sideways"', "study.kind", "horizon"),

@@ -100,22 +100,35 @@ def invariance_verdict(betas, errors, *, sigma: float = AGREEMENT_SIGMA) -> tupl
 
 
 def nested_sizes_valid(sizes) -> str | None:
-    """None if every size is a multiple of the one before (so the grids nest), else why not."""
+    """None if the sizes increase and the largest is a multiple of each (so every level is
+    every k-th point of the finest grid), else why not."""
     sizes = list(sizes)
     if len(sizes) < 2:
         return "give at least two sample sizes"
     if min(sizes) < 2:
         return "every sample size must be at least 2"
     for a, b in zip(sizes, sizes[1:]):
-        if b <= a or b % a:
-            return f"{b} is not a larger multiple of {a}: the grids would not nest"
+        if b <= a:
+            return f"the sizes must increase ({a} then {b})"
+    finest = sizes[-1]
+    for n in sizes[:-1]:
+        if finest % n:
+            return (f"the largest size {finest} is not a multiple of {n}: each level takes "
+                    "every k-th point of the finest grid, so the largest size must be a "
+                    "multiple of every other")
     return None
 
 
-def nested_grid(start: float, stop: float, n: int) -> np.ndarray:
-    """The n points start + (stop − start) i / n, i = 0..n−1, equally spaced on [start, stop):
-    the grid of size k·n contains the grid of size n, so a larger study reuses the points."""
-    return start + (stop - start) * np.arange(n) / n
+def size_grid(start: float, stop: float, finest: int) -> np.ndarray:
+    """The finest grid of a sample-size study: ``linspace(start, stop, finest)``, the grid a
+    psc run with n_pt = finest uses, so its phases can be reused; level n is every
+    (finest / n)-th point of it (:func:`level_rows`)."""
+    return np.linspace(start, stop, finest)
+
+
+def level_rows(finest: int, n: int) -> np.ndarray:
+    """Indices into the finest grid of the n points of level n: every (finest / n)-th."""
+    return np.arange(0, finest, finest // n)
 
 
 def new_indices(sizes) -> list[np.ndarray]:
@@ -124,7 +137,7 @@ def new_indices(sizes) -> list[np.ndarray]:
     seen = np.zeros(finest, dtype=bool)
     out = []
     for n in sizes:
-        idx = np.arange(0, finest, finest // n)
+        idx = level_rows(finest, n)
         fresh = idx[~seen[idx]]
         seen[idx] = True
         out.append(fresh)
@@ -149,6 +162,6 @@ def nested_size_study(phases_of, sizes, estimate) -> list[tuple[int, object, int
             minus = np.full((finest, lo.shape[1]), np.nan)
             plus = np.full((finest, lo.shape[1]), np.nan)
         center[idx], minus[idx], plus[idx] = c, lo, hi
-        rows = np.arange(0, finest, finest // n)
+        rows = level_rows(finest, n)
         out.append((n, estimate(center[rows], minus[rows], plus[rows]), len(idx)))
     return out

@@ -19,7 +19,8 @@ def requires(cfg):
 def run(ctx, path):
     from ..experiments import study
 
-    return study.run(ctx.cfg, result_path=path, **ctx.run_options())
+    return study.run(ctx.cfg, result_path=path, out=ctx.out, config_dir=ctx.config_path.parent,
+                     notify=lambda text: _echo(text, err=True), **ctx.run_options())
 
 
 def write(path, res, ctx):
@@ -41,6 +42,15 @@ def draw(res, ctx):
     return figure(ctx, ".study.png", plot_study(res))
 
 
+def _cost(level) -> str:
+    """A level's wall time as shown: when computed, or that nothing was integrated."""
+    if level.how.startswith("reused from"):
+        return "nothing integrated"
+    if level.how == "reused":
+        return f"{level.wall_s:.1f} s when computed" if level.wall_s else "cost not recorded"
+    return f"{level.wall_s:.1f} s"
+
+
 def show(res, ctx):
     cfg = ctx.cfg
     ref = f"   (paper: beta = {res.reference_beta:.2f})" if res.reference_beta is not None else ""
@@ -48,8 +58,7 @@ def show(res, ctx):
     for lv in res.levels:
         sens = lv.sensitivity
         sub = sens.tails.alpha_subset_stderr if sens.tails else float("nan")
-        cost = f"{lv.wall_s:.1f} s" + (" when computed" if lv.how == "reused" else "") \
-            if lv.wall_s or lv.how != "reused" else "cost not recorded"
+        cost = _cost(lv)
         _echo(f"  {lv.label:<18} beta = {sens.beta:.4f} +- {sens.fit.stderr:.4f} "
               f"(subsets {sub:.4f})  n_valid {sens.n_valid}  [{lv.how}, {cost}]")
         for w in sens.fit.warnings + (sens.tails.warnings if sens.tails else []):
@@ -117,5 +126,5 @@ COMMAND = Command(
     show=show, rows=rows,
     help="beta at several settings (the config's study table: horizon, rtol, sample_size or "
          "segments) with a verdict; write <name>.study.h5 and .png.  Finished levels are kept "
-         "and reused: a longer horizon continues the stored trajectories, a larger nested "
-         "n_pt adds only the new points.")
+         "and reused: a longer horizon continues the stored trajectories, each nested n_pt "
+         "adds only its new points (or takes them from a psc result: study.reuse).")

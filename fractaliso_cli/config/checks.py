@@ -314,6 +314,9 @@ def _check_study(cfg: Config, model, path: str) -> None:
     if cfg.psc is None:
         raise ConfigError("study", "a study runs psc at several settings: add a [psc] table",
                           path)
+    if st.reuse and st.kind != "sample_size":
+        raise ConfigError("study.reuse", "only a sample_size study takes its phases from a psc "
+                          "result", path)
     if st.kind == "horizon":
         h = st.horizons
         if len(h) < 2 or any(b <= a for a, b in zip(h, h[1:])):

@@ -80,7 +80,8 @@ MEANINGS = {
                       "neighbours marks the phaseless set"},
     "StudySpec": {"kind": "what varies: `horizon`, `rtol`, `sample_size` or `segments`",
                   "horizons": "T of each level (`horizon`)", "rtols": "rtol of each level",
-                  "sizes": "n_pt of each level, each a multiple of the one before",
+                  "sizes": "n_pt of each level, increasing; the largest (the grid "
+                           "linspace(start, stop, n) of A) a multiple of each",
                   "segments": "the sets A (`segments`)"},
     "PrcWindow": {"start": "first phase (rad)", "stop": "last phase (rad)",
                   "points": "phases in the window"},

@@ -263,6 +263,12 @@ class StudySpec(_Strict):
     auto_segments: int = Field(0, ge=0, description="add this many placed segments "
                                                     "(needs [psc.placement])")
     sigma: PositiveFloat = Field(2.0, description="agreement within this many standard errors")
+    reuse: str | None = Field(None, description="`sample_size`: a psc result (.psc.h5) whose "
+                                                "phases the levels take instead of integrating "
+                                                "them, when its model, phase settings, ε, "
+                                                "direction and set A are the study's; a "
+                                                "relative path is looked for in --out first, "
+                                                "then beside the config")
 
 
 

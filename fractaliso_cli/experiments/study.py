@@ -6,13 +6,16 @@
   window starts after the old horizon, so nothing else is needed; a level whose window would
   start before the previous horizon is integrated from t = 0 instead.  Maps restart each level.
 - ``rtol``: β at decreasing integration tolerances (each level from t = 0).
-- ``sample_size``: β at nested n_pt (grids start + (stop − start) i / n, each size a multiple
-  of the one before), so a larger level integrates only the points it adds.
+- ``sample_size``: β at nested n_pt: the finest level is ``linspace(start, stop, n_max)`` (the
+  grid of a psc run with that n_pt), each coarser one every (n_max / n)-th point of it, so a
+  level integrates only the points it adds; with ``study.reuse`` the phases come from a psc
+  result of the same problem instead (experiments/reuse.py).
 - ``segments``: β on several sets A, given or placed automatically, for the paper's claim that
   β does not depend on A (Sec. IV).
 
 Finished levels are kept in ``.<name>.study.h5.levels/``: re-running with more settings
-reuses them, an interrupted level resumes from its finished chunks.
+reuses them (for ``sample_size``, while the largest size, which fixes the grid, is the same),
+an interrupted level resumes from its finished chunks.
 """
 
 from __future__ import annotations
@@ -20,6 +23,7 @@ from __future__ import annotations
 import hashlib
 import json
 import time
+from collections.abc import Callable
 from dataclasses import replace
 from pathlib import Path
 
@@ -29,15 +33,15 @@ from ..analysis.phase import PhaseProblem
 from ..analysis.study import (
     drift_verdict,
     invariance_verdict,
-    nested_grid,
     nested_size_study,
+    size_grid,
 )
 from ..config import Config, SegmentSpec, resolved_json
 from ..execution.checkpoint import LevelStore
 from ..execution.phases import continuation_of, run_continued, run_phases
 from ..integrate.api import FourierContinuation
 from ..results import StudyLevel, StudyResult
-from . import placement
+from . import placement, reuse
 from .common import execution_of, phase_problem, resolve_model
 from .psc import (
     direction_vector,
@@ -60,10 +64,13 @@ def _store_identity(cfg: Config) -> dict:
     psc = {k: ps[k] for k in ("direction", "epsilon", "segment", "placement")}
     if cfg.study.kind == "segments":  # each level records its own set A
         psc.pop("segment")
-    elif cfg.study.kind == "sample_size" and isinstance(psc["segment"], dict):
+    study = {"kind": cfg.study.kind}
+    if cfg.study.kind == "sample_size" and isinstance(psc["segment"], dict):
+        # the grid is linspace(start, stop, n_max), whatever psc.segment.num says
         psc["segment"] = {k: v for k, v in psc["segment"].items() if k != "num"}
+        study["grid"] = "linspace"
     return {"model": resolved["model"], "phase": resolved["phase"],
-            "cycle": resolved["cycle"], "psc": psc, "study": {"kind": cfg.study.kind}}
+            "cycle": resolved["cycle"], "psc": psc, "study": study}
 
 
 def _run_options(cfg: Config, workers, scheduler, progress, label) -> dict:
@@ -152,33 +159,44 @@ def _rtol_levels(cfg, model, problem, store, identity, options, fresh, x, e, eps
     return levels
 
 
-def _size_levels(cfg, model, problem, store, identity, options, fresh, e, eps):
+def _size_key(sizes, k: int) -> str:
+    """The store key of level k: the points it adds to the levels before it, every
+    (n_finest / n_k)-th of ``linspace(start, stop, n_finest)``; the same for a study re-run with
+    the same finest size."""
+    before = ".".join(str(n) for n in sizes[:k]) or "0"
+    return f"lin{sizes[-1]}-n{sizes[k]}-minus{before}"
+
+
+def _size_levels(cfg, model, problem, store, identity, options, fresh, e, eps, stored=None):
+    """β at each n_pt; a level whose points ``stored`` (a psc result's phases) holds takes them
+    from it instead of integrating them."""
     seg = cfg.psc.segment
     sizes = cfg.study.sizes
-    _, x = segment_points(seg, model, nested_grid(seg.start, seg.stop, sizes[-1]))
+    coord, x = segment_points(seg, model, size_grid(seg.start, seg.stop, sizes[-1]))
     m = len(eps)
     cost = {}
 
     def phases_of(idx):
         k = len(cost)
-        # The points grid(n_k) adds to grid(n_{k-1}): the same whatever the finest size, so a
-        # study extended to a larger n_pt reuses every level already computed.
-        key = f"grid{sizes[k]}-minus{sizes[k - 1] if k else 0}"
-        phase, wall, nfev, reused = _level_phases(store, key, problem,
-                                                  neighbour_batch(x[idx], e, eps), identity,
-                                                  options, fresh)
-        cost[k] = (wall, nfev, reused)
-        center, minus, plus = split_phases(phase, len(idx), m)
+        rows = stored.rows_of(coord[idx]) if stored is not None else None
+        if rows is not None and store.load(_size_key(sizes, k)) is None:
+            cost[k] = (0.0, 0, f"reused from {stored.path}")
+            center, minus, plus = stored.take(rows)
+        else:
+            phase, wall, nfev, reused = _level_phases(store, _size_key(sizes, k), problem,
+                                                      neighbour_batch(x[idx], e, eps),
+                                                      identity, options, fresh)
+            cost[k] = (wall, nfev, "reused" if reused else f"{len(idx)} new points")
+            center, minus, plus = split_phases(phase, len(idx), m)
         if k == 0:
             require_basin(center)
         return center, minus, plus
 
     levels = []
-    for k, (n, sens, n_new) in enumerate(nested_size_study(
+    for k, (n, sens, _) in enumerate(nested_size_study(
             phases_of, sizes, lambda c, lo, hi: estimate(cfg, c, lo, hi, eps))):
-        wall, nfev, reused = cost[k]
-        levels.append(StudyLevel(f"n_pt = {n}", float(n), sens, wall, nfev,
-                                 "reused" if reused else f"{n_new} new points"))
+        wall, nfev, how = cost[k]
+        levels.append(StudyLevel(f"n_pt = {n}", float(n), sens, wall, nfev, how))
     return levels
 
 
@@ -211,7 +229,11 @@ def _segment_levels(cfg, model, problem, store, identity, options, fresh, e, eps
 
 
 def run(cfg: Config, *, result_path: Path, workers: int | None = None,
-        scheduler: str | None = None, fresh: bool = False, progress: bool = True) -> StudyResult:
+        scheduler: str | None = None, fresh: bool = False, progress: bool = True,
+        out: Path | None = None, config_dir: Path | None = None,
+        notify: Callable[[str], None] | None = None) -> StudyResult:
+    """The study of ``cfg``; ``study.reuse`` is looked for in ``out``, then ``config_dir``,
+    and ``notify`` gets the one line saying why it is not used."""
     t0 = time.perf_counter()
     st = cfg.study
     model, params = resolve_model(cfg)
@@ -234,7 +256,11 @@ def run(cfg: Config, *, result_path: Path, workers: int | None = None,
             cfg, model, problem, store, identity, options, fresh, x, e, eps)
         name = "T" if st.kind == "horizon" else "rtol"
     elif st.kind == "sample_size":
-        levels = _size_levels(cfg, model, problem, store, identity, options, fresh, e, eps)
+        stored, why = reuse.load(cfg, problem.omega0, source, out, config_dir)
+        if why and notify is not None:
+            notify(why)
+        levels = _size_levels(cfg, model, problem, store, identity, options, fresh, e, eps,
+                              stored)
         name = "n_pt"
     else:
         levels = _segment_levels(cfg, model, problem, store, identity, options, fresh, e, eps,

@@ -211,6 +211,27 @@ def read_psc_curve(path: Path) -> dict:
                 "beta_paper": float(a["beta_paper"]) if "beta_paper" in a else None}
 
 
+def read_psc_phases(path: Path) -> dict:
+    """The phases a psc result stores, for a study to reuse: ``resolved`` (the resolved config
+    as stored), ``segment`` (the set A as run), ``omega0`` and ``omega0_source``, ``coord``
+    (n,) on the segment's variable, ``epsilon`` (m,), ``center`` (n,), ``minus`` and ``plus``
+    (n, m).  OSError or KeyError when the file is not a readable psc result."""
+    import json
+
+    import h5py
+
+    with h5py.File(path, "r") as f:
+        a = f.attrs
+        if a.get("command") != "psc":
+            raise KeyError(f"written by `{a.get('command')}`, not `psc`")
+        segment = json.loads(a["segment"])
+        return {"resolved": json.loads(a["config_resolved"]), "segment": segment,
+                "omega0": float(a["omega0"]), "omega0_source": str(a["omega0_source"]),
+                "coord": f[segment["variable"]][()],
+                "epsilon": f["epsilon"][()], "center": f["phase_center"][()],
+                "minus": f["phase_minus"][()], "plus": f["phase_plus"][()]}
+
+
 def write_ftle(path: Path, res, *, config_text: str, config_json: str,
                profile: str | None) -> Path:
     """Dataset ``ftle`` on the grid coordinates (as in phase); attributes horizon, threshold."""

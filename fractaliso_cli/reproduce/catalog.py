@@ -110,7 +110,8 @@ JOBS: list[Job] = [
         caption="FR (E): beta on three sets A at T = 12000"),
     Job("study:ml_elliptic_size", "V", "study", "configs/study_ml_elliptic_size.toml",
         caption="ML (E): beta against n_pt, with the heavy-tail diagnostics",
-        paper="beta:ml_elliptic", tol=0.1, paper_setting=10000.0),
+        paper="beta:ml_elliptic", tol=0.1, paper_setting=10000.0,
+        needs=("psc:ml_elliptic",)),  # its phases, reused (study.reuse)
     # Appendix D: one draw of 100 neurons per model, as in the paper
     Job("network:fig13", "D", "network", "configs/network_bursting.toml",
         caption="Fig. 13: phase errors of six networks of bursting neurons"),
