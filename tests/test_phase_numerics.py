@@ -41,7 +41,7 @@ def test_phase_matches_solve_ivp(name, rng):
     x0 = _points_near_cycle(m, rng, 3)
     ours = compute_phases(pb, x0).phase
     ref = [naive.ode_phase(m, x, np.array(pb.params), omega=pb.omega0,
-                           observable=pb.observable, t_end=horizon, t_window=pb.window_start)
+                           observable=pb.observable.index, t_end=horizon, t_window=pb.window_start)
            for x in x0]
     assert np.max(geodesic_distance(ours, ref)) < 1e-6
 

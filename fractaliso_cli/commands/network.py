@@ -33,12 +33,11 @@ def write(path, res, ctx):
 
 
 def read(path, ctx):
-    from ..experiments.common import resolve_model
+    from ..experiments.common import observable_of_config, resolve_model
     from ..io.readback import read_network
 
     models = [resolve_model(c)[0] for c in ctx.cfg.members]
-    observables = [m.index(c.phase.observable or m.observable)
-                   for m, c in zip(models, ctx.cfg.members)]
+    observables = [observable_of_config(c, m) for m, c in zip(models, ctx.cfg.members)]
     return read_network(path, models, observables, ctx.cfg.name, ctx.cfg.description)
 
 

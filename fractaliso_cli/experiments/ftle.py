@@ -49,4 +49,4 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     shape = tuple(len(c) for c in coords.values())
     return FtleResult(model, float(fs.horizon), fs.threshold, coords, dict(cfg.grid.fixed),
                       out["ftle"].reshape(shape), out["status"].reshape(shape),
-                      out["nfev"].reshape(shape), integ, stats, cfg.execution.lanes)
+                      out["nfev"].reshape(shape), integ, stats, lanes=cfg.execution.lanes)

@@ -53,7 +53,12 @@ def read_ftle(path: Path, model):
         fixed, cycle = read_fixed(f), _cycle_points(f)
     threshold = float(a["threshold"]) if "threshold" in a else None
     return FtleResult(model, float(a["horizon"]), threshold, coords, fixed, *arrays, None,
-                      _stats(a), cycle=cycle)
+                      _stats(a), cycle=cycle, lanes=_lanes(a.get("lanes", "auto")))
+
+
+def _lanes(value) -> int | str:
+    text = str(value)
+    return int(text) if text.isdigit() else text
 
 
 def trajectory_labels(text: str) -> list[str]:
@@ -176,9 +181,9 @@ def read_prc(path: Path, model):
                      list(filter(None, str(a.get("warnings", "")).split("; "))), _stats(a))
 
 
-def read_network(path: Path, models: list, observables: list[int], name: str,
+def read_network(path: Path, models: list, observables: list, name: str,
                  description: str):
-    """A network result; ``models`` and ``observables`` (index of g) per member, and the
+    """A network result; ``models`` and ``observables`` (g, an Observable) per member, and the
     run's ``name`` and ``description``, from its config."""
     from ..results.network import MemberResult, NetworkResult
 
