@@ -211,6 +211,9 @@ stop = {b}
 num = 40
 fixed = {{ y = {y} }}""" for a, b, y in ((-0.5, 0.5, 0.0), (0.5, 1.5, 0.5)))
     cfg = _study_cfg(tmp_path, 'kind = "segments"\n' + segs)
+    # a segments study needs no [psc.segment] (the shipped FR one has none)
+    text = cfg.read_text()
+    cfg.write_text(text[:text.index("[psc.segment]")] + text[text.index("[study]"):])
     r = runner.invoke(app, ["study", str(cfg), "--out", str(tmp_path), "--no-progress"])
     assert r.exit_code == 0, r.output
     with h5py.File(tmp_path / "st.study.h5") as f:

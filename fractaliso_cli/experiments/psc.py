@@ -84,7 +84,7 @@ def resolvable_at(cfg: Config, points=None) -> float:
     of cfg) and of the model's reference point on the cycle, where it has one."""
     model, _ = resolve_model(cfg)
     if points is None:
-        if cfg.psc.segment == "auto":
+        if not isinstance(cfg.psc.segment, SegmentSpec):  # placed automatically, or none
             return 0.0
         _, points = segment_points(cfg.psc.segment, model)
     states = [np.atleast_2d(np.asarray(points, dtype=float))]

@@ -223,7 +223,7 @@ def _segment_levels(cfg, model, problem, store, identity, options, fresh, e, eps
         placed = " (placed)" if k > len(cfg.study.segments) else ""
         levels.append(StudyLevel(f"A{k}{placed}: {seg.variable} in [{seg.start:g}, "
                                  f"{seg.stop:g}] at {fixed}", float(k),
-                                 estimate(cfg, center, minus, plus, eps), wall, nfev,
+                                 estimate(cfg, center, minus, plus, eps, x), wall, nfev,
                                  "reused" if reused else "computed", seg))
     return levels
 
