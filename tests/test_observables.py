@@ -188,6 +188,10 @@ def test_psc_file_records_observable_and_resolution(tmp_path):
         assert f.attrs["epsilon_resolvable"] == pytest.approx(1e3 * np.spacing(1000.0), rel=0.01)
         assert list(f["resolved"][:]) == [0, 1, 1, 1, 1, 1, 1]
         assert f.attrs["fit_range"][0] > 1.1e-10
+    again = tmp_path / "again.png"  # the redrawn figure shades the unresolved epsilon too
+    r = CliRunner().invoke(app, ["plot", str(tmp_path / "m1000.psc.h5"), "-o", str(again)])
+    assert r.exit_code == 0, r.output
+    assert again.read_bytes() == (tmp_path / "m1000.psc.png").read_bytes()
 
 
 def test_bad_observable_refused_by_the_cli(tmp_path):

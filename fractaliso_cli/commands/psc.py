@@ -59,7 +59,8 @@ def read(path, ctx):
     sens = SensitivityResult(eps, f, d["mean_f"], d["delta_theta"], d["frac_above"], fit,
                              float(a.get("noise_floor", 0.0)), fits_m,
                              d["infinitesimal_coefficient"], d["epsilon_mid"],
-                             int(a["n_valid"]), int(a["n_total"]))
+                             int(a["n_valid"]), int(a["n_total"]),
+                             resolvable=float(a.get("epsilon_resolvable", 0.0)))
     problem = types.SimpleNamespace(model=resolve_model(ctx.cfg)[0])
     return types.SimpleNamespace(problem=problem, sensitivity=sens,
                                  reference_beta=float(a["beta_paper"]) if "beta_paper" in a
