@@ -311,6 +311,21 @@ def _lane_scratch(n, s):
             np.zeros((2, LANES)))
 
 
+@njit(cache=True, nogil=True)
+def _lane_step_scratch():
+    """Per-lane step arrays: error norms, cos/sin of ωt, quadrature weights QW, the accept,
+    quadrature and escape masks, and the row each lane holds (IDLE: none)."""
+    return (np.zeros(LANES), np.zeros(LANES), np.zeros(LANES), np.zeros((3, LANES)),
+            np.zeros(LANES), np.zeros(LANES), np.zeros(LANES),
+            np.full(LANES, IDLE, dtype=np.int64))
+
+
+@njit(cache=True, nogil=True)
+def _start_scratch(size):
+    """Vectors of one scalar start (the initial step heuristic) of a ``size``-vector."""
+    return np.empty(size), np.empty(size), np.empty(size), np.empty(size)
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def lane_fourier_batch(x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t_window, omega, obs,
                        radius, max_steps, max_step, out_acc, out_status, out_nfev, out_state,
@@ -320,18 +335,8 @@ def lane_fourier_batch(x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t_windo
     m, n = x0s.shape
     s = 12 if meth == 1 else 6
     K, Y, Yt, Yn, G, S, ACC = _lane_scratch(n, s)
-    err = np.zeros(LANES)
-    ct = np.zeros(LANES)
-    st = np.zeros(LANES)
-    QW = np.zeros((3, LANES))
-    acc_mask = np.zeros(LANES)
-    quad_mask = np.zeros(LANES)
-    esc = np.zeros(LANES)
-    rows = np.full(LANES, IDLE, dtype=np.int64)
-    y1 = np.empty(n)
-    f1 = np.empty(n)
-    w1 = np.empty(n)
-    w2 = np.empty(n)
+    err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
+    y1, f1, w1, w2 = _start_scratch(n)
     nxt = 0
     for l in range(LANES):
         nxt = _lane_next(l, nxt, x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t_window,
@@ -463,18 +468,8 @@ def lane_adaptive_batch(x0s, p, meth, rtol, atol, period, t_min, t_max, tol, set
     s = 12 if meth == 1 else 6
     n_max = max(1, int(math.floor(t_max / period + 1e-9)))
     K, Y, Yt, Yn, G, S, ACC = _lane_scratch(n, s)
-    err = np.zeros(LANES)
-    ct = np.zeros(LANES)
-    st = np.zeros(LANES)
-    QW = np.zeros((3, LANES))
-    acc_mask = np.zeros(LANES)
-    quad_mask = np.zeros(LANES)
-    esc = np.zeros(LANES)
-    rows = np.full(LANES, IDLE, dtype=np.int64)
-    y1 = np.empty(n)
-    f1 = np.empty(n)
-    w1 = np.empty(n)
-    w2 = np.empty(n)
+    err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
+    y1, f1, w1, w2 = _start_scratch(n)
     nxt = 0
     for l in range(LANES):
         nxt = _lane_next_adaptive(l, nxt, x0s, p, meth, rtol, atol, period, n_max, t_min, tol,
@@ -585,20 +580,10 @@ def lane_ftle_batch(x0s, p, meth, rtol, atol, t_end, radius, max_steps, first_st
     size = n + n * n
     s = 12 if meth == 1 else 6
     K, Y, Yt, Yn, G, S, ACC = _lane_scratch(size, s)
-    err = np.zeros(LANES)
-    ct = np.zeros(LANES)
-    st = np.zeros(LANES)
-    QW = np.zeros((3, LANES))
-    acc_mask = np.zeros(LANES)
-    quad_mask = np.zeros(LANES)
-    esc = np.zeros(LANES)
-    rows = np.full(LANES, IDLE, dtype=np.int64)
+    err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
     Mv = np.empty((n, n))
     JW = np.empty((LANES, n, n))  # a Jacobian per lane: the lanes' evaluations stay apart
-    y1 = np.empty(size)
-    f1 = np.empty(size)
-    w1 = np.empty(size)
-    w2 = np.empty(size)
+    y1, f1, w1, w2 = _start_scratch(size)
     nxt = 0
     for l in range(LANES):
         nxt = _lane_next_ftle(l, nxt, x0s, p, meth, rtol, atol, t_end, radius, max_steps,
