@@ -185,6 +185,7 @@ def test_psc_file_records_observable_and_resolution(tmp_path):
     assert r.exit_code == 0, r.output
     with h5py.File(tmp_path / "m1000.psc.h5") as f:
         assert f.attrs["observable"] == "exp(2j*pi*y)" and f.attrs["observable_complex"] == 1
+        assert f.attrs["lanes"] == "1"  # expression observables run on the scalar kernels
         assert f.attrs["epsilon_resolvable"] == pytest.approx(1e3 * np.spacing(1000.0), rel=0.01)
         assert list(f["resolved"][:]) == [0, 1, 1, 1, 1, 1, 1]
         assert f.attrs["fit_range"][0] > 1.1e-10
