@@ -390,14 +390,11 @@ def _check_prc_network(cfg: Config, model, path: str) -> None:
 def _check_observable(cfg: Config, model, path: str) -> None:
     """phase.observable (or a user model's model.observable): a variable or an expression
     that parses, checks and, if complex, splits into real and imaginary parts."""
-    from ..models.observable import observable_of
+    from ..models.observable import configured_observable
     from ..models.user import UserModelError
 
-    spec, field = cfg.phase.observable, "phase.observable"
-    if spec is None:
-        spec, field = model.observable, "model.observable"
     try:
-        observable_of(model, spec, field)
+        configured_observable(model, cfg.phase.observable)
     except UserModelError as exc:
         raise ConfigError(exc.field, f"{exc.message} (an observable is a variable of the model "
                           f"({', '.join(model.variables)}), an expression of its variables "

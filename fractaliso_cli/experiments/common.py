@@ -12,7 +12,7 @@ from ..config import Config, ExecutionSpec
 from ..execution.options import Execution
 from ..integrate.api import STATUS_NAMES, Integrator, sample_trajectories
 from ..models import Model, get_model
-from ..models.observable import Observable, observable_of
+from ..models.observable import Observable, configured_observable
 
 TWO_PI = 2.0 * math.pi
 
@@ -84,9 +84,7 @@ def find_cycle(cfg: Config, model: Model, params: np.ndarray) -> CycleResult:
 
 def observable_of_config(cfg: Config, model: Model) -> Observable:
     """g of cfg: phase.observable, else the model's (a variable or an expression)."""
-    if cfg.phase.observable is not None:
-        return observable_of(model, cfg.phase.observable, "phase.observable")
-    return observable_of(model, model.observable, "model.observable")
+    return configured_observable(model, cfg.phase.observable)
 
 
 def rough_period(model: Model, params: np.ndarray, start: np.ndarray, variable: int,

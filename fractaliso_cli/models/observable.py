@@ -22,7 +22,9 @@ observable (cached on disk by the module's content hash).
 
 from __future__ import annotations
 
+import ast
 import hashlib
+import json
 import threading
 from dataclasses import dataclass, field
 
@@ -38,6 +40,7 @@ OBSERVE_NAME = "observe"
 
 _LOCK = threading.RLock()
 _COMPILED: dict[str, Observable] = {}
+_BY_SPEC: dict[str, Observable] = {}
 
 
 @dataclass(frozen=True)
@@ -78,13 +81,31 @@ def variable_observable(model, name: str) -> Observable:
     return Observable(text=name, index=model.index(name))
 
 
+def configured_observable(model, phase_observable) -> Observable:
+    """g of a config: its ``phase.observable``, else the model's own (``model.observable``),
+    errors naming the field that holds it."""
+    if phase_observable is not None:
+        return observable_of(model, phase_observable, "phase.observable")
+    return observable_of(model, model.observable, "model.observable")
+
+
 def observable_of(model, spec, field: str = "phase.observable") -> Observable:
-    """The observable of ``spec`` (None: the model's default variable) for ``model``.
+    """The observable of ``spec`` (None: the model's default variable) for ``model``, built
+    once per model and spec in a process (a complex one is split by sympy).
 
     Raises :class:`UserModelError` naming ``field`` for an expression that does not check.
     """
     if spec is None:
         spec = model.observable
+    key = json.dumps([model.variables, list(model.parameters), spec, field], default=repr)
+    with _LOCK:
+        found = _BY_SPEC.get(key)
+        if found is None:
+            found = _BY_SPEC[key] = _build(model, spec, field)
+    return found
+
+
+def _build(model, spec, field: str) -> Observable:
     if isinstance(spec, str) and spec.strip() in model.variables:
         return variable_observable(model, spec.strip())
     scope = {**{v: "variable" for v in model.variables},
@@ -108,8 +129,6 @@ def observable_of(model, spec, field: str = "phase.observable") -> Observable:
 
 
 def _has_imaginary(tree) -> bool:
-    import ast
-
     return any(isinstance(n, ast.Constant) and type(n.value) is complex for n in ast.walk(tree))
 
 
