@@ -6,8 +6,9 @@ best CPU time of each is kept (thread CPU time, robust to other load on the mach
 Workloads: the fixed-horizon phase (``ode_fourier_averages``); the adaptive horizon of the
 converged ML (E) and Plant runs (``ode_adaptive_averages`` with the settings of
 configs/psc_ml_elliptic.toml and configs/psc_plant.toml, ω0 computed from the cycle, points of
-their segments); the map of Sec. III.B (``map_fourier_averages``, T = 5000); the Lorenz FTLE
-(``ftle``, the variational system, T = 10 as configs/lorenz_z319.toml).  It prints
+their segments); the map of Sec. III.B (``map_fourier_averages``, T = 5000, g = y and the
+Fig. 10 default g = e^{2πiy}, an expression observable); the Lorenz FTLE (``ftle``, the
+variational system, T = 10 as configs/lorenz_z319.toml) and the map's FTLE.  It prints
 trajectories/s per core, ns per RHS evaluation, the scalar floor of ``bench_phase.py`` (one
 compiled rhs + g cos/sin per evaluation, phase workloads), the ratios, and whether the two
 paths gave bitwise-equal results.
@@ -56,6 +57,7 @@ from fractaliso_cli.integrate.api import (  # noqa: E402
 )
 from fractaliso_cli.integrate.lanes import host_lanes  # noqa: E402
 from fractaliso_cli.models import get_model  # noqa: E402
+from fractaliso_cli.models.observable import observable_of  # noqa: E402
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
@@ -92,8 +94,12 @@ OTHER = {
     "plant_adaptive": ("adaptive", "psc_plant.toml", 16,
                        "converged Plant: rtol 1e-10, settle 1e-6 rad, T_max 60000"),
     "map": ("map", "mezic_map", 256, "map of Sec. III.B, T = 5000 iterations"),
+    "map_smooth": ("map", "mezic_map", 256,
+                   "the same with g = exp(2j*pi*y), the Fig. 10 default (an expression)"),
     "ftle": ("ftle", "lorenz", 64, "Lorenz FTLE, T = 10, rtol 1e-9, 12-state variational"),
+    "map_ftle": ("map_ftle", "mezic_map", 256, "FTLE of the map of Sec. III.B, T = 5000"),
 }
+MAP_OBSERVABLES = {"map_smooth": "exp(2j*pi*y)"}
 
 
 def problem_of(w: Workload) -> PhaseProblem:
@@ -199,13 +205,24 @@ def run_other(key: str, lanes: int, repeat: int, log) -> dict:
         g = np.linspace(0.0, 1.0, int(round(math.sqrt(n))), endpoint=False)
         x0 = np.array([[a, b] for a in g for b in g])
         p = model.parameter_vector()
+        g_map = (observable_of(model, MAP_OBSERVABLES[key]) if key in MAP_OBSERVABLES
+                 else model.index(model.observable))
 
         def fn(nl, warm=False):
             return map_fourier_averages(model, x0[:2] if warm else x0, p,
-                                        omega=model.omega0_paper,
-                                        observable=model.index(model.observable),
+                                        omega=model.omega0_paper, observable=g_map,
                                         n_iter=model.horizon if not warm else 10, lanes=nl)
         fields = ("average", "status", "final_state")
+    elif kind == "map_ftle":
+        model = get_model(source)
+        g = np.linspace(0.0, 1.0, int(round(math.sqrt(n))), endpoint=False)
+        x0 = np.array([[4.0 * a - 2.0, b] for a in g for b in g])
+        p = model.parameter_vector()
+
+        def fn(nl, warm=False):
+            return ftle(model, x0[:2] if warm else x0, p,
+                        horizon=10 if warm else model.horizon, lanes=nl)
+        fields = ("ftle", "status", "final_state")
     else:
         model = get_model(source)
         rng = np.random.default_rng(7)

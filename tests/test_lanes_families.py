@@ -1,5 +1,5 @@
-"""Lane kernels of the adaptive horizon, the FTLE (variational system) and maps against the
-scalar kernels: bitwise equal, whatever the grouping of trajectories into lanes."""
+"""Lane kernels of the adaptive horizon, the FTLE (variational system) and maps (averages and
+FTLE) against the scalar kernels: bitwise equal, whatever the grouping into lanes."""
 
 from __future__ import annotations
 
@@ -201,3 +201,35 @@ def test_map_lanes_on_a_user_map_with_escapes_on_the_way(rng):
                                n_iter=300, n_window=20, radius=1e30, lanes=8)
     for f in ("average", "status", "final_state"):
         np.testing.assert_array_equal(getattr(got, f), getattr(ref, f)[perm], err_msg=f)
+
+
+@pytest.mark.parametrize("name", MAP_MODELS)
+def test_map_ftle_lanes_equal_scalar(name, rng):
+    """The Jacobian products of a map in lanes: bitwise the scalar kernel's, with an orbit
+    outside the domain at the start, one that leaves it on the way (a user map whose x
+    doubles per iteration) and a permuted batch; M is rescaled many times over 3000
+    iterations."""
+    model = get_model(name)
+    x0 = _points(model, rng, 21, 0.3)
+    x0[4] = [np.nan, 0.0]
+    params = model.parameter_vector()
+    ref = ftle(model, x0, params, horizon=3000, lanes=1)
+    assert ref.status[4] == 1 and np.isfinite(ref.ftle[0])
+    for lanes in (4, 8):
+        perm = rng.permutation(len(x0))
+        got = ftle(model, x0[perm], params, horizon=3000, lanes=lanes)
+        for f in FTLE_FIELDS:
+            np.testing.assert_array_equal(getattr(got, f), getattr(ref, f)[perm], err_msg=f)
+
+
+def test_map_ftle_lanes_with_escapes_on_the_way(rng):
+    cfg, _ = load_config(CONFIGS / "user_map.toml")
+    model, params = resolve_model(cfg)
+    params = np.array(params, dtype=np.float64)
+    params[1] = -1.0
+    x0 = rng.uniform(0.0, 1.0, (19, 2)) ** 8
+    x0[[5, 13]] = 0.0
+    ref = ftle(model, x0, params, horizon=300, radius=1e30, lanes=1)
+    assert ref.status.tolist().count(0) == 2 and 1 in ref.status
+    got = ftle(model, x0, params, horizon=300, radius=1e30, lanes=8)
+    _assert_same(got, ref, FTLE_FIELDS)

@@ -12,6 +12,7 @@ from scipy.integrate import solve_ivp
 
 from fractaliso_cli.integrate import api
 from fractaliso_cli.integrate.api import Integrator
+from fractaliso_cli.integrate.lanes import host_lanes
 from fractaliso_cli.models import get_model
 from fractaliso_cli.models.observable import observable_of
 from fractaliso_cli.models.user import UserModelError
@@ -79,7 +80,7 @@ def test_ode_complex_observable_matches_solve_ivp():
     got = api.ode_fourier_averages(m, x0, p, omega=omega, t_end=T, t_window=0.0,
                                    observable=observable_of(m, ["x", "y"]),
                                    integrator=Integrator("DOP853", 1e-11), lanes=8)
-    assert got.lanes == 1  # an expression observable runs on the scalar kernels
+    assert got.lanes == 8  # an expression observable runs on the lane kernels too
 
     def f(t, u):
         x, y, _, _ = u
@@ -93,17 +94,50 @@ def test_ode_complex_observable_matches_solve_ivp():
         assert abs(avg - ref) < 1e-9 * max(1.0, abs(ref))
 
 
-def test_lanes_fall_back_to_scalar_for_expressions():
-    m = get_model("lorenz")
+def test_lanes_match_scalar_for_expressions():
+    """Lane kernels call the observable's compiled function on each lane: the fixed horizon
+    (with a trajectory that escapes among ones that run to the end), its continuation and the
+    adaptive horizon give the scalar kernels' bits for a complex and a real expression."""
+    m = get_model("vdp")
     p = m.parameter_vector()
-    x0 = np.random.default_rng(3).normal(0.0, 5.0, size=(9, 3)) + [0.0, 0.0, 25.0]
-    g = observable_of(m, "exp(1j*x/10)")
-    kw = dict(omega=m.omega0_paper, t_end=5.0, t_window=0.0,
-              integrator=Integrator("DOP853", 1e-9), observable=g)
-    a = api.ode_fourier_averages(m, x0, p, lanes=8, **kw)
-    b = api.ode_fourier_averages(m, x0, p, lanes=1, **kw)
-    assert a.lanes == b.lanes == 1
-    assert np.array_equal(a.average, b.average)
+    rng = np.random.default_rng(3)
+    x0 = np.vstack([rng.normal(0.0, 2.0, size=(9, 2)), [[40.0, 40.0]]])
+    integ = Integrator("DOP853", 1e-9)
+    for text in ("exp(1j*x/3)", "x*x - y"):
+        g = observable_of(m, text)
+        kw = dict(omega=m.omega0_paper, t_end=15.0, t_window=5.0, integrator=integ,
+                  observable=g, radius=30.0)
+        a = api.ode_fourier_averages(m, x0, p, lanes=4, **kw)
+        b = api.ode_fourier_averages(m, x0, p, lanes=1, **kw)
+        assert (a.lanes, b.lanes) == (4, 1)
+        assert list(b.status).count(1) == 1  # the point outside the radius escaped
+        for f in ("average", "status", "nfev", "final_state"):
+            assert np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True), (text, f)
+        start = api.FourierContinuation.start(x0[:9])
+        kw.pop("radius")
+        a = api.ode_fourier_continue(m, start, p, lanes=4, **kw)
+        b = api.ode_fourier_continue(m, start, p, lanes=1, **kw)
+        for f in ("acc", "state", "h", "nfev"):
+            assert np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True), (text, f)
+        kw = dict(omega=m.omega0_paper, t_min=0.0, t_max=40.0, tol=1e-4, settle=2,
+                  integrator=integ, observable=g)
+        a = api.ode_adaptive_averages(m, x0[:9], p, lanes=4, **kw)
+        b = api.ode_adaptive_averages(m, x0[:9], p, lanes=1, **kw)
+        for f in ("average", "status", "nfev", "horizon", "converged"):
+            assert np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True), (text, f)
+
+
+def test_map_lanes_match_scalar_for_expressions():
+    m = get_model("mezic_map")
+    p = m.parameter_vector()
+    x0 = np.column_stack([np.linspace(-3.0, 3.0, 11), np.linspace(0.0, 1.0, 11)])
+    for text in ("exp(2j*pi*y)", "x + y*y"):
+        kw = dict(omega=m.omega0_paper, n_iter=300, n_window=10,
+                  observable=observable_of(m, text))
+        a = api.map_fourier_averages(m, x0, p, lanes=8, **kw)
+        b = api.map_fourier_averages(m, x0, p, lanes=1, **kw)
+        assert (a.lanes, b.lanes) == (8, 1)
+        assert np.array_equal(a.average, b.average) and np.array_equal(a.status, b.status)
 
 
 def test_observable_survives_pickling():
@@ -185,7 +219,7 @@ def test_psc_file_records_observable_and_resolution(tmp_path):
     assert r.exit_code == 0, r.output
     with h5py.File(tmp_path / "m1000.psc.h5") as f:
         assert f.attrs["observable"] == "exp(2j*pi*y)" and f.attrs["observable_complex"] == 1
-        assert f.attrs["lanes"] == "1"  # expression observables run on the scalar kernels
+        assert f.attrs["lanes"] == str(host_lanes())  # expressions run on the lane kernels
         assert f.attrs["epsilon_resolvable"] == pytest.approx(1e3 * np.spacing(1000.0), rel=0.01)
         assert list(f["resolved"][:]) == [0, 1, 1, 1, 1, 1, 1]
         assert f.attrs["fit_range"][0] > 1.1e-10

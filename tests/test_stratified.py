@@ -45,6 +45,22 @@ def test_exact_for_a_linear_phase():
     assert res.n_evaluations <= 400 * 27
 
 
+def test_unresolved_epsilon_stay_out_of_the_automatic_fit():
+    """ε below ``resolvable`` are not fitted (and a fixed range over them is warned), as on
+    the uniform path; the slope over the resolved ε is still the exact one."""
+    eps = np.geomspace(1e-10, 1e-4, 13)
+    pairs = _pairs(lambda x: 3.0 * np.asarray(x), eps)
+    res = stratified_sensitivity(pairs, (0.0, 1.0), eps, 200 * 27, seed=3, n_boot=0,
+                                 resolvable=2e-9)
+    first = int(np.searchsorted(eps, 2e-9))
+    assert first == 3 and res.fit.lo >= first and res.resolvable == 2e-9
+    assert any("left out of the fit" in w for w in res.fit.warnings)
+    np.testing.assert_allclose(res.fit.slope, 1.0, atol=1e-3)
+    fixed = stratified_sensitivity(pairs, (0.0, 1.0), eps, 200 * 27, seed=3, n_boot=0,
+                                   resolvable=2e-9, fit_range=(1e-10, 1e-6))
+    assert fixed.fit.lo == 0 and any("are in the fit" in w for w in fixed.fit.warnings)
+
+
 def test_points_outside_the_basin_are_left_out():
     def theta(x):
         x = np.asarray(x, dtype=float)

@@ -264,11 +264,11 @@ def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray
         hi = int(np.searchsorted(eps, fit_range[1] * (1 + 1e-9), side="right") - 1)
         fit = fit_power_law(eps, mf, lo=lo, hi=hi)
         if lo < first:
-            fit.warnings.append(_unresolved_warning(eps, first, resolvable, "are in the fit"))
+            fit.warnings.append(unresolved_warning(eps, first, resolvable, "are in the fit"))
     else:
         fit = fit_power_law(eps, mf, region=region, floor=floor, first=first)
         if first:
-            fit.warnings.append(_unresolved_warning(eps, first, resolvable,
+            fit.warnings.append(unresolved_warning(eps, first, resolvable,
                                                     "are left out of the fit"))
         if floor:
             fit.warnings.append(f"<f> levels off at {floor:.2e} rad at small epsilon "
@@ -319,7 +319,7 @@ def resolvable_epsilon(points: np.ndarray) -> float:
     return float(RESOLUTION_ULPS * np.spacing(np.max(finite)))
 
 
-def _unresolved_warning(eps, first: int, resolvable: float, what: str) -> str:
+def unresolved_warning(eps, first: int, resolvable: float, what: str) -> str:
     return (f"epsilon below {resolvable:.2e} ({first} value{'s' if first > 1 else ''}, down to "
             f"{eps[0]:.0e}) is under what double precision resolves at the sample points "
             f"({RESOLUTION_ULPS:.0e} ulp of their largest component); those values {what}")

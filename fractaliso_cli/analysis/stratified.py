@@ -37,7 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .sensitivity import LargestLinearRegion, SlopeFit, fit_power_law
+from .sensitivity import LargestLinearRegion, SlopeFit, fit_power_law, unresolved_warning
 
 DEFAULT_ROUNDS = (0.1, 0.15, 0.3, 0.45)  # budget fractions; round 0 is the uniform pass
 PRIOR_WEIGHT = 0.2  # pseudo-points at the parent stratum's score in a leaf's score
@@ -60,6 +60,7 @@ class StratifiedResult:
     edges: np.ndarray  # (K + 1,) the final strata
     n_evaluations: int  # phase evaluations spent (points × evals_per_point)
     boot_alpha: np.ndarray  # (n_boot,)
+    resolvable: float = 0.0  # smallest ε that double precision resolves at A (0: any)
 
     @property
     def alpha(self) -> float:
@@ -276,7 +277,7 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
                            center_phase: Callable[[np.ndarray], np.ndarray] | None = None,
                            jump_tol: float = 0.5, fit_range=None,
                            region: LargestLinearRegion | None = None,
-                           n_boot: int = 200) -> StratifiedResult:
+                           n_boot: int = 200, resolvable: float = 0.0) -> StratifiedResult:
     """⟨f⟩(ε) on A = [a, b] by adaptive stratified sampling, and α with its errors.
 
     ``phase_pairs(points (n,))`` returns f̃ (n, m), one column per ε (NaN outside the basin);
@@ -284,7 +285,8 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
     two neighbours per ε), and ``budget`` phase evaluations are spent in all.
     ``center_phase(points)``, if given, returns Θ of the points (free when ``phase_pairs``
     computed it) for the neighbouring-jump test; ``fit_range`` = (ε_min, ε_max) fixes the
-    scaling range, None finds it on ⟨f⟩ as :func:`estimate_sensitivity` does.
+    scaling range, None finds it on ⟨f⟩ as :func:`estimate_sensitivity` does, above the ε
+    that double precision resolves (``resolvable``, as there).
     """
     eps = np.asarray(eps, dtype=float)
     if np.any(np.diff(eps) <= 0):
@@ -301,7 +303,8 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
     lambdas = sizes / sizes[1:].sum() if len(sizes) > 1 else np.ones(1)
     if len(sizes) > 1:
         lambdas[0] = 0.0
-    lo_fit, hi_fit = (0, m - 1) if fit_range is None else (
+    first = int(np.searchsorted(eps, resolvable)) if resolvable > 0 else 0
+    lo_fit, hi_fit = (min(first, m - 2), m - 1) if fit_range is None else (
         int(np.searchsorted(eps, fit_range[0] * (1 - 1e-9))),
         int(np.searchsorted(eps, fit_range[1] * (1 + 1e-9), side="right") - 1))
     c = _slope_weights(eps, lo_fit, hi_fit)
@@ -350,8 +353,13 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
         lo = int(np.searchsorted(eps, fit_range[0] * (1 - 1e-9)))
         hi = int(np.searchsorted(eps, fit_range[1] * (1 + 1e-9), side="right") - 1)
         fit = fit_power_law(eps, mean_f, lo=lo, hi=hi)
+        if lo < first:
+            fit.warnings.append(unresolved_warning(eps, first, resolvable, "are in the fit"))
     else:
-        fit = fit_power_law(eps, mean_f, region=region)
+        fit = fit_power_law(eps, mean_f, region=region, first=first)
+        if first:
+            fit.warnings.append(unresolved_warning(eps, first, resolvable,
+                                                   "are left out of the fit"))
     c = _slope_weights(eps, fit.lo, fit.hi)
     with np.errstate(divide="ignore", invalid="ignore"):
         g = np.where(c != 0, c / mean_f, 0.0)
@@ -375,7 +383,7 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
             boot[k] = _ols_slope(eps, mf, fit.lo, fit.hi)
         fit.stderr = float(np.nanstd(boot, ddof=1))
     return StratifiedResult(eps, mean_f, covs, fit, delta_se, points, f_all, weight, round_of,
-                            edges, int(len(points) * epp), boot)
+                            edges, int(len(points) * epp), boot, float(resolvable))
 
 
 def as_sensitivity(res: StratifiedResult, *, delta_theta=(0.5,),
@@ -401,4 +409,4 @@ def as_sensitivity(res: StratifiedResult, *, delta_theta=(0.5,),
     slopes = local_slopes(eps, res.mean_f)
     return SensitivityResult(eps, f[valid], res.mean_f, dts, frac, res.fit, 0.0, fits_m,
                              1.0 - slopes, np.sqrt(eps[1:] * eps[:-1]), int(valid.sum()),
-                             len(f), None)
+                             len(f), None, res.resolvable)

@@ -426,9 +426,9 @@ class ExecutionSpec(_Strict):
     cluster: ClusterSpec | None = None
     lanes: Literal["auto", 1, 4, 8] = Field(
         "auto", description="trajectories advanced in lockstep per vector register by the "
-                            "phase kernels (ODEs with a fixed or adaptive horizon, maps) and "
-                            "the ODE FTLE kernel (1: one at a time; the numbers are the same); "
-                            "auto: 8 with AVX-512, else 4")
+                            "phase kernels (ODEs with a fixed or adaptive horizon, maps; any "
+                            "observable) and the FTLE kernels (1: one at a time; the numbers "
+                            "are the same); auto: 8 with AVX-512, else 4")
 
 
 class SweepSpec(_Strict):

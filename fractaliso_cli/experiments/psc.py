@@ -176,7 +176,9 @@ def _run_stratified(cfg: Config, problem, source, model, segment, e, eps, ex, fo
     region = LargestLinearRegion(ps.fit_tolerance)
     strat = stratified_sensitivity(phase_pairs, (segment.start, segment.stop), eps, budget,
                                    seed=cfg.seed, center_phase=center_phase,
-                                   fit_range=fit_range, region=region, n_boot=ps.bootstrap)
+                                   fit_range=fit_range, region=region, n_boot=ps.bootstrap,
+                                   resolvable=resolvable_at(cfg, segment_points(segment,
+                                                                                model)[1]))
     coord = np.concatenate(seen["coord"])
     order = np.argsort(coord)
     center = np.concatenate(seen["center"])[order]

@@ -30,23 +30,22 @@ def kernels(model: Model, observable: Observable | None = None) -> ModuleType:
                        getattr(model, "cache_key", ""), observable)
 
 
-def _observed(model: Model, observable: Observable | int) -> tuple[ModuleType, int, bool]:
-    """(kernel module, the kernels' ``obs`` index, whether lane kernels may run) for g.
-
-    g is a state variable (an index or a variable :class:`Observable`) or an expression; the
-    lane kernels read a state variable only, so an expression runs on the scalar kernels.
-    """
+def _observed(model: Model, observable: Observable | int
+              ) -> tuple[ModuleType, int, Observable | None]:
+    """(scalar kernel module, the kernels' ``obs`` index, the expression or None) for g, a
+    state variable (an index or a variable :class:`Observable`) or an expression."""
     if isinstance(observable, Observable):
         if not observable.is_variable:
-            return kernels(model, observable), 0, False
+            return kernels(model, observable), 0, observable
         observable = observable.index
-    return kernels(model), int(observable), True
+    return kernels(model), int(observable), None
 
 
-def lane_kernels(model: Model, lanes: int) -> ModuleType:
-    """The compiled lane kernel module of ``model`` with ``lanes`` lanes (4 or 8)."""
+def lane_kernels(model: Model, lanes: int, expression: Observable | None = None) -> ModuleType:
+    """The compiled lane kernel module of ``model`` with ``lanes`` lanes (4 or 8), specialised
+    to an ``expression`` observable like :func:`kernels`."""
     return lane_kernels_for(model.module, model.rhs_name, model.jac_name, lanes,
-                            getattr(model, "cache_key", ""))
+                            getattr(model, "cache_key", ""), expression)
 
 
 @dataclass(frozen=True)
@@ -109,7 +108,7 @@ def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     Appendix C (``t_window`` = T - T0), with g = x[observable] or an expression
     (:mod:`fractaliso_cli.models.observable`).  ``lanes``: "auto", 1 (the scalar kernels),
     4 or 8 trajectories in lockstep (see :func:`.lanes.resolve_lanes`); the results are
-    bitwise the same for every choice.  An expression observable runs on the scalar kernels.
+    bitwise the same for every choice.
     """
     x0 = _as_batch(model, x0)
     m = x0.shape[0]
@@ -119,11 +118,11 @@ def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     state = np.empty_like(x0)
     p = np.ascontiguousarray(params, dtype=np.float64)
     r = float(radius or model.domain_radius)
-    module, obs, lanes_ok = _observed(model, observable)
-    n_lanes = resolve_lanes(lanes, m) if lanes_ok else 1
+    module, obs, expression = _observed(model, observable)
+    n_lanes = resolve_lanes(lanes, m)
     if n_lanes > 1:
         with slp_vectorized():
-            lane_kernels(model, n_lanes).lane_fourier_batch(
+            lane_kernels(model, n_lanes, expression).lane_fourier_batch(
                 x0, np.zeros(m), np.full(m, float(integrator.first_step)), np.zeros((m, 2)), p,
                 integrator.method_id, integrator.rtol, integrator.atol, float(t_end),
                 float(t_window), float(omega), obs, r, int(integrator.max_steps),
@@ -185,9 +184,9 @@ def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.nda
     nfev = np.zeros(m, dtype=np.int64)
     state = np.empty((m, model.dim))
     h = np.zeros(m)
-    module, obs, lanes_ok = _observed(model, observable)
-    n_lanes = resolve_lanes(lanes, m) if lanes_ok else 1
-    kernel = (lane_kernels(model, n_lanes).lane_fourier_batch if n_lanes > 1
+    module, obs, expression = _observed(model, observable)
+    n_lanes = resolve_lanes(lanes, m)
+    kernel = (lane_kernels(model, n_lanes, expression).lane_fourier_batch if n_lanes > 1
               else module.ode_fourier_resume_batch)
     with slp_vectorized() if n_lanes > 1 else nullcontext():
         kernel(
@@ -216,9 +215,9 @@ def map_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     acc = np.zeros((m, 2))
     status = np.zeros(m, dtype=np.int64)
     state = np.empty_like(x0)
-    module, obs, lanes_ok = _observed(model, observable)
-    n_lanes = resolve_lanes(lanes, m) if lanes_ok else 1
-    kernel = (lane_kernels(model, n_lanes).lane_map_fourier_batch if n_lanes > 1
+    module, obs, expression = _observed(model, observable)
+    n_lanes = resolve_lanes(lanes, m)
+    kernel = (lane_kernels(model, n_lanes, expression).lane_map_fourier_batch if n_lanes > 1
               else module.map_fourier_batch)
     with slp_vectorized() if n_lanes > 1 else nullcontext():
         kernel(x0, np.ascontiguousarray(params, dtype=np.float64), model.modulus_vector(),
@@ -294,7 +293,7 @@ def ftle(model: Model, x0, params: np.ndarray, *, horizon: float,
          lanes="auto") -> FtleBatch:
     """log σ_max(M(T)) / T with M the fundamental matrix (ODE) or the Jacobian product (map).
 
-    ``lanes`` (ODEs) as in :func:`ode_fourier_averages` (bitwise the same results)."""
+    ``lanes`` as in :func:`ode_fourier_averages` (bitwise the same results)."""
     x0 = _as_batch(model, x0)
     m = x0.shape[0]
     out = np.empty(m)
@@ -303,13 +302,15 @@ def ftle(model: Model, x0, params: np.ndarray, *, horizon: float,
     state = np.empty_like(x0)
     p = np.ascontiguousarray(params, dtype=np.float64)
     r = float(radius or model.domain_radius)
+    n_lanes = resolve_lanes(lanes, m)
     if model.kind == "map":
-        kernels(model).map_ftle_batch(x0, p, model.modulus_vector(), int(horizon), r, out,
-                                      status, state)
+        kernel = (lane_kernels(model, n_lanes).lane_map_ftle_batch if n_lanes > 1
+                  else kernels(model).map_ftle_batch)
+        with slp_vectorized() if n_lanes > 1 else nullcontext():
+            kernel(x0, p, model.modulus_vector(), int(horizon), r, out, status, state)
         nfev[:] = int(horizon)
     else:
         integ = integrator or Integrator()
-        n_lanes = resolve_lanes(lanes, m)
         kernel = (lane_kernels(model, n_lanes).lane_ftle_batch if n_lanes > 1
                   else kernels(model).ode_ftle_batch)
         with slp_vectorized() if n_lanes > 1 else nullcontext():
@@ -344,9 +345,9 @@ def ode_adaptive_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     horizon = np.zeros(m)
     converged = np.zeros(m, dtype=np.int64)
     period = 2.0 * np.pi / omega
-    module, obs, lanes_ok = _observed(model, observable)
-    n_lanes = resolve_lanes(lanes, m) if lanes_ok else 1
-    kernel = (lane_kernels(model, n_lanes).lane_adaptive_batch if n_lanes > 1
+    module, obs, expression = _observed(model, observable)
+    n_lanes = resolve_lanes(lanes, m)
+    kernel = (lane_kernels(model, n_lanes, expression).lane_adaptive_batch if n_lanes > 1
               else module.ode_adaptive_batch)
     with slp_vectorized() if n_lanes > 1 else nullcontext():
         kernel(

@@ -13,11 +13,12 @@ A lane whose trajectory finishes (horizon, settled phase, escape, step underflow
 is refilled with the next row of the batch, so lanes stay busy until the batch runs out; a
 lane with no row left mirrors a running one (harmless arithmetic) and writes nothing.  Each
 lane performs exactly the floating-point operations of the scalar kernels, in the same order,
-so results are bitwise equal to them (no fastmath; libm calls are the same scalar calls).
+so results are bitwise equal to them (no fastmath; libm calls are the same scalar calls).  An
+expression observable is evaluated by the scalar module's ``_observe`` on each lane's state.
 
 Kernels: ``lane_fourier_batch`` (fixed horizon, also continued), ``lane_adaptive_batch``
-(horizon chosen per trajectory), ``lane_ftle_batch`` (variational system) and
-``lane_map_fourier_batch`` (map iterations, L orbits per group).
+(horizon chosen per trajectory), ``lane_ftle_batch`` (variational system),
+``lane_map_fourier_batch`` and ``lane_map_ftle_batch`` (map iterations, L orbits per group).
 """
 
 import math
@@ -27,21 +28,26 @@ from numba import njit
 
 # CODEGEN-BEGIN scalar kernels: the generated scalar kernel module replaces this block
 from .kernel_template import (  # noqa: F401
+    COMPLEX_OBSERVABLE,
     EPS,
     ESCAPED,
     MAX_FACTOR,
     MAX_STEPS,
     MIN_FACTOR,
+    N_STAGES_MAX,
     OK,
+    RESCALE_ABOVE,
     SAFETY,
     SMALL_ANGLE,
     STEP_UNDERFLOW,
+    STRIDE,
     _circle_distance,
     _cis_small,
     _escaped,
     _f,
     _initial_step,
     _log_largest_singular_value,
+    _observe,
     _rescale_matrix,
     jac,
     rhs,
@@ -49,6 +55,7 @@ from .kernel_template import (  # noqa: F401
 
 # CODEGEN-END scalar kernels
 LANES = 8  # CODEGEN: lane count
+EXPRESSION_OBSERVABLE = False  # CODEGEN: g is an expression (_observe), not x[obs]
 _lane_attempt_rk45 = _lane_attempt_dop853 = None  # CODEGEN: unrolled lane stages
 _lane_error_rk45 = _lane_error_dop853 = None  # CODEGEN: with the stages
 _lane_quad_rk45 = _lane_quad_dop853 = None  # CODEGEN: with the stages
@@ -304,11 +311,11 @@ def _lane_mirror(Y, K, S, rows):
 
 @njit(cache=True, nogil=True)
 def _lane_scratch(n, s):
-    """Lane arrays of an n-vector: stages K, states Y, Yt, Yn, the observable per stage G,
-    the solver state S and the quadrature sums ACC."""
+    """Lane arrays of an n-vector: stages K, states Y, Yt, Yn, the observable per stage G
+    (Re g in G[i], Im g in G[STRIDE + i]), the solver state S and the quadrature sums ACC."""
     return (np.zeros((s + 1, n, LANES)), np.zeros((n, LANES)), np.zeros((n, LANES)),
-            np.zeros((n, LANES)), np.zeros((s, LANES)), np.zeros((N_SLOTS, LANES)),
-            np.zeros((2, LANES)))
+            np.zeros((n, LANES)), np.zeros((2 * N_STAGES_MAX, LANES)),
+            np.zeros((N_SLOTS, LANES)), np.zeros((2, LANES)))
 
 
 @njit(cache=True, nogil=True)
@@ -640,6 +647,7 @@ def lane_map_fourier_batch(x0s, p, moduli, n_iter, n_window, omega, obs, radius,
     Yn = np.zeros((n, LANES))
     RE = np.zeros(LANES)
     IM = np.zeros(LANES)
+    GL = np.zeros((2 * N_STAGES_MAX, LANES))
     live = np.zeros(LANES, dtype=np.int64)
     for g in range(0, m, LANES):
         for l in range(LANES):
@@ -676,10 +684,24 @@ def lane_map_fourier_batch(x0s, p, moduli, n_iter, n_window, omega, obs, radius,
                 ang = omega * it
                 c = math.cos(ang)
                 sn = math.sin(ang)
-                for l in range(LANES):
-                    RE[l] += Y[obs, l] * c
-                for l in range(LANES):
-                    IM[l] -= Y[obs, l] * sn
+                if not EXPRESSION_OBSERVABLE:
+                    for l in range(LANES):
+                        RE[l] += Y[obs, l] * c
+                    for l in range(LANES):
+                        IM[l] -= Y[obs, l] * sn
+                else:  # as the scalar map_fourier_batch with _observe
+                    for l in range(LANES):
+                        _observe(Y[:, l], p, obs, GL[:, l], 0)
+                    if COMPLEX_OBSERVABLE:
+                        for l in range(LANES):
+                            RE[l] += GL[0, l] * c + GL[STRIDE, l] * sn
+                        for l in range(LANES):
+                            IM[l] += GL[STRIDE, l] * c - GL[0, l] * sn
+                    else:
+                        for l in range(LANES):
+                            RE[l] += GL[0, l] * c
+                        for l in range(LANES):
+                            IM[l] -= GL[0, l] * sn
             if it < n_iter:
                 _lane_map_step(Y, p, moduli, Yn)
         for l in range(LANES):
@@ -687,6 +709,106 @@ def lane_map_fourier_batch(x0s, p, moduli, n_iter, n_window, omega, obs, radius,
                 i = g + l
                 out_acc[i, 0] = RE[l]
                 out_acc[i, 1] = IM[l]
+                out_status[i] = OK
+                for k in range(n):
+                    out_state[i, k] = Y[k, l]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _lane_rescale_products(Mn, M, LS, BIG):
+    """M[:, :, l] <- Mn[:, :, l] rescaled as the scalar ``_rescale_matrix`` does (divided by
+    its largest |entry| when that is beyond RESCALE_ABOVE or below its inverse), by blends;
+    LS[l] += the log of the factor (0.0 when not rescaled, as there)."""
+    n = M.shape[0]
+    for l in range(LANES):
+        BIG[l] = 0.0
+    for a in range(n):
+        for b in range(n):
+            for l in range(LANES):
+                BIG[l] = max(BIG[l], abs(Mn[a, b, l]))
+    for a in range(n):
+        for b in range(n):
+            for l in range(LANES):
+                big = BIG[l]
+                scaled = big > RESCALE_ABOVE or (0.0 < big < 1.0 / RESCALE_ABOVE)
+                M[a, b, l] = Mn[a, b, l] / big if scaled else Mn[a, b, l]
+    for l in range(LANES):
+        big = BIG[l]
+        if big > RESCALE_ABOVE or (0.0 < big < 1.0 / RESCALE_ABOVE):
+            LS[l] += math.log(big)
+        else:
+            LS[l] += 0.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def lane_map_ftle_batch(x0s, p, moduli, n_iter, radius, out_ftle, out_status, out_state):
+    """The scalar ``map_ftle_batch`` (log σ_max(Π_{t<T} J(x_t)) / T), LANES orbits iterated
+    together; same arguments and outputs.  The lanes' products M <- J(x_t) M are summed in
+    the scalar order, lane by lane in the innermost loop; an orbit that leaves the domain is
+    written and then follows a live one."""
+    m, n = x0s.shape
+    Y = np.zeros((n, LANES))
+    Yn = np.zeros((n, LANES))
+    M = np.zeros((n, n, LANES))
+    Mn = np.zeros((n, n, LANES))
+    JW = np.empty((LANES, n, n))
+    Mv = np.empty((n, n))
+    LS = np.zeros(LANES)
+    BIG = np.zeros(LANES)
+    live = np.zeros(LANES, dtype=np.int64)
+    for g in range(0, m, LANES):
+        for l in range(LANES):
+            i = min(g + l, m - 1)
+            for k in range(n):
+                Y[k, l] = x0s[i, k]
+            for a in range(n):
+                for b in range(n):
+                    M[a, b, l] = 1.0 if a == b else 0.0
+            LS[l] = 0.0
+            live[l] = 1 if g + l < m else 0
+        n_live = min(LANES, m - g)
+        for _ in range(n_iter):
+            for l in range(LANES):
+                if live[l] != 0 and _escaped(Y[:, l], radius):
+                    i = g + l
+                    out_ftle[i] = np.nan
+                    out_status[i] = ESCAPED
+                    for k in range(n):
+                        out_state[i, k] = Y[k, l]
+                    live[l] = 0
+                    n_live -= 1
+            if n_live == 0:
+                break
+            ref = 0
+            for l in range(LANES):
+                if live[l] != 0:
+                    ref = l
+                    break
+            for l in range(LANES):
+                if live[l] == 0:
+                    for k in range(n):
+                        Y[k, l] = Y[k, ref]
+                    for a in range(n):
+                        for b in range(n):
+                            M[a, b, l] = M[a, b, ref]
+            for l in range(LANES):
+                jac(Y[:, l], p, JW[l])
+            for a in range(n):
+                for b in range(n):
+                    for l in range(LANES):
+                        Mn[a, b, l] = 0.0
+                    for c in range(n):
+                        for l in range(LANES):
+                            Mn[a, b, l] += JW[l, a, c] * M[c, b, l]
+            _lane_rescale_products(Mn, M, LS, BIG)
+            _lane_map_step(Y, p, moduli, Yn)
+        for l in range(LANES):
+            if live[l] != 0:
+                i = g + l
+                for a in range(n):
+                    for b in range(n):
+                        Mv[a, b] = M[a, b, l]
+                out_ftle[i] = (LS[l] + _log_largest_singular_value(Mv)) / n_iter
                 out_status[i] = OK
                 for k in range(n):
                     out_state[i, k] = Y[k, l]

@@ -55,11 +55,9 @@ def nan_if_none(v):
 
 def lanes_attr(pb) -> str:
     """Which kernels integrated a phase problem: the lane count (1: one trajectory at a time;
-    the same numbers either way).  An expression observable runs on the scalar kernels."""
+    the same numbers either way)."""
     from ..integrate.lanes import resolve_lanes
 
-    if not pb.observable.is_variable:
-        return "1"
     return str(resolve_lanes(pb.lanes))
 
 
