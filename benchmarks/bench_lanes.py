@@ -123,11 +123,12 @@ def floor_ns(problem: PhaseProblem, repeat: int = 3) -> float:
     x0, period = np.array(model.reference.point), model.reference.period
     p = np.asarray(problem.params, dtype=np.float64)
     h = period / FLOOR_EVALS
-    _floor_loop(rhs, x0, p, problem.observable, problem.omega0, h, 10, True)
+    obs = problem.observable.index
+    _floor_loop(rhs, x0, p, obs, problem.omega0, h, 10, True)
     best = math.inf
     for _ in range(repeat):
         t0 = time.thread_time()
-        _floor_loop(rhs, x0, p, problem.observable, problem.omega0, h, FLOOR_EVALS, True)
+        _floor_loop(rhs, x0, p, obs, problem.omega0, h, FLOOR_EVALS, True)
         best = min(best, time.thread_time() - t0)
     return best / FLOOR_EVALS * 1e9
 

@@ -279,11 +279,12 @@ def floor_cost(problem: PhaseProblem, n_evals: int, repeat: int) -> tuple[float,
     h = period / n_evals
     out = []
     for integrand in (True, False):
-        _floor_loop(rhs, x0, p, problem.observable, problem.omega0, h, 10, integrand)  # compile
+        obs = problem.observable.index
+        _floor_loop(rhs, x0, p, obs, problem.omega0, h, 10, integrand)  # compile
         best = math.inf
         for _ in range(repeat):
             t0 = time.perf_counter()
-            v = _floor_loop(rhs, x0, p, problem.observable, problem.omega0, h, n_evals,
+            v = _floor_loop(rhs, x0, p, obs, problem.omega0, h, n_evals,
                             integrand)
             best = min(best, time.perf_counter() - t0)
         if not math.isfinite(v):
