@@ -54,6 +54,7 @@ from fractaliso_cli.integrate.api import (  # noqa: E402
     map_fourier_averages,
     ode_adaptive_averages,
     ode_fourier_averages,
+    sample_trajectories,
 )
 from fractaliso_cli.integrate.lanes import host_lanes  # noqa: E402
 from fractaliso_cli.models import get_model  # noqa: E402
@@ -98,8 +99,22 @@ OTHER = {
                    "the same with g = exp(2j*pi*y), the Fig. 10 default (an expression)"),
     "ftle": ("ftle", "lorenz", 64, "Lorenz FTLE, T = 10, rtol 1e-9, 12-state variational"),
     "map_ftle": ("map_ftle", "mezic_map", 256, "FTLE of the map of Sec. III.B, T = 5000"),
+    "sample": ("sample", "lorenz", 64, "Lorenz states at 200 times over T = 10, rtol 1e-9"),
 }
 MAP_OBSERVABLES = {"map_smooth": "exp(2j*pi*y)"}
+
+
+@dataclass
+class SampleRun:
+    """sample_trajectories' outputs under the names the comparison reads; it does not count
+    RHS evaluations, so nfev (and ns/eval) is NaN."""
+
+    states: np.ndarray
+    status: np.ndarray
+
+    @property
+    def nfev(self) -> np.ndarray:
+        return np.full(len(self.status), np.nan)
 
 
 def problem_of(w: Workload) -> PhaseProblem:
@@ -214,6 +229,21 @@ def run_other(key: str, lanes: int, repeat: int, log) -> dict:
                                         omega=model.omega0_paper, observable=g_map,
                                         n_iter=model.horizon if not warm else 10, lanes=nl)
         fields = ("average", "status", "final_state")
+    elif kind == "sample":
+        model = get_model(source)
+        rng = np.random.default_rng(7)
+        x0 = np.column_stack([rng.uniform(-60, 60, n), rng.uniform(-160, 160, n),
+                              np.full(n, 319.0)])
+        p = model.parameter_vector()
+        integ = Integrator("DOP853", 1e-9, model.atol)
+        times = np.linspace(0.0, 10.0, 200)
+
+        def fn(nl, warm=False):
+            states, status = sample_trajectories(model, x0[:2] if warm else x0, p,
+                                                 times[:3] if warm else times,
+                                                 integrator=integ, lanes=nl)
+            return SampleRun(states, status)
+        fields = ("states", "status")
     elif kind == "map_ftle":
         model = get_model(source)
         g = np.linspace(0.0, 1.0, int(round(math.sqrt(n))), endpoint=False)

@@ -1,5 +1,6 @@
-"""Lane kernels of the adaptive horizon, the FTLE (variational system) and maps (averages and
-FTLE) against the scalar kernels: bitwise equal, whatever the grouping into lanes."""
+"""Lane kernels of the adaptive horizon, the FTLE (variational system), sampling and maps
+(averages and FTLE) against the scalar kernels: bitwise equal, whatever the grouping into
+lanes."""
 
 from __future__ import annotations
 
@@ -17,6 +18,7 @@ from fractaliso_cli.integrate.api import (
     ftle,
     map_fourier_averages,
     ode_adaptive_averages,
+    sample_trajectories,
 )
 from fractaliso_cli.models import all_models, get_model
 
@@ -233,3 +235,25 @@ def test_map_ftle_lanes_with_escapes_on_the_way(rng):
     assert ref.status.tolist().count(0) == 2 and 1 in ref.status
     got = ftle(model, x0, params, horizon=300, radius=1e30, lanes=8)
     _assert_same(got, ref, FTLE_FIELDS)
+
+
+@pytest.mark.parametrize("name", ["lorenz", "vdp"])
+def test_sampling_lanes_equal_scalar(name, rng):
+    """States at given times in lanes: output times that repeat and start at 0, a point
+    outside the domain, one whose steps run out, NaN written after each failure."""
+    model = get_model(name)
+    params = model.parameter_vector()
+    x0 = _points(model, rng, 13, 0.2)
+    x0[5] = 1e9
+    times = np.array([0.0, 0.0, 0.3, 0.7, 0.7, 1.1, 2.5, 4.0])
+    for method, max_steps in (("DOP853", 1_000_000), ("RK45", 60)):
+        integ = Integrator(method, 1e-9, 1e-12, max_steps=max_steps)
+        ref, ref_status = sample_trajectories(model, x0, params, times, integrator=integ,
+                                              radius=1e6, lanes=1)
+        assert 1 in ref_status and (max_steps > 100 or 3 in ref_status)
+        perm = rng.permutation(len(x0))
+        for lanes in (4, 8):
+            got, status = sample_trajectories(model, x0[perm], params, times,
+                                              integrator=integ, radius=1e6, lanes=lanes)
+            np.testing.assert_array_equal(status, ref_status[perm])
+            np.testing.assert_array_equal(got, ref[perm])

@@ -427,8 +427,8 @@ class ExecutionSpec(_Strict):
     lanes: Literal["auto", 1, 4, 8] = Field(
         "auto", description="trajectories advanced in lockstep per vector register by the "
                             "phase kernels (ODEs with a fixed or adaptive horizon, maps; any "
-                            "observable) and the FTLE kernels (1: one at a time; the numbers "
-                            "are the same); auto: 8 with AVX-512, else 4")
+                            "observable), the FTLE and trajectory-sampling kernels (1: one at "
+                            "a time; the numbers are the same); auto: 8 with AVX-512, else 4")
 
 
 class SweepSpec(_Strict):

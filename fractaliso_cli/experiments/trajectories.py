@@ -23,7 +23,8 @@ def run(cfg: Config) -> TrajectoriesResult:
         times = np.arange(tr.samples, dtype=float)
     else:
         states, _ = api.sample_trajectories(model, x0, params, times,
-                                            integrator=problem.integrator)
+                                            integrator=problem.integrator,
+                                            lanes=cfg.execution.lanes)
     phase = compute_phases(problem, x0).phase
     labels = tr.labels or [f"x0 = ({', '.join(f'{v:.6g}' for v in x)})" for x in x0]
     return TrajectoriesResult(problem, source, labels, x0, times, states, phase,

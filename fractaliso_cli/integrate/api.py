@@ -229,20 +229,25 @@ def map_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
 
 
 def sample_trajectories(model: Model, x0, params: np.ndarray, times, *,
-                        integrator: Integrator, radius: float | None = None):
-    """States at the given increasing times; returns (states (m, nt, n), status (m,))."""
+                        integrator: Integrator, radius: float | None = None, lanes="auto"):
+    """States at the given increasing times; returns (states (m, nt, n), status (m,)).
+    ``lanes`` as in :func:`ode_fourier_averages` (bitwise the same results; "auto" runs a
+    single trajectory on the scalar kernels)."""
     x0 = _as_batch(model, x0)
     times = np.ascontiguousarray(times, dtype=np.float64)
     if times.ndim != 1 or len(times) == 0 or np.any(np.diff(times) < 0) or times[0] < 0:
         raise ValueError("times must be a non-empty increasing sequence of non-negative values")
-    out = np.empty((x0.shape[0], len(times), model.dim))
-    status = np.zeros(x0.shape[0], dtype=np.int64)
-    kernels(model).ode_sample_batch(
-        x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
-        integrator.rtol, integrator.atol, times, float(radius or model.domain_radius),
-        int(integrator.max_steps), float(integrator.first_step), float(integrator.max_step),
-        out, status,
-    )
+    m = x0.shape[0]
+    out = np.empty((m, len(times), model.dim))
+    status = np.zeros(m, dtype=np.int64)
+    n_lanes = resolve_lanes(lanes, m)
+    kernel = (lane_kernels(model, n_lanes).lane_sample_batch if n_lanes > 1
+              else kernels(model).ode_sample_batch)
+    with slp_vectorized() if n_lanes > 1 else nullcontext():
+        kernel(x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
+               integrator.rtol, integrator.atol, times, float(radius or model.domain_radius),
+               int(integrator.max_steps), float(integrator.first_step),
+               float(integrator.max_step), out, status)
     return out, status
 
 

@@ -17,8 +17,9 @@ so results are bitwise equal to them (no fastmath; libm calls are the same scala
 expression observable is evaluated by the scalar module's ``_observe`` on each lane's state.
 
 Kernels: ``lane_fourier_batch`` (fixed horizon, also continued), ``lane_adaptive_batch``
-(horizon chosen per trajectory), ``lane_ftle_batch`` (variational system),
-``lane_map_fourier_batch`` and ``lane_map_ftle_batch`` (map iterations, L orbits per group).
+(horizon chosen per trajectory), ``lane_sample_batch`` (states at given times),
+``lane_ftle_batch`` (variational system), ``lane_map_fourier_batch`` and
+``lane_map_ftle_batch`` (map iterations, L orbits per group).
 """
 
 import math
@@ -374,6 +375,99 @@ def lane_fourier_batch(x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t_windo
                                  t_window, radius, max_steps, max_step, Y, K, S, ACC, rows,
                                  y1, f1, w1, w2, out_acc, out_status, out_nfev, out_state,
                                  out_h)
+
+
+# ---- sampling --------------------------------------------------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def _lane_sample_outputs(i, l, times, Y, S, J, out_states):
+    """Write lane l's state for every output time it has reached (times[J[l]] <= t), then
+    stop at the next one; returns DONE when all are written, else OK."""
+    nt = times.shape[0]
+    n = Y.shape[0]
+    while J[l] < nt and not times[J[l]] > S[T, l]:
+        for k in range(n):
+            out_states[i, J[l], k] = Y[k, l]
+        J[l] += 1
+    if J[l] == nt:
+        return DONE
+    S[TSTOP, l] = times[J[l]]
+    return OK
+
+
+@njit(cache=True, nogil=True)
+def _lane_finish_sample(i, l, status, J, times, out_states, out_status):
+    """Row i ends: NaN for the output times a failed trajectory did not reach."""
+    for j in range(J[l], times.shape[0]):
+        for k in range(out_states.shape[2]):
+            out_states[i, j, k] = np.nan
+    out_status[i] = OK if status == DONE else status
+
+
+@njit(cache=True, nogil=True)
+def _lane_next_sample(l, nxt, x0s, p, meth, rtol, atol, times, max_steps, first_step,
+                      max_step, Y, K, S, ACC, rows, J, y1, f1, w1, w2, out_states,
+                      out_status):
+    """_lane_next for sampling: row i starts at t = 0 as the scalar ``ode_sample_batch``
+    starts it (no domain check before the first step)."""
+    m, n = x0s.shape
+    span = max(times[times.shape[0] - 1], 1e-300)
+    rows[l] = IDLE
+    while nxt < m:
+        i = nxt
+        nxt += 1
+        for k in range(n):
+            Y[k, l] = x0s[i, k]
+            y1[k] = x0s[i, k]
+        _lane_reset(l, 0.0, S, ACC, 0.0, 0.0)
+        _lane_begin(l, y1, span, first_step, p, meth, rtol, atol, K, S, f1, w1, w2, 0)
+        J[l] = 0
+        status = _lane_sample_outputs(i, l, times, Y, S, J, out_states)
+        if status == OK:
+            status = _lane_prepare(S, l, max_steps, max_step)
+        if status == OK:
+            rows[l] = i
+            return nxt
+        _lane_finish_sample(i, l, status, J, times, out_states, out_status)
+    return nxt
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def lane_sample_batch(x0s, p, meth, rtol, atol, times, radius, max_steps, first_step, max_step,
+                      out_states, out_status):
+    """The scalar ``ode_sample_batch`` (states at the increasing ``times``), LANES rows at a
+    time; same arguments and outputs.  Each output time is a stop of the lane's integration,
+    as the scalar kernel's successive ``_advance`` calls are."""
+    m, n = x0s.shape
+    s = 12 if meth == 1 else 6
+    K, Y, Yt, Yn, G, S, ACC = _lane_scratch(n, s)
+    err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
+    y1, f1, w1, w2 = _start_scratch(n)
+    J = np.zeros(LANES, dtype=np.int64)  # the next output time of each lane
+    nxt = 0
+    for l in range(LANES):
+        nxt = _lane_next_sample(l, nxt, x0s, p, meth, rtol, atol, times, max_steps,
+                                first_step, max_step, Y, K, S, ACC, rows, J, y1, f1, w1, w2,
+                                out_states, out_status)
+    while _lane_mirror(Y, K, S, rows):
+        _lane_attempt(Y, S, p, meth, K, Yt, Yn, G, 0)
+        _lane_settle(Y, Yn, K, S, G, ACC, rows, meth, rtol, atol, n, 0.0, radius, err,
+                     acc_mask, quad_mask, esc, ct, st, QW)
+        for l in range(LANES):
+            i = rows[l]
+            if i == IDLE:
+                continue
+            status = ESCAPED if esc[l] != 0.0 else OK
+            if status == OK and not S[T, l] < S[TSTOP, l]:
+                status = _lane_sample_outputs(i, l, times, Y, S, J, out_states)
+            if status == OK:
+                status = _lane_prepare(S, l, max_steps, max_step)
+            if status != OK:
+                _lane_finish_sample(i, l, status, J, times, out_states, out_status)
+                nxt = _lane_next_sample(l, nxt, x0s, p, meth, rtol, atol, times, max_steps,
+                                        first_step, max_step, Y, K, S, ACC, rows, J, y1, f1,
+                                        w1, w2, out_states, out_status)
 
 
 # ---- adaptive horizon -----------------------------------------------------------------------
