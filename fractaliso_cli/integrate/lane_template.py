@@ -730,6 +730,54 @@ def _lane_map_step(Y, p, moduli, Yn):
             Y[k, l] = v - mod * math.floor(v / mod) if mod > 0.0 else v
 
 
+@njit(cache=True, nogil=True)
+def _lane_map_load(x0s, g, Y, live):
+    """Orbits g .. g + LANES - 1 of the batch into the lanes (a lane past its end repeats the
+    last row and is not live); returns the number of live lanes."""
+    m, n = x0s.shape
+    for l in range(LANES):
+        i = min(g + l, m - 1)
+        for k in range(n):
+            Y[k, l] = x0s[i, k]
+        live[l] = 1 if g + l < m else 0
+    return min(LANES, m - g)
+
+
+@njit(cache=True, nogil=True)
+def _lane_map_escapes(g, Y, live, radius, out_status, out_state, left):
+    """Live lanes outside the domain (the scalar check before an iteration): their status
+    ESCAPED and state are written, left[l] = 1 (the caller writes its own output), and they
+    stop being live; returns how many."""
+    n = Y.shape[0]
+    count = 0
+    for l in range(LANES):
+        left[l] = 0
+        if live[l] != 0 and _escaped(Y[:, l], radius):
+            out_status[g + l] = ESCAPED
+            for k in range(n):
+                out_state[g + l, k] = Y[k, l]
+            live[l] = 0
+            left[l] = 1
+            count += 1
+    return count
+
+
+@njit(cache=True, nogil=True)
+def _lane_map_follow(Y, live):
+    """Lanes that are not live take the state of the first live one, so that their
+    (discarded) arithmetic stays on an orbit of the map; returns that lane."""
+    ref = 0
+    for l in range(LANES):
+        if live[l] != 0:
+            ref = l
+            break
+    for l in range(LANES):
+        if live[l] == 0:
+            for k in range(Y.shape[0]):
+                Y[k, l] = Y[k, ref]
+    return ref
+
+
 @njit(cache=True, nogil=True, error_model="numpy")
 def lane_map_fourier_batch(x0s, p, moduli, n_iter, n_window, omega, obs, radius, out_acc,
                            out_status, out_state):
@@ -743,37 +791,22 @@ def lane_map_fourier_batch(x0s, p, moduli, n_iter, n_window, omega, obs, radius,
     IM = np.zeros(LANES)
     GL = np.zeros((2 * N_STAGES_MAX, LANES))
     live = np.zeros(LANES, dtype=np.int64)
+    left = np.zeros(LANES, dtype=np.int64)
     for g in range(0, m, LANES):
+        n_live = _lane_map_load(x0s, g, Y, live)
         for l in range(LANES):
-            i = min(g + l, m - 1)
-            for k in range(n):
-                Y[k, l] = x0s[i, k]
             RE[l] = 0.0
             IM[l] = 0.0
-            live[l] = 1 if g + l < m else 0
-        n_live = min(LANES, m - g)
         for it in range(n_iter + 1):
+            gone = _lane_map_escapes(g, Y, live, radius, out_status, out_state, left)
             for l in range(LANES):
-                if live[l] != 0 and _escaped(Y[:, l], radius):
-                    i = g + l
-                    out_acc[i, 0] = RE[l]
-                    out_acc[i, 1] = IM[l]
-                    out_status[i] = ESCAPED
-                    for k in range(n):
-                        out_state[i, k] = Y[k, l]
-                    live[l] = 0
-                    n_live -= 1
+                if left[l] != 0:
+                    out_acc[g + l, 0] = RE[l]
+                    out_acc[g + l, 1] = IM[l]
+            n_live -= gone
             if n_live == 0:
                 break
-            ref = 0
-            for l in range(LANES):
-                if live[l] != 0:
-                    ref = l
-                    break
-            for l in range(LANES):
-                if live[l] == 0:
-                    for k in range(n):
-                        Y[k, l] = Y[k, ref]
+            _lane_map_follow(Y, live)
             if it >= n_window:
                 ang = omega * it
                 c = math.cos(ang)
@@ -850,38 +883,25 @@ def lane_map_ftle_batch(x0s, p, moduli, n_iter, radius, out_ftle, out_status, ou
     LS = np.zeros(LANES)
     BIG = np.zeros(LANES)
     live = np.zeros(LANES, dtype=np.int64)
+    left = np.zeros(LANES, dtype=np.int64)
     for g in range(0, m, LANES):
+        n_live = _lane_map_load(x0s, g, Y, live)
         for l in range(LANES):
-            i = min(g + l, m - 1)
-            for k in range(n):
-                Y[k, l] = x0s[i, k]
             for a in range(n):
                 for b in range(n):
                     M[a, b, l] = 1.0 if a == b else 0.0
             LS[l] = 0.0
-            live[l] = 1 if g + l < m else 0
-        n_live = min(LANES, m - g)
         for _ in range(n_iter):
+            gone = _lane_map_escapes(g, Y, live, radius, out_status, out_state, left)
             for l in range(LANES):
-                if live[l] != 0 and _escaped(Y[:, l], radius):
-                    i = g + l
-                    out_ftle[i] = np.nan
-                    out_status[i] = ESCAPED
-                    for k in range(n):
-                        out_state[i, k] = Y[k, l]
-                    live[l] = 0
-                    n_live -= 1
+                if left[l] != 0:
+                    out_ftle[g + l] = np.nan
+            n_live -= gone
             if n_live == 0:
                 break
-            ref = 0
-            for l in range(LANES):
-                if live[l] != 0:
-                    ref = l
-                    break
+            ref = _lane_map_follow(Y, live)
             for l in range(LANES):
                 if live[l] == 0:
-                    for k in range(n):
-                        Y[k, l] = Y[k, ref]
                     for a in range(n):
                         for b in range(n):
                             M[a, b, l] = M[a, b, ref]
