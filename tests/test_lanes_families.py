@@ -185,15 +185,21 @@ def test_map_lanes_equal_scalar_on_every_builtin_map(name, rng):
             _assert_same(got, ref, ("average", "status", "final_state"))
 
 
-def test_map_lanes_on_a_user_map_with_escapes_on_the_way(rng):
-    """gamma = -1 makes x double per iteration: the orbits leave a radius of 1e30 at
-    different iterations, except the fixed point (0, 0)."""
+def _doubling_user_map(rng):
+    """The user map with gamma = -1, which makes x double per iteration, and 19 points: the
+    orbits leave a radius of 1e30 at different iterations, except the fixed point (0, 0)
+    at rows 5 and 13.  Returns (model, params, x0)."""
     cfg, _ = load_config(CONFIGS / "user_map.toml")
     model, params = resolve_model(cfg)
     params = np.array(params, dtype=np.float64)
     params[1] = -1.0
     x0 = rng.uniform(0.0, 1.0, (19, 2)) ** 8
     x0[[5, 13]] = 0.0
+    return model, params, x0
+
+
+def test_map_lanes_on_a_user_map_with_escapes_on_the_way(rng):
+    model, params, x0 = _doubling_user_map(rng)
     omega, obs = 1.53828241, model.index("y")
     ref = map_fourier_averages(model, x0, params, omega=omega, observable=obs, n_iter=300,
                                n_window=20, radius=1e30, lanes=1)
@@ -225,12 +231,7 @@ def test_map_ftle_lanes_equal_scalar(name, rng):
 
 
 def test_map_ftle_lanes_with_escapes_on_the_way(rng):
-    cfg, _ = load_config(CONFIGS / "user_map.toml")
-    model, params = resolve_model(cfg)
-    params = np.array(params, dtype=np.float64)
-    params[1] = -1.0
-    x0 = rng.uniform(0.0, 1.0, (19, 2)) ** 8
-    x0[[5, 13]] = 0.0
+    model, params, x0 = _doubling_user_map(rng)
     ref = ftle(model, x0, params, horizon=300, radius=1e30, lanes=1)
     assert ref.status.tolist().count(0) == 2 and 1 in ref.status
     got = ftle(model, x0, params, horizon=300, radius=1e30, lanes=8)
