@@ -321,6 +321,14 @@ def reproduce_cmd(
         accept: Annotated[list[str] | None, typer.Option(
             "--accept", help="with --record: row ids (or patterns such as 'psc:*') whose "
                              "change beyond the limit is accepted (repeatable)")] = None,
+        measure_spread: Annotated[bool, typer.Option(
+            "--measure-spread", help="with --quick: run again with every CPU-dependent input "
+                                     "moved (kernels for a generic CPU, numpy and OpenBLAS "
+                                     "at their baseline code) and each phase moved by one "
+                                     "ulp, and store each row's distance from its "
+                                     "expectation as the spread that widens its band on "
+                                     "other platforms (default --out "
+                                     "outputs/reproduce-quick-spread)")] = False,
         report_only: Annotated[bool, typer.Option(
             "--report-only", help="run nothing: report from the results already in --out "
                                   "(absent ones are rows marked missing); exit 2, leaving the "
@@ -339,6 +347,7 @@ def reproduce_cmd(
     from dataclasses import asdict
 
     from .reproduce import evidence, runner
+    from .reproduce import platform as platforms
     from .reproduce.catalog import JOBS, SECTIONS
     from .reproduce.ledger import Ledger
     from .reproduce.report import (
@@ -356,12 +365,19 @@ def reproduce_cmd(
         _fail("option --record: expectations are recorded from a --quick run", 2)
     if accept and not record:
         _fail("option --accept: only with --record", 2)
+    if measure_spread and (not quick or record or report_only):
+        _fail("option --measure-spread: with --quick, after the expectations are recorded "
+              "(not with --record or --report-only)", 2)
     root = _project_root(root)
     try:
         jobs = runner.select(only)
     except ValueError as exc:
         _fail(f"option --only: {exc}", 2)
-    out = (out or Path("outputs") / ("reproduce-quick" if quick else "reproduce")).resolve()
+    default_out = "reproduce-quick-spread" if measure_spread else \
+        "reproduce-quick" if quick else "reproduce"
+    out = (out or Path("outputs") / default_out).resolve()
+    here, description = platforms.here()
+    job_env = platforms.perturbed_environment(out / "kernels") if measure_spread else None
     stem = report_stem(quick)
     if report_only and not out.is_dir():
         _fail(f"--report-only: no folder {out}", 2)
@@ -374,7 +390,8 @@ def reproduce_cmd(
             run = runner.run_job(job, out, quick, root, dry=report_only, ledger=ledger,
                                  on_start=lambda log, k=k, job=job: typer.echo(
                                      f"[{k}/{len(jobs)}] {job.id}: running (log: {log})",
-                                     err=True), workers=workers, scheduler=scheduler)
+                                     err=True), workers=workers, scheduler=scheduler,
+                                 env=job_env)
         except (KeyboardInterrupt, Terminated, runner.JobInterrupted) as exc:
             code = 143 if isinstance(exc, Terminated) or \
                 getattr(exc, "returncode", 0) in (143, -signal.SIGTERM) else 130
@@ -419,18 +436,29 @@ def reproduce_cmd(
                   1)
         # before the expectations replace the rows' bands
         diff, refused = runner.record_expectations(rows, accept=accept,
-                                                   jobs_run={j.id for j in jobs})
+                                                   jobs_run={j.id for j in jobs},
+                                                   platform=here)
         for line in diff:
             typer.echo(line, err=True)
         if refused:
             _fail(f"not recorded: {len(refused)} rows changed beyond their limit (above); "
                   "check them and name them with --accept ROW (or a pattern) to record", 1)
-        typer.echo(f"recorded {len(rows)} rows in {runner.EXPECTATIONS} ({len(diff)} changed)",
-                   err=True)
+        platforms.save_platform(here, description)
+        typer.echo(f"recorded {len(rows)} rows in {runner.EXPECTATIONS} ({len(diff)} changed) "
+                   f"on platform {here}: {platforms.summary(description)}", err=True)
+    if measure_spread:
+        lines = runner.record_spread(rows, here)
+        for line in lines:
+            typer.echo(line, err=True)
+        platforms.save_platform(here, description, spread_settings=job_env)
+        typer.echo(f"spread stored for the rows of {len(rows)} recorded on {here} "
+                   f"({sum('spread ' in x for x in lines)} nonzero); the rows below are judged "
+                   "with the cross-platform band", err=True)
     if quick:
         expected = json.loads(runner.EXPECTATIONS.read_text()) \
             if runner.EXPECTATIONS.exists() else {}
-        runner.apply_expectations(rows, expected)
+        runner.apply_expectations(rows, expected, None if measure_spread else here,
+                                  platforms.load_platforms())
     else:
         evidence.apply(rows, evidence.load())
     judge_all(rows)

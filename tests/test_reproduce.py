@@ -194,6 +194,65 @@ def test_recording_prints_a_diff_and_refuses_a_change_beyond_the_limit(tmp_path)
     assert refused == ["psc:c"]
 
 
+def test_a_row_recorded_elsewhere_gets_its_measured_spread_and_says_so():
+    """Same platform: the determinism band.  Another platform: that band plus the row's
+    measured spread, and the evidence names both platforms and the band that applied."""
+    e = {"psc:ml": {"value": -0.0228628124, "platform": "aaaa", "spread": 1e-10},
+         "cycle:v": {"value": 0.94, "platform": "aaaa", "spread": 0.0}}
+    platforms = {"aaaa": {"vendor": "GenuineIntel", "cpu": "Xeon", "features": ["AVX512F"]}}
+
+    def judged(value, here):
+        rows = [Row("psc:ml", "S", "β", value), Row("cycle:v", "S", "ω0", 0.94)]
+        apply_expectations(rows, e, here=here, platforms=platforms)
+        judge_all(rows)
+        return rows
+
+    moved = -0.0228628124 + 5e-11  # 2e-9 relative: beyond determinism, inside the spread
+    same = judged(moved, "aaaa")
+    assert same[0].verdict == "failed" and "determinism band" in same[0].evidence
+    other = judged(moved, "bbbb")
+    assert other[0].verdict == "ok" and other[1].verdict == "ok"
+    assert "cross-platform band" in other[0].evidence and "Xeon" in other[0].evidence
+    assert "measured spread 1e-10" in other[0].evidence
+    assert other[0].band[1] - other[0].band[0] == pytest.approx(
+        2 * (job_runner.quick_tolerance("psc:ml", -0.0228628124) + 1e-10))
+    assert judged(-0.0228628124 + 2e-10, "bbbb")[0].verdict == "failed"  # beyond the spread
+
+
+def test_recording_stores_the_platform_and_the_spread_run_stores_the_spread(tmp_path):
+    path = tmp_path / "expected.json"
+    rows = [Row("psc:a", "S", "β", 0.5, job="psc:a"), Row("cycle:b", "S", "ω0", 1.0,
+                                                            job="cycle:b")]
+    job_runner.record_expectations(rows, path, accept=["*"], platform="p1")
+    stored = json.loads(path.read_text())
+    assert stored["psc:a"]["platform"] == "p1" and "spread" not in stored["psc:a"]
+    spread_run = [Row("psc:a", "S", "β", 0.5 + 3e-12), Row("cycle:b", "S", "ω0", 1.0)]
+    lines = job_runner.record_spread(spread_run, "p1", path)
+    stored = json.loads(path.read_text())
+    assert stored["psc:a"]["spread"] == pytest.approx(3e-12) and stored["cycle:b"]["spread"] == 0
+    assert len(lines) == 1 and "psc:a" in lines[0]
+    # recorded again with the same bits: the spread stays; a moved value drops it
+    job_runner.record_expectations(rows, path, platform="p1")
+    assert json.loads(path.read_text())["psc:a"]["spread"] == pytest.approx(3e-12)
+    job_runner.record_expectations([Row("psc:a", "S", "β", 0.5 + 1e-12, job="psc:a"),
+                                    rows[1]], path, platform="p1")
+    assert "spread" not in json.loads(path.read_text())["psc:a"]
+    # a spread run on another platform stores nothing
+    assert "not recorded on this platform" in job_runner.record_spread(spread_run, "p2",
+                                                                        path)[0]
+
+
+def test_the_platform_id_follows_what_changes_bits_not_the_cpu_name():
+    from fractaliso_cli.reproduce import platform
+
+    pid, d = platform.here()
+    assert len(pid) == 12 and d["numpy"] and d["numba"]
+    assert platform.platform_id({**d, "cpu": "another name"}) == pid
+    assert platform.platform_id({**d, "features": [*d["features"], "AVX512F"]}) != pid
+    env = platform.perturbed_environment(Path("/tmp/k"))
+    assert env["NUMBA_CPU_NAME"] == "generic" and env[platform.PERTURB_ULPS_ENV] == "1"
+
+
 def test_the_quick_gate_fails_a_new_row_without_expectation(tmp_path, monkeypatch):
     """A job whose row has no stored expectation makes `reproduce --quick` exit 1."""
     expected = json.loads(job_runner.EXPECTATIONS.read_text())

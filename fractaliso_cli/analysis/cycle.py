@@ -19,6 +19,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import portable
 from ..integrate import api
 from ..integrate.api import Integrator
 from ..models.base import Model
@@ -58,7 +59,7 @@ def _cycle_phase_of(model, params, point, period, omega, observable, integrator,
     avg = api.ode_fourier_averages(model, point[None, :], params, omega=omega,
                                    observable=observable, t_end=period, t_window=0.0,
                                    integrator=integrator)
-    theta_c = float(np.angle(avg.average[0]) % TWO_PI)
+    theta_c = float(portable.angle(avg.average[0]) % TWO_PI)
     times = np.linspace(0.0, period, samples, endpoint=False)
     states, _ = api.sample_trajectories(model, point[None, :], params, times,
                                         integrator=integrator)
@@ -140,7 +141,7 @@ def map_circle(model: Model, params: np.ndarray, start: np.ndarray, *,
     orbit = api.map_orbit(model, x_c, params, max(n_points, 20_000))
     avg = api.map_fourier_averages(model, x_c[None, :], params, omega=omega0,
                                    observable=observable, n_iter=n_average // 10)
-    theta_c = float(np.angle(avg.average[0]) % TWO_PI)
+    theta_c = float(portable.angle(avg.average[0]) % TWO_PI)
     ranges = np.column_stack([orbit.min(axis=0), orbit.max(axis=0)])
     # Orbit point t has phase θ_c + t ω0; keep the points nearest the requested phases.
     orbit_phase = (theta_c + omega0 * np.arange(len(orbit))) % TWO_PI

@@ -34,6 +34,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import portable
 from .phase import geodesic_distance
 
 
@@ -65,12 +66,15 @@ class Extrapolation:
 
 def _fit_fixed_p(T, b, s, p):
     """Weighted linear least squares of (1) at fixed p: (β∞, c, cov, χ²)."""
-    A = np.column_stack([np.ones_like(T), -T ** (-p)])
-    w = 1.0 / s
-    coef, *_ = np.linalg.lstsq(A * w[:, None], b * w, rcond=None)
-    cov = np.linalg.inv((A * w[:, None]).T @ (A * w[:, None]))
-    chi2 = float(np.sum(((A @ coef - b) * w) ** 2))
-    return float(coef[0]), float(coef[1]), cov, chi2
+    u = -portable.power(T, -p)
+    w = 1.0 / s ** 2
+    c, beta_inf, _ = portable.line_fit(u, b, weights=w)
+    # (β∞, c) covariance (AᵀWA)⁻¹ of the design A = [1, u], in closed form
+    sw, su, suu = portable.fsum(w), portable.fsum(w * u), portable.fsum(w * u * u)
+    det = sw * suu - su * su
+    cov = np.array([[suu, -su], [-su, sw]]) / det
+    chi2 = portable.fsum(((beta_inf + c * u - b) / s) ** 2)
+    return beta_inf, c, cov, chi2
 
 
 def extrapolate_beta(T, beta, stderr, *, p_bounds=(0.1, 4.0), n_grid=391) -> Extrapolation:
@@ -88,7 +92,7 @@ def extrapolate_beta(T, beta, stderr, *, p_bounds=(0.1, 4.0), n_grid=391) -> Ext
     if len(T) < 3:
         raise ValueError("extrapolating beta(T) needs at least three horizons with errors")
     # Scale T so T^(-p) stays O(1) for every p of the grid.
-    t0 = float(np.exp(np.mean(np.log(T))))
+    t0 = float(portable.exp(np.mean(portable.log(T))))
     x = T / t0
     grid = np.linspace(p_bounds[0], p_bounds[1], n_grid)
     fits = [_fit_fixed_p(x, b, s, p) for p in grid]

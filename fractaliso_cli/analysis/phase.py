@@ -14,6 +14,7 @@ from typing import Literal
 
 import numpy as np
 
+from .. import portable
 from ..integrate import api
 from ..integrate.api import Integrator
 from ..models.base import Model
@@ -69,7 +70,7 @@ class PhaseChunk:
 
 def phase_from_average(average: np.ndarray, status: np.ndarray) -> np.ndarray:
     """∠average in [0, 2π), NaN where status != 0 or the average vanishes."""
-    theta = np.mod(np.angle(average), TWO_PI)
+    theta = np.mod(portable.angle(average), TWO_PI)
     bad = (status != 0) | (np.abs(average) == 0) | ~np.isfinite(average)
     theta[bad] = np.nan
     return theta

@@ -21,6 +21,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import portable
 from ..integrate import api
 from ..integrate.api import Integrator
 from ..models.base import Model
@@ -160,16 +161,11 @@ def graph_box_dimension(x, y, *, x_range: tuple[float, float] | None = None,
         raise ValueError("need at least two box sizes")
     counts = np.array([_column_counts(u, v, int(m), None if cap_factor is None else int(m))
                        for m in columns], dtype=float)
-    lx, ly = np.log(columns.astype(float)), np.log(counts)
+    lx, ly = portable.log(columns.astype(float)), portable.log(counts)
     local = np.diff(ly) / np.diff(lx)
     lo, hi = fit if fit is not None else (0, len(columns) - 1)
     if not 0 <= lo < hi < len(columns):
         raise ValueError(f"fit range {fit} outside the {len(columns)} box sizes")
     sx, sy = lx[lo:hi + 1], ly[lo:hi + 1]
-    if len(sx) >= 3:
-        coef, cov = np.polyfit(sx, sy, 1, cov=True)
-        stderr = float(math.sqrt(max(cov[0, 0], 0.0)))
-    else:
-        coef = np.polyfit(sx, sy, 1)
-        stderr = float("nan")
-    return BoxCount(columns, counts, float(coef[0]), stderr, local, (lo, hi), n)
+    slope, _, stderr = portable.line_fit(sx, sy)
+    return BoxCount(columns, counts, slope, stderr, local, (lo, hi), n)

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import portable
 from .phase import geodesic_distance
 from .tails import MIN_EFFECTIVE_POINTS, TailDiagnostics, tail_diagnostics
 
@@ -62,8 +63,8 @@ def fraction_above(f: np.ndarray, delta_theta: float) -> np.ndarray:
 def local_slopes(eps: np.ndarray, values: np.ndarray) -> np.ndarray:
     """d ln(values) / d ln ε between successive ε, (m,) -> (m - 1,); NaN where not positive."""
     with np.errstate(invalid="ignore", divide="ignore"):
-        lv = np.log(np.where(values > 0, values, np.nan))
-    return np.diff(lv) / np.diff(np.log(eps))
+        lv = portable.log(np.where(values > 0, values, np.nan))
+    return np.diff(lv) / np.diff(portable.log(eps))
 
 
 FLOOR_RATIO = 4.0  # ⟨f⟩ within this factor over >= 3 ε at the small-ε end, rising with...
@@ -137,15 +138,8 @@ class SlopeFit:
 
 
 def _ols(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
-    A = np.column_stack([x, np.ones_like(x)])
-    coef, *_ = np.linalg.lstsq(A, y, rcond=None)
-    if len(x) > 2:
-        resid = y - A @ coef
-        s2 = resid @ resid / (len(x) - 2)
-        se = float(np.sqrt(s2 / np.sum((x - x.mean()) ** 2)))
-    else:
-        se = np.nan
-    return float(coef[0]), float(coef[1]), se
+    """(slope, intercept, standard error of the slope), the same bits on every CPU."""
+    return portable.line_fit(x, y)
 
 
 def fit_power_law(eps: np.ndarray, values: np.ndarray, *, lo: int | None = None,
@@ -160,16 +154,16 @@ def fit_power_law(eps: np.ndarray, values: np.ndarray, *, lo: int | None = None,
         start = min(max(int(above[0]) if len(above) else len(eps), first), len(eps) - 2)
         lo, hi = (region or LargestLinearRegion()).find(eps, values, start)
     sel = slice(lo, hi + 1)
-    x = np.log(eps[sel])
+    x = portable.log(eps[sel])
     with np.errstate(divide="ignore", invalid="ignore"):
-        y = np.log(values[sel])
+        y = portable.log(values[sel])
     ok = np.isfinite(y)
     warnings = []
     if ok.sum() < 2:
         return SlopeFit(np.nan, np.nan, np.nan, np.nan, lo, hi, (eps[lo], eps[hi]), 0.0,
                         ["fewer than two positive values in the fit range: no slope"])
     slope, intercept, se = _ols(x[ok], y[ok])
-    decades = float(np.log10(eps[hi] / eps[lo]))
+    decades = float(portable.log10(eps[hi] / eps[lo]))
     if ok.sum() < MIN_FIT_POINTS:
         warnings.append(f"only {int(ok.sum())} values of epsilon in the fit range")
     if decades < SHORT_RANGE_DECADES:
@@ -183,13 +177,13 @@ def bootstrap_slope(f: np.ndarray, eps: np.ndarray, lo: int, hi: int, statistic,
     """Slopes of statistic(f[resampled points]) over [lo, hi] for n_boot resamples of the
     sample points (rows of f)."""
     n = f.shape[0]
-    x = np.log(eps[lo:hi + 1])
+    x = portable.log(eps[lo:hi + 1])
     slopes = np.empty(n_boot)
     for b in range(n_boot):
         idx = rng.integers(0, n, n)
         vals = statistic(f[idx])[lo:hi + 1]
         with np.errstate(divide="ignore", invalid="ignore"):
-            y = np.log(vals)
+            y = portable.log(vals)
         ok = np.isfinite(y)
         slopes[b] = _ols(x[ok], y[ok])[0] if ok.sum() >= 2 else np.nan
     return slopes

@@ -37,6 +37,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .. import portable
 from .sensitivity import LargestLinearRegion, SlopeFit, fit_power_law, unresolved_warning
 
 DEFAULT_ROUNDS = (0.1, 0.15, 0.3, 0.45)  # budget fractions; round 0 is the uniform pass
@@ -121,7 +122,7 @@ def _active(f: np.ndarray, center: np.ndarray | None, eps: np.ndarray, jump_tol:
     reach = np.where(hit, eps[None, :], np.inf).min(axis=1)
     jump = np.zeros(len(f), dtype=bool)
     if center is not None and len(center) > 1:
-        d = np.abs(np.angle(np.exp(1j * (center[1:] - center[:-1]))))
+        d = np.abs(portable.wrap_angle(center[1:] - center[:-1]))
         j = np.nan_to_num(d, nan=np.pi) > jump_tol
         jump[:-1] |= j
     return reach, jump
@@ -179,8 +180,8 @@ def _scores(edges, x, f, prior_edges, prior_score, F, c, eps, inside):
                   for j in range(len(eps))], axis=1) / np.maximum(cnt, 1)[:, None]
     mean = np.stack([np.bincount(leaf, weights=f0[:, j], minlength=K)
                      for j in range(len(eps))], axis=1) / np.maximum(cnt, 1)[:, None]
-    lf = np.log(np.where(use, F, np.nan))
-    alpha = np.polyfit(np.log(eps[use]), lf[use], 1)[0] if use.sum() >= 2 else 1.0
+    lf = portable.log(np.where(use, F, np.nan))
+    alpha = portable.line_fit(portable.log(eps[use]), lf[use])[0] if use.sum() >= 2 else 1.0
     alpha = float(np.clip(alpha, 0.0, 1.0))
     seen = M > 0
     first = np.where(seen.any(axis=1), np.argmax(seen, axis=1), len(eps))
@@ -188,7 +189,7 @@ def _scores(edges, x, f, prior_edges, prior_score, F, c, eps, inside):
     # the leaf at small ε)
     for h in np.flatnonzero((first > 0) & (first < len(eps)) & inside):
         k = first[h]
-        scale = (eps[:k] / eps[k]) ** alpha
+        scale = portable.power(eps[:k] / eps[k], alpha)
         M[h, :k] = M[h, k] * scale
         mean[h, :k] = mean[h, k] * scale
     # a leaf known to hold a jump (successive phases differ) whose points saw no f̃ > 0:
@@ -198,12 +199,12 @@ def _scores(edges, x, f, prior_edges, prior_score, F, c, eps, inside):
         f1, f2 = float(f0[hits].mean()), float((f0[hits] ** 2).mean())
         width = np.diff(edges)
         for h in np.flatnonzero(inside & (first == len(eps))):
-            rate = np.minimum(1.0, (2 * eps / width[h]) ** alpha)
+            rate = np.minimum(1.0, portable.power(2 * eps / width[h], alpha))
             M[h], mean[h] = f2 * rate, f1 * rate
     g = np.where(use, c / np.where(use, F, 1.0), 0.0)
     G = np.cumsum(g[::-1])[::-1]
     G1 = np.append(G[1:], 0.0)
-    s2 = np.maximum(M @ (G ** 2 - G1 ** 2) - (mean @ g) ** 2, 0.0)
+    s2 = np.maximum(portable.matvec(M, G ** 2 - G1 ** 2) - portable.matvec(mean, g) ** 2, 0.0)
     mids = 0.5 * (edges[:-1] + edges[1:])
     parent = np.clip(np.searchsorted(prior_edges, mids, side="right") - 1, 0,
                      len(prior_score) - 1)
@@ -233,11 +234,11 @@ def _round_cov(y: np.ndarray) -> np.ndarray:
         return np.full((y.shape[1], y.shape[1]), np.nan)
     k = n // 2
     d = y[0:2 * k:2] - y[1:2 * k:2]
-    return (d.T @ d) * (n / (2 * k)) / n ** 2
+    return portable.gram(d) * (n / (2 * k)) / n ** 2
 
 
 def _slope_weights(eps, lo, hi):
-    x = np.log(eps[lo:hi + 1])
+    x = portable.log(eps[lo:hi + 1])
     c = np.zeros(len(eps))
     c[lo:hi + 1] = (x - x.mean()) / np.sum((x - x.mean()) ** 2)
     return c
@@ -245,13 +246,12 @@ def _slope_weights(eps, lo, hi):
 
 def _ols_slope(eps, values, lo, hi):
     with np.errstate(divide="ignore", invalid="ignore"):
-        y = np.log(values[lo:hi + 1])
-    x = np.log(eps[lo:hi + 1])
+        y = portable.log(values[lo:hi + 1])
+    x = portable.log(eps[lo:hi + 1])
     ok = np.isfinite(y)
     if ok.sum() < 2:
         return np.nan
-    x, y = x[ok], y[ok]
-    return float(np.sum((x - x.mean()) * (y - y.mean())) / np.sum((x - x.mean()) ** 2))
+    return portable.line_fit(x[ok], y[ok])[0]
 
 
 def _groups(leaf: np.ndarray) -> np.ndarray:
@@ -363,7 +363,8 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
     c = _slope_weights(eps, fit.lo, fit.hi)
     with np.errstate(divide="ignore", invalid="ignore"):
         g = np.where(c != 0, c / mean_f, 0.0)
-    delta_se = float(np.sqrt(max(g @ covs @ g, 0.0))) if np.all(np.isfinite(g)) else np.nan
+    finite = np.all(np.isfinite(g))
+    delta_se = float(np.sqrt(max(portable.quadratic_form(g, covs), 0.0))) if finite else np.nan
     # bootstrap within strata: resample each round's points inside their stratum
     boot = np.full(n_boot, np.nan)
     if n_boot > 0 and np.isfinite(fit.slope):

@@ -17,6 +17,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .. import portable
+
 MIN_EFFECTIVE_POINTS = 30.0  # below this n_eff, ⟨f⟩ at that ε rests on too few points
 TOP10_WARN_SHARE = 0.5  # ... or when the 10 largest f̃ carry more than this share of Σf
 TARGET_RELATIVE_ERROR = 0.1  # the precision of ⟨f⟩ the "points needed" figure aims at
@@ -60,7 +62,7 @@ def subset_slopes(f: np.ndarray, eps: np.ndarray, lo: int, hi: int,
                   n_subsets: int = N_SUBSETS) -> np.ndarray:
     """α = slope of ln⟨f⟩ over eps[lo:hi+1] on each of ``n_subsets`` interleaved subsets of
     the sample points (each spans A uniformly: see :func:`subset_labels`)."""
-    x = np.log(eps[lo:hi + 1])
+    x = portable.log(eps[lo:hi + 1])
     out = np.full(n_subsets, np.nan)
     labels = subset_labels(f.shape[0], n_subsets)
     for s in range(n_subsets):
@@ -69,10 +71,10 @@ def subset_slopes(f: np.ndarray, eps: np.ndarray, lo: int, hi: int,
             continue
         ok = np.isfinite(sub)
         with np.errstate(divide="ignore", invalid="ignore"):
-            y = np.log(np.where(ok, sub, 0.0).sum(axis=0) / ok.sum(axis=0))
+            y = portable.log(np.where(ok, sub, 0.0).sum(axis=0) / ok.sum(axis=0))
         ok = np.isfinite(y)
         if ok.sum() >= 2:
-            out[s] = np.polyfit(x[ok], y[ok], 1)[0]
+            out[s] = portable.line_fit(x[ok], y[ok])[0]
     return out
 
 

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 
+from .. import portable
 from ..results.rows import Row
 from .base import Command, _echo, report_check
 
@@ -98,10 +99,10 @@ def rows(job, result, attrs, section):
                                   ("max", ours_max, NETWORK_MAX)):
             theirs = paper_row(table, model_of.get(label, label), None)
             row = Row(f"{job.id}:{what}:{label}", section, f"log10 {what} phase error, {label}",
-                      float(np.log10(ours[k])) if ours[k] > 0 else None,
+                      float(portable.log10(ours[k])) if ours[k] > 0 else None,
                       note=f"one draw of {attrs['neurons']} neurons")
             if theirs is not None and theirs > 0:
-                row.paper = float(np.log10(theirs))
+                row.paper = float(portable.log10(theirs))
                 row.band = (row.paper - NETWORK_DECADES, row.paper + NETWORK_DECADES)
                 row.evidence = (f"Appendix D, table_network_{what} ({theirs:.2e}), ± "
                                 f"{NETWORK_DECADES:g} decade (NETWORK_DECADES: the spread of "

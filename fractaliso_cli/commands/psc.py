@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+from .. import portable
 from ..paper import paper, source
 from ..results.rows import N_SIGMA, Row, band_around, settings_of
 from .base import Command, _echo, figure, report_check
@@ -79,9 +80,9 @@ def _stored_fit(eps, values, slope, stderr, where):
         fm = fit_power_law(eps, values, region=LargestLinearRegion(where))
     else:
         fm = fit_power_law(eps, values, lo=int(where[0]), hi=int(where[1]))
-    x = np.log(eps[fm.lo:fm.hi + 1])
+    x = portable.log(eps[fm.lo:fm.hi + 1])
     with np.errstate(divide="ignore", invalid="ignore"):
-        y = np.log(values[fm.lo:fm.hi + 1])
+        y = portable.log(values[fm.lo:fm.hi + 1])
     ok = np.isfinite(y)
     if ok.any() and np.isfinite(slope):
         fm.intercept = float(np.mean(y[ok]) - slope * np.mean(x[ok]))

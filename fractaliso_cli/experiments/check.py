@@ -14,6 +14,7 @@ import dataclasses
 
 import numpy as np
 
+from .. import portable
 from ..analysis.phase import PhaseProblem, geodesic_distance
 from ..config import CheckSpec
 from ..execution.phases import run_phases
@@ -40,7 +41,7 @@ def convergence_check(problem: PhaseProblem, x0: np.ndarray, phase: np.ndarray,
     idx = np.sort(rng.choice(len(x0), size=k, replace=False))
     ref_problem = tightened(problem, spec)
     ref, _ = run_phases(ref_problem, x0[idx], workers=workers, progress=False, label="check")
-    diff = np.angle(np.exp(1j * (ref.phase - phase[idx])))
+    diff = portable.wrap_angle(ref.phase - phase[idx])
     ok = np.isfinite(diff)
     # The median, not the circular mean: a few O(1) changes near the phaseless set must not
     # pull the common shift (which is small: δω·T) away from the bulk.

@@ -21,6 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import portable
 from ..analysis.horizon import extrapolate_beta, moving_fraction
 from ..analysis.sensitivity import mean_sensitivity, two_point_sensitivity
 from ..config import load_config
@@ -42,10 +43,10 @@ def _boot_betas(fs, eps, fits, n_boot, rng):
         idx = rng.integers(0, n, n)
         for k, (f, (lo, hi)) in enumerate(zip(fs, fits)):
             with np.errstate(divide="ignore", invalid="ignore"):
-                y = np.log(mean_sensitivity(f[idx])[lo:hi + 1])
-            x = np.log(eps[lo:hi + 1])
+                y = portable.log(mean_sensitivity(f[idx])[lo:hi + 1])
+            x = portable.log(eps[lo:hi + 1])
             ok = np.isfinite(y)
-            out[b, k] = 1.0 - np.polyfit(x[ok], y[ok], 1)[0] if ok.sum() >= 2 else np.nan
+            out[b, k] = 1.0 - portable.line_fit(x[ok], y[ok])[0] if ok.sum() >= 2 else np.nan
     return out
 
 

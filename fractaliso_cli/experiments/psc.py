@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 
+from .. import portable
 from ..analysis.sensitivity import (
     LargestLinearRegion,
     SensitivityResult,
@@ -35,7 +36,7 @@ def direction_vector(model: Model, direction) -> np.ndarray:
         e[model.index(direction)] = 1.0
         return e
     e = np.asarray(direction, dtype=float)
-    norm = np.linalg.norm(e)
+    norm = portable.norm(e)
     if norm == 0:
         raise ValueError("psc.direction has zero length")
     return e / norm

@@ -526,6 +526,8 @@ def ode_section_crossings(x0, p, meth, rtol, atol, t_end, var, level, radius, ma
 
 
 RESCALE_ABOVE = 1e32  # M is divided by its norm when it exceeds this (scalar: keeps directions)
+JACOBI_MAX_SWEEPS = 60  # cyclic Jacobi converges quadratically: a few sweeps for n <= 10
+JACOBI_TOL = 1e-32  # stop when the off-diagonal mass is below (1e-16)^2 of the diagonal
 
 
 @njit(cache=True, nogil=True)
@@ -544,8 +546,55 @@ def _rescale_matrix(M):
 
 @njit(cache=True, nogil=True)
 def _log_largest_singular_value(M):
-    _, s, _ = np.linalg.svd(M)
-    return math.log(s[0]) if s[0] > 0.0 else -np.inf
+    """log σ_max(M) = ½ log λ_max(MᵀM), λ_max by cyclic Jacobi rotations of MᵀM.
+
+    Loops in a fixed order instead of LAPACK's SVD, whose BLAS kernels (and so the last bits)
+    depend on the CPU; λ_max of MᵀM is as well conditioned as σ_max of M."""
+    n = M.shape[1]
+    S = np.empty((n, n))
+    for i in range(n):
+        for j in range(n):
+            acc = 0.0
+            for k in range(M.shape[0]):
+                acc += M[k, i] * M[k, j]
+            S[i, j] = acc
+    for _sweep in range(JACOBI_MAX_SWEEPS):
+        off = 0.0
+        diag = 0.0
+        for i in range(n):
+            diag += S[i, i] * S[i, i]
+            for j in range(i + 1, n):
+                off += S[i, j] * S[i, j]
+        if off <= JACOBI_TOL * diag:
+            break
+        for p in range(n - 1):
+            for q in range(p + 1, n):
+                apq = S[p, q]
+                if apq == 0.0:
+                    continue
+                theta = (S[q, q] - S[p, p]) / (2.0 * apq)
+                if abs(theta) > 1e150:
+                    t = 0.5 / theta
+                else:
+                    t = 1.0 / (abs(theta) + math.sqrt(theta * theta + 1.0))
+                    if theta < 0.0:
+                        t = -t
+                c = 1.0 / math.sqrt(t * t + 1.0)
+                s = t * c
+                for k in range(n):
+                    skp = S[k, p]
+                    skq = S[k, q]
+                    S[k, p] = c * skp - s * skq
+                    S[k, q] = s * skp + c * skq
+                for k in range(n):
+                    spk = S[p, k]
+                    sqk = S[q, k]
+                    S[p, k] = c * spk - s * sqk
+                    S[q, k] = s * spk + c * sqk
+    lam = 0.0
+    for i in range(n):
+        lam = max(lam, S[i, i])
+    return 0.5 * math.log(lam) if lam > 0.0 else -np.inf
 
 
 @njit(cache=True, nogil=True)

@@ -113,10 +113,11 @@ def _stop(proc: subprocess.Popen, sig: int) -> None:
 
 def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
             ledger: Ledger | None = None, on_start=None, workers: int | None = None,
-            scheduler: str | None = None) -> JobRun:
+            scheduler: str | None = None, env: dict[str, str] | None = None) -> JobRun:
     """Run one job unless its result is already in ``out`` (``dry``: never run);
     ``on_start(log_path)`` is called when it starts computing.  ``workers`` and
-    ``scheduler`` go to the commands that integrate batches (results do not depend on them).
+    ``scheduler`` go to the commands that integrate batches (results do not depend on them);
+    ``env`` is added to the job's environment (the spread run's settings).
 
     The seconds it took are added to ``ledger`` (default: the one in ``out``), also when it is
     interrupted, which raises KeyboardInterrupt, the caller's SIGTERM exception or
@@ -149,7 +150,7 @@ def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
         proc = subprocess.Popen(_command(job, out, quick, workers, scheduler), cwd=root,
                                 stdout=fh,
                                 stderr=subprocess.STDOUT,
-                                env={**os.environ, "PYTHONUNBUFFERED": "1"})
+                                env={**os.environ, **(env or {}), "PYTHONUNBUFFERED": "1"})
         try:
             rc = proc.wait()
         except BaseException as exc:
@@ -209,10 +210,10 @@ def overlay_figures(runs: list[JobRun], out: Path) -> list[Figure]:
 
 
 # --quick: the runs are seeded and independent of the chunking and the number of cores, so
-# the same platform reproduces every quick number to the last few bits.  A row may move by
-# rtol |expected| + atol (per row kind: the command, or "beta2" for the second estimator);
-# widen a kind here, in one place, where float order genuinely differs (e.g. vectorised
-# kernels of transcendental models).
+# the same platform (reproduce/platform.py) reproduces every quick number to the last few bits.
+# There a row may move by rtol |expected| + atol (per row kind: the command, or "beta2" for the
+# second estimator).  On another platform the row's measured spread (the spread run, which
+# moves every CPU-dependent input and each phase by one ulp) is added to that band.
 QUICK_TOLERANCE: dict[str, tuple[float, float]] = {
     "default": (1e-9, 1e-12),
     "cycle": (1e-9, 1e-12),
@@ -243,10 +244,25 @@ def _value(v):
     return None if v is None or (isinstance(v, float) and math.isnan(v)) else float(v)
 
 
-def apply_expectations(rows: list[Row], expected: dict) -> None:
+def cross_platform_tolerance(row_id: str, entry: dict) -> float:
+    """The band half-width of a row on a platform other than the one that recorded it: the
+    determinism band plus the row's spread measured by the spread run (0 if never
+    measured)."""
+    return quick_tolerance(row_id, entry["value"]) + float(entry.get("spread") or 0.0)
+
+
+def apply_expectations(rows: list[Row], expected: dict, here: str | None = None,
+                       platforms: dict | None = None) -> None:
     """--quick: the band of every row is its stored expectation within the quick tolerance
     (reduced sizes cannot reproduce the paper's numbers, but must not move).  A row without an
-    expectation fails; an n/a row is expected to stay n/a (and a value to stay a value)."""
+    expectation fails; an n/a row is expected to stay n/a (and a value to stay a value).
+
+    ``here`` is this platform's id: a row recorded on it gets the determinism band, a row
+    recorded elsewhere (or ``here`` None) the cross-platform band; the evidence says which and
+    why (``platforms``: the stored descriptions, for the platform's name)."""
+    from .platform import summary
+
+    platforms = platforms or {}
     for r in rows:
         r.band, r.evidence, r.expected = None, "", None
         e = expected.get(r.id)
@@ -264,29 +280,45 @@ def apply_expectations(rows: list[Row], expected: dict) -> None:
                 r.note = f"expected n/a (count {e.get('count')}), got a value; {r.note}"
             continue
         r.expected = ev
-        tol = quick_tolerance(r.id, ev)
-        r.band = (ev - tol, ev + tol)
         rtol, atol = QUICK_TOLERANCE[row_kind(r.id)]
-        r.evidence = (f"quick_expected.json[{r.id}] ± ({rtol:g} rel + {atol:g}), kind "
-                      f"{row_kind(r.id)!r}")
+        recorded_on = e.get("platform")
+        base = (f"quick_expected.json[{r.id}] ± ({rtol:g} rel + {atol:g}), kind "
+                f"{row_kind(r.id)!r}")
+        if here is not None and recorded_on == here:
+            tol = quick_tolerance(r.id, ev)
+            r.evidence = f"{base}; recorded on this platform ({here}): determinism band"
+        else:
+            tol = cross_platform_tolerance(r.id, e)
+            where = platforms.get(recorded_on)
+            name = f"{recorded_on} ({summary(where)})" if where else (recorded_on or "unknown")
+            spread = e.get("spread")
+            r.evidence = (f"{base} + measured spread {spread:.3g}" if spread is not None else
+                          f"{base} (no spread measured)")
+            r.evidence += (f"; recorded on platform {name}, not this one"
+                           f"{f' ({here})' if here else ''}: cross-platform band")
+        r.band = (ev - tol, ev + tol)
         r.optional = False  # a value that was there must stay
 
 
-def expectation_of(r: Row) -> dict:
+def expectation_of(r: Row, platform: str | None = None) -> dict:
     v = _value(r.value)
-    return {"value": v, "job": r.job, **({"count": r.count} if r.count is not None else {})}
+    return {"value": v, "job": r.job, **({"count": r.count} if r.count is not None else {}),
+            **({"platform": platform} if platform else {})}
 
 
 def record_expectations(rows: list[Row], path: Path | None = None,
                         accept: list[str] | None = None,
-                        jobs_run: set[str] | None = None) -> tuple[list[str], list[str]]:
+                        jobs_run: set[str] | None = None,
+                        platform: str | None = None) -> tuple[list[str], list[str]]:
     """Diff these rows against the stored expectations and store them unless a row moved
     beyond its quick tolerance (or appeared, vanished, or changed between a value and n/a)
     and is not named in ``accept`` (row ids or fnmatch patterns such as ``psc:*``).
 
     Returns (the diff, one line per row that changed; the ids refused).  Nothing is written
     when a change is refused.  Rows of jobs not run now are kept as stored; rows of jobs run now
-    that no longer exist are removed (a change that needs accepting too)."""
+    that no longer exist are removed (a change that needs accepting too).  Each row records
+    ``platform`` (its id); a measured spread is kept while the row's value stays the same
+    bits on the same platform."""
     import fnmatch
 
     path = path or EXPECTATIONS
@@ -302,8 +334,11 @@ def record_expectations(rows: list[Row], path: Path | None = None,
     seen = set()
     for r in rows:
         seen.add(r.id)
-        e = expectation_of(r)
+        e = expectation_of(r, platform)
         o = old.get(r.id)
+        if o is not None and "spread" in o and o.get("value") == e["value"] \
+                and o.get("platform") == platform:
+            e["spread"] = o["spread"]
         if o is None:
             line, beyond = f"+ {r.id}: {e['value']!r} (new row)", True
         elif o.get("value") is None or e["value"] is None:
@@ -337,6 +372,31 @@ def record_expectations(rows: list[Row], path: Path | None = None,
     if not refused:
         path.write_text(json.dumps(new, indent=1, sort_keys=True) + "\n")
     return diff, refused
+
+
+def record_spread(rows: list[Row], here: str, path: Path | None = None) -> list[str]:
+    """Store, per row recorded on this platform, the spread run's distance from the stored
+    value as the row's ``spread`` (0 when the bits are the same).  Returns one line per row
+    with a nonzero spread, and per row the spread run could not compare."""
+    path = path or EXPECTATIONS
+    stored = json.loads(path.read_text()) if path.exists() else {}
+    lines = []
+    for r in rows:
+        e = stored.get(r.id)
+        if e is None or e.get("platform") != here:
+            lines.append(f"  {r.id}: not recorded on this platform; no spread stored")
+            continue
+        v, ev = _value(r.value), e.get("value")
+        if v is None or ev is None:
+            if (v is None) != (ev is None):
+                lines.append(f"  {r.id}: {ev!r} -> {v!r} in the spread run; no spread stored")
+            continue
+        e["spread"] = abs(v - ev)
+        if e["spread"]:
+            lines.append(f"  {r.id}: spread {e['spread']:.3g} "
+                         f"({e['spread'] / max(abs(ev), 1e-300):.2g} relative)")
+    path.write_text(json.dumps(stored, indent=1, sort_keys=True) + "\n")
+    return lines
 
 
 def select(only: list[str] | None) -> list[Job]:
