@@ -443,14 +443,16 @@ def reproduce_cmd(
         if refused:
             _fail(f"not recorded: {len(refused)} rows changed beyond their limit (above); "
                   "check them and name them with --accept ROW (or a pattern) to record", 1)
-        platforms.save_platform(here, description)
+        platforms.save_platform(here, description, runner.platforms_path())
         typer.echo(f"recorded {len(rows)} rows in {runner.EXPECTATIONS} ({len(diff)} changed) "
                    f"on platform {here}: {platforms.summary(description)}", err=True)
     if measure_spread:
         lines = runner.record_spread(rows, here)
         for line in lines:
             typer.echo(line, err=True)
-        platforms.save_platform(here, description, spread_settings=job_env)
+        settings = {k: v for k, v in job_env.items() if k != "FRACTALISO_CACHE_DIR"}
+        platforms.save_platform(here, description, runner.platforms_path(),
+                                spread_settings=settings)
         typer.echo(f"spread stored for the rows of {len(rows)} recorded on {here} "
                    f"({sum('spread ' in x for x in lines)} nonzero); the rows below are judged "
                    "with the cross-platform band", err=True)
@@ -458,7 +460,7 @@ def reproduce_cmd(
         expected = json.loads(runner.EXPECTATIONS.read_text()) \
             if runner.EXPECTATIONS.exists() else {}
         runner.apply_expectations(rows, expected, None if measure_spread else here,
-                                  platforms.load_platforms())
+                                  platforms.load_platforms(runner.platforms_path()))
     else:
         evidence.apply(rows, evidence.load())
     judge_all(rows)

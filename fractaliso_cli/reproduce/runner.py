@@ -24,6 +24,11 @@ from .report import Figure, Row
 EXPECTATIONS = Path(__file__).with_name("quick_expected.json")
 
 
+def platforms_path() -> Path:
+    """The descriptions of the platforms the expectations were recorded on, beside them."""
+    return EXPECTATIONS.with_name("quick_platforms.json")
+
+
 @dataclass
 class JobRun:
     job: Job
