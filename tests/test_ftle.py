@@ -8,6 +8,7 @@ from typer.testing import CliRunner
 
 from fractaliso_cli.cli import app
 from fractaliso_cli.integrate.api import Integrator, ftle, sample_trajectories
+from fractaliso_cli.integrate.lanes import host_lanes
 from fractaliso_cli.models import get_model
 
 runner = CliRunner()
@@ -130,11 +131,21 @@ num = 5
     with h5py.File(tmp_path / "t_ftle.ftle.h5") as f:
         assert f["ftle"].shape == (6, 5)
         assert f.attrs["horizon"] == 5.0 and f.attrs["threshold"] == 0.1
-        assert f.attrs["lanes"] in ("4", "8")  # the lane kernels ran ([execution] lanes auto)
+        assert f.attrs["lanes"] == str(host_lanes())  # the lane kernels ran every chunk
         x = np.array([f["x"][2], f["y"][3]])
         direct = ftle(get_model("vdp"), x[None, :], get_model("vdp").parameter_vector(),
                       horizon=5.0, integrator=Integrator("DOP853", 1e-6, 1e-50)).ftle[0]
         assert f["ftle"][2, 3] == pytest.approx(direct, rel=1e-12)
+    # a one-row chunk runs on the scalar kernels: the file says both counts, and the numbers
+    # are the same bits
+    with open(cfg, "a") as fh:
+        fh.write('[execution]\nchunk_size = 29\n')
+    r = runner.invoke(app, ["ftle", str(cfg), "--out", str(tmp_path / "c"), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    with h5py.File(tmp_path / "c" / "t_ftle.ftle.h5") as f, \
+            h5py.File(tmp_path / "t_ftle.ftle.h5") as g:
+        assert f.attrs["lanes"] == f"1,{host_lanes()}"
+        assert np.array_equal(f["ftle"][()], g["ftle"][()])
 
 
 def test_lorenz_pair_of_fig3_ends_on_different_phases(tmp_path):

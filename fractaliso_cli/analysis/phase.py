@@ -66,6 +66,7 @@ class PhaseChunk:
     nfev: np.ndarray  # (m,) int64
     horizon: np.ndarray  # (m,) horizon used
     converged: np.ndarray  # (m,) int8: 1 settled, 0 not settled by T_max, -1 fixed horizon
+    lanes: np.ndarray | None = None  # (m,) int8: lane count of the kernel that ran the row
 
 
 def phase_from_average(average: np.ndarray, status: np.ndarray) -> np.ndarray:
@@ -109,7 +110,8 @@ def compute_phases(problem: PhaseProblem, x0: np.ndarray) -> PhaseChunk:
                                         lanes=problem.lanes)
         status = phase_status(res.average, res.status, x0)
         return PhaseChunk(phase_from_average(res.average, status), status.astype(np.int8),
-                          res.nfev, res.horizon, res.converged.astype(np.int8))
+                          res.nfev, res.horizon, res.converged.astype(np.int8),
+                          np.full(m, res.lanes, dtype=np.int8))
     if problem.model.kind == "map":
         res = api.map_fourier_averages(problem.model, x0, params, omega=problem.omega0,
                                        observable=problem.observable,
@@ -124,7 +126,8 @@ def compute_phases(problem: PhaseProblem, x0: np.ndarray) -> PhaseChunk:
                                        lanes=problem.lanes)
     status = phase_status(res.average, res.status, x0)
     return PhaseChunk(phase_from_average(res.average, status), status.astype(np.int8),
-                      res.nfev, np.full(m, problem.horizon), np.full(m, -1, dtype=np.int8))
+                      res.nfev, np.full(m, problem.horizon), np.full(m, -1, dtype=np.int8),
+                      np.full(m, res.lanes, dtype=np.int8))
 
 
 def geodesic_distance(a, b):

@@ -44,6 +44,7 @@ class RunStats:
     workers: int
     backend: str
     summary: str
+    lanes: tuple[int, ...] = ()  # lane counts of the kernels that ran the rows (field "lanes")
 
 
 def _say_abandoned(chunks: list[Chunk]) -> None:
@@ -187,6 +188,7 @@ def _run(compute, x0, fields, n, size, workers, distributed, scheduler, cluster,
     summary = bar.close(workers)
     summary += f"; chunks: {computed} computed, {resumed} from checkpoint, of {len(chunks)}"
     summary += status_summary(out.get("status"))
+    lanes = tuple(int(v) for v in np.unique(out["lanes"]) if v > 0) if "lanes" in out else ()
     stats = RunStats(n, len(chunks), computed, resumed, time.perf_counter() - t0, workers,
-                     backend, summary)
+                     backend, summary, lanes)
     return out, stats

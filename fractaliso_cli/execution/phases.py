@@ -19,14 +19,15 @@ from ..integrate.api import FourierContinuation, ode_fourier_continue
 from .engine import RunStats, run_chunked
 
 PHASE_FIELDS = {"phase": (np.float64, np.nan), "status": (np.int8, 0), "nfev": (np.int64, 0),
-                "horizon": (np.float64, np.nan), "converged": (np.int8, -1)}
+                "horizon": (np.float64, np.nan), "converged": (np.int8, -1),
+                "lanes": (np.int8, 0)}  # the lane count of the kernel that ran the row
 
 
 def phase_arrays(problem: PhaseProblem, x0: np.ndarray) -> dict[str, np.ndarray]:
     """One chunk: Θ, status and RHS evaluations of the rows of x0 (picklable for Dask)."""
     res = compute_phases(problem, x0)
     return {"phase": res.phase, "status": res.status, "nfev": res.nfev, "horizon": res.horizon,
-            "converged": res.converged}
+            "converged": res.converged, "lanes": res.lanes}
 
 
 def run_phases(problem: PhaseProblem, x0: np.ndarray, *, workers: int = 0, chunk_size: int = 0,
@@ -40,13 +41,13 @@ def run_phases(problem: PhaseProblem, x0: np.ndarray, *, workers: int = 0, chunk
                              checkpoint_for=checkpoint_for, resolved=resolved, fresh=fresh,
                              progress=progress, label=label)
     return PhaseChunk(out["phase"], out["status"], out["nfev"], out["horizon"],
-                      out["converged"]), stats
+                      out["converged"], out["lanes"]), stats
 
 
 def continuation_fields(dim: int) -> dict:
     return {"phase": (np.float64, np.nan), "status": (np.int64, 0), "nfev": (np.int64, 0),
             "t": (np.float64, np.nan), "h": (np.float64, 0.0), "acc": (np.float64, 0.0, 2),
-            "state": (np.float64, np.nan, dim)}
+            "state": (np.float64, np.nan, dim), "lanes": (np.int8, 0)}
 
 
 def pack(cont: FourierContinuation) -> np.ndarray:
@@ -83,7 +84,8 @@ def continued_arrays(problem: PhaseProblem, t_end: float, t_window: float,
     average = (nxt.acc[:, 0] + 1j * nxt.acc[:, 1]) / (t_end - t_window)
     status = phase_status(average, nxt.status, nxt.state)
     return {"phase": phase_from_average(average, status), "status": status,
-            "nfev": nxt.nfev, "t": nxt.t, "h": nxt.h, "acc": nxt.acc, "state": nxt.state}
+            "nfev": nxt.nfev, "t": nxt.t, "h": nxt.h, "acc": nxt.acc, "state": nxt.state,
+            "lanes": np.full(len(status), nxt.lanes, dtype=np.int8)}
 
 
 def run_continued(problem: PhaseProblem, start: FourierContinuation, t_end: float,

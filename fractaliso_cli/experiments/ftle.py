@@ -16,7 +16,8 @@ from ..models import Model
 from ..results import FtleResult
 from .common import execution_of, grid_points, phase_integrator, resolve_model
 
-FTLE_FIELDS = {"ftle": (np.float64, np.nan), "status": (np.int8, 0), "nfev": (np.int64, 0)}
+FTLE_FIELDS = {"ftle": (np.float64, np.nan), "status": (np.int8, 0), "nfev": (np.int64, 0),
+               "lanes": (np.int8, 0)}  # the lane count of the kernel that ran the row
 
 
 def ftle_arrays(model: Model, params: tuple, horizon: float, integrator: Integrator,
@@ -24,7 +25,8 @@ def ftle_arrays(model: Model, params: tuple, horizon: float, integrator: Integra
     """One chunk of FTLEs (picklable for Dask)."""
     res = api.ftle(model, x0, np.asarray(params), horizon=horizon, integrator=integrator,
                    radius=radius, lanes=lanes)
-    return {"ftle": res.ftle, "status": res.status.astype(np.int8), "nfev": res.nfev}
+    return {"ftle": res.ftle, "status": res.status.astype(np.int8), "nfev": res.nfev,
+            "lanes": np.full(len(res.ftle), res.lanes, dtype=np.int8)}
 
 
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,

@@ -191,7 +191,8 @@ def _run_stratified(cfg: Config, problem, source, model, segment, e, eps, ex, fo
     wall = sum(r.wall_s for r in rounds)
     stats = replace(rounds[-1], n_items=n, chunks_total=sum(r.chunks_total for r in rounds),
                     chunks_computed=sum(r.chunks_computed for r in rounds), chunks_resumed=0,
-                    wall_s=wall, summary=f"{n} phases in {len(rounds)} stratified rounds, "
+                    wall_s=wall, lanes=tuple(sorted(set().union(*(r.lanes for r in rounds)))),
+                    summary=f"{n} phases in {len(rounds)} stratified rounds, "
                                          f"{wall:.1f} s")
     return PscResult(problem, source, segment.variable, coord[order], e, center, minus, plus,
                      sens, ps.reference, stats, None, segment, found)

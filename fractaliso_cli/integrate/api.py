@@ -141,7 +141,8 @@ def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
 class FourierContinuation:
     """Where a batch of Fourier integrals stopped, so that it can be continued: the time
     ``t`` (m,), ``state`` (m, n), step proposal ``h`` (m,), the un-normalised quadrature
-    ``acc`` (m, 2) = ∫ g e^{-iωt} dt over the window so far, ``status`` and ``nfev`` (m,)."""
+    ``acc`` (m, 2) = ∫ g e^{-iωt} dt over the window so far, ``status`` and ``nfev`` (m,);
+    ``lanes``: the lane count of the kernels of the last call (1: scalar)."""
 
     t: np.ndarray
     state: np.ndarray
@@ -149,6 +150,7 @@ class FourierContinuation:
     acc: np.ndarray
     status: np.ndarray
     nfev: np.ndarray
+    lanes: int = 1
 
     @classmethod
     def start(cls, x0, first_step: float = 0.0) -> FourierContinuation:
@@ -199,6 +201,7 @@ def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.nda
     out.t[ok] = np.where(status == 0, t_end, np.nan)
     out.state[ok], out.h[ok], out.acc[ok], out.status[ok] = state, h, acc, status
     out.nfev[ok] += nfev
+    out.lanes = n_lanes
     return out
 
 
@@ -285,12 +288,14 @@ def map_rotation_number(model: Model, x0, params: np.ndarray, *, variable: int,
 
 @dataclass
 class FtleBatch:
-    """Largest finite-time Lyapunov exponents: ``ftle`` (m,), NaN where ``status`` != 0."""
+    """Largest finite-time Lyapunov exponents: ``ftle`` (m,), NaN where ``status`` != 0;
+    ``lanes``: the lane count of the kernels used (1: scalar)."""
 
     ftle: np.ndarray
     status: np.ndarray
     nfev: np.ndarray
     final_state: np.ndarray
+    lanes: int = 1
 
 
 def ftle(model: Model, x0, params: np.ndarray, *, horizon: float,
@@ -322,7 +327,7 @@ def ftle(model: Model, x0, params: np.ndarray, *, horizon: float,
             kernel(x0, p, integ.method_id, integ.rtol, integ.atol, float(horizon), r,
                    int(integ.max_steps), float(integ.first_step), float(integ.max_step), out,
                    status, nfev, state)
-    return FtleBatch(out, status, nfev, state)
+    return FtleBatch(out, status, nfev, state, n_lanes)
 
 
 @dataclass

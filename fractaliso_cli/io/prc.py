@@ -18,7 +18,7 @@ def write_prc(path: Path, res, *, config_text: str, config_json: str,
     ``check_error`` (max |Θ(x^γ(θ)) − θ|)."""
     pb = res.problem
     attrs = base_attrs("prc", config_text, config_json, profile, pb.model.name)
-    attrs.update(problem_attrs(pb))
+    attrs.update(problem_attrs(pb, res.stats))
     full = res.full
     attrs.update({
         "omega0_source": res.omega0_source, "direction": res.direction,

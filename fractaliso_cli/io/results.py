@@ -38,12 +38,12 @@ def _check_group(check) -> tuple[dict, dict]:
     return members, attrs
 
 
-def problem_attrs(pb) -> dict:
+def problem_attrs(pb, stats) -> dict:
     return {"omega0": pb.omega0, "omega0_paper": pb.model.omega0_paper,
             "observable": pb.observable.text, "horizon": pb.horizon,
             "window": pb.window, "window_start": pb.window_start,
             "method": pb.integrator.method if pb.model.kind == "ode" else "map",
-            "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
+            "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(stats),
             "variables": ",".join(pb.model.variables),
             "parameters": ",".join(f"{k}={v!r}" for k, v in zip(pb.model.parameters,
                                                                  pb.params))}
@@ -53,12 +53,13 @@ def nan_if_none(v):
     return np.nan if v is None else float(v)
 
 
-def lanes_attr(pb) -> str:
-    """Which kernels integrated a phase problem: the lane count (1: one trajectory at a time;
-    the same numbers either way)."""
-    from ..integrate.lanes import resolve_lanes
-
-    return str(resolve_lanes(pb.lanes))
+def lanes_attr(stats) -> str:
+    """Which kernels integrated the rows, as the chunks reported them: the lane count ("1":
+    one trajectory at a time), or the counts joined by commas when chunks differed (a
+    one-row chunk, a worker on another CPU); the same numbers either way.  "none" when no
+    row was integrated here (every chunk from a checkpoint written before counts were
+    kept)."""
+    return ",".join(str(v) for v in stats.lanes) or "none"
 
 
 def base_attrs(command: str, config_text: str, config_json: str, profile: str | None,
@@ -76,7 +77,7 @@ def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: 
         "omega0_paper": pb.model.omega0_paper, "observable": pb.observable.text,
         "horizon": pb.horizon, "window": pb.window, "window_start": pb.window_start,
         "method": pb.integrator.method if pb.model.kind == "ode" else "map",
-        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
+        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(res.stats),
         "variables": ",".join(pb.model.variables),
         "parameters": ",".join(f"{k}={v!r}" for k, v in zip(pb.model.parameters, pb.params)),
         "n_total": res.phase.size, "n_failed": res.n_failed, "summary": res.summary,
@@ -127,7 +128,7 @@ def write_psc(path: Path, res, *, config_text: str, config_json: str,
     attrs.update({
         "omega0": pb.omega0, "omega0_source": res.omega0_source, "horizon": pb.horizon,
         "window": pb.window, "method": pb.integrator.method if pb.model.kind == "ode" else "map",
-        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(pb),
+        "rtol": pb.integrator.rtol, "atol": pb.integrator.atol, "lanes": lanes_attr(res.stats),
         "observable": pb.observable.text, "observable_complex": int(pb.observable.is_complex),
         "direction": res.direction, "epsilon_resolvable": s.resolvable,
         "alpha": s.fit.slope, "alpha_stderr": s.fit.stderr,
@@ -240,10 +241,7 @@ def write_ftle(path: Path, res, *, config_text: str, config_json: str,
                   "variables": ",".join(res.model.variables),
                   "n_total": res.ftle.size, "n_failed": int(np.count_nonzero(res.status)),
                   "summary": res.stats.summary})
-    if res.model.kind == "ode":
-        from ..integrate.lanes import resolve_lanes
-
-        attrs["lanes"] = str(resolve_lanes(res.lanes))
+    attrs["lanes"] = lanes_attr(res.stats)
     if res.threshold is not None:
         attrs["threshold"] = res.threshold
     dims = tuple(res.coords)
