@@ -66,18 +66,34 @@ def _cycle_phase_of(model, params, point, period, omega, observable, integrator,
     return theta_c, states[0]
 
 
-def ode_cycle(model: Model, params: np.ndarray, start: np.ndarray, *, period_guess: float,
-              observable: Observable | int, integrator: Integrator,
-              transient_periods: float = 100.0,
-              returns: int = 5, n_points: int = 1000, range_samples: int = 200_000,
-              section_variable: int = 0, return_tol: float = 1e-6) -> CycleResult:
-    """Find the attracting cycle reached from ``start``.
+@dataclass
+class CycleSample:
+    """States sampled on a cycle: ``points`` (k, n) at phases ``phases`` (k,) = ω0 t from the
+    first point (ODE: uniform in time over one period T0; map: successive iterates), with
+    ``period`` T0 and ``omega0`` = 2π/T0 measured on the cycle, and the weights of an average
+    over the cycle."""
 
-    Integrates ``transient_periods`` × ``period_guess``, then measures ``returns`` periods.
-    Raises CycleNotFound if no return to the first crossing is found.
-    """
-    params = np.asarray(params, dtype=np.float64)
-    start = np.asarray(start, dtype=np.float64)
+    period: float
+    omega0: float
+    phases: np.ndarray
+    points: np.ndarray
+    weights: np.ndarray | None = None  # quadrature weights summing to 1 (None: uniform)
+
+
+@dataclass
+class _Return:
+    """A measured return to the first section crossing: T0, the crossing state, how many
+    periods were averaged and the relative distance of the last return."""
+
+    period: float
+    point: np.ndarray
+    turns: int
+    error: float
+
+
+def _ode_return(model, params, start, period_guess, integrator, transient_periods, returns,
+                section_variable, return_tol) -> _Return:
+    """T0 from the upward crossings of a section after a transient (module docstring)."""
     t_transient = transient_periods * period_guess
     states, status = api.sample_trajectories(model, start[None, :], params,
                                              [t_transient], integrator=integrator)
@@ -109,9 +125,26 @@ def ode_cycle(model: Model, params: np.ndarray, start: np.ndarray, *, period_gue
     per_turn = int(close[0])
     turns = min(returns, (len(t_cross) - 1) // per_turn)
     last = turns * per_turn
-    period = float((t_cross[last] - t_cross[0]) / turns)
+    return _Return(float((t_cross[last] - t_cross[0]) / turns), x_cross[0], turns,
+                   float(dist[last - 1]))
+
+
+def ode_cycle(model: Model, params: np.ndarray, start: np.ndarray, *, period_guess: float,
+              observable: Observable | int, integrator: Integrator,
+              transient_periods: float = 100.0,
+              returns: int = 5, n_points: int = 1000, range_samples: int = 200_000,
+              section_variable: int = 0, return_tol: float = 1e-6) -> CycleResult:
+    """Find the attracting cycle reached from ``start``.
+
+    Integrates ``transient_periods`` × ``period_guess``, then measures ``returns`` periods.
+    Raises CycleNotFound if no return to the first crossing is found.
+    """
+    params = np.asarray(params, dtype=np.float64)
+    start = np.asarray(start, dtype=np.float64)
+    ret = _ode_return(model, params, start, period_guess, integrator, transient_periods,
+                      returns, section_variable, return_tol)
+    period, point = ret.period, ret.point
     omega0 = TWO_PI / period
-    point = x_cross[0]
     theta_c, cyc = _cycle_phase_of(model, params, point, period, omega0, observable,
                                    integrator, range_samples)
     ranges = np.column_stack([cyc.min(axis=0), cyc.max(axis=0)])
@@ -122,8 +155,29 @@ def ode_cycle(model: Model, params: np.ndarray, start: np.ndarray, *, period_gue
                                          integrator=integrator)
     points = np.empty((n_points, model.dim))
     points[order] = sampled[0]
-    return CycleResult(period, omega0, point, ranges, phases, points, theta_c, turns,
-                       float(dist[last - 1]))
+    return CycleResult(period, omega0, point, ranges, phases, points, theta_c, ret.turns,
+                       ret.error)
+
+
+def ode_cycle_sample(model: Model, params: np.ndarray, start: np.ndarray, *,
+                     period_guess: float, integrator: Integrator,
+                     transient_periods: float = 100.0, section_variable: int = 0,
+                     n_points: int = 1024, return_tol: float = 1e-6) -> CycleSample:
+    """``n_points`` states uniform in time over one period of the cycle reached from
+    ``start`` (T0 from one return, as :func:`ode_cycle` measures it, without an
+    observable).  Raises CycleNotFound like :func:`ode_cycle`."""
+    params = np.asarray(params, dtype=np.float64)
+    start = np.asarray(start, dtype=np.float64)
+    ret = _ode_return(model, params, start, period_guess, integrator, transient_periods, 1,
+                      section_variable, return_tol)
+    times = ret.period * np.arange(n_points) / n_points
+    states, status = api.sample_trajectories(model, ret.point[None, :], params, times,
+                                             integrator=integrator)
+    if status[0] != 0:
+        raise CycleNotFound(f"the trajectory along the cycle failed "
+                            f"({api.STATUS_NAMES[int(status[0])]})")
+    return CycleSample(ret.period, TWO_PI / ret.period, TWO_PI * np.arange(n_points) / n_points,
+                       states[0])
 
 
 def map_circle(model: Model, params: np.ndarray, start: np.ndarray, *,
@@ -132,11 +186,7 @@ def map_circle(model: Model, params: np.ndarray, start: np.ndarray, *,
                n_points: int = 1000) -> CycleResult:
     """The attracting invariant circle of a map and its rotation number."""
     params = np.asarray(params, dtype=np.float64)
-    nu, x_c = api.map_rotation_number(model, start, params, variable=angle_variable,
-                                      n_transient=n_transient, n_average=n_average)
-    if not math.isfinite(nu) or nu == 0.0:
-        raise CycleNotFound(f"rotation number is {nu}: no invariant circle found")
-    nu = nu % 1.0
+    nu, x_c = _rotation(model, params, start, angle_variable, n_transient, n_average)
     omega0 = TWO_PI * nu
     orbit = api.map_orbit(model, x_c, params, max(n_points, 20_000))
     avg = api.map_fourier_averages(model, x_c[None, :], params, omega=omega0,
@@ -151,3 +201,36 @@ def map_circle(model: Model, params: np.ndarray, start: np.ndarray, *,
     points = orbit[order][idx]
     return CycleResult(1.0 / nu, omega0, x_c, ranges, orbit_phase[order][idx], points, theta_c,
                        n_average, 0.0)
+
+
+def _rotation(model, params, start, angle_variable, n_transient, n_average):
+    """The rotation number ν0 in [0, 1) of the angle and a point on the circle."""
+    nu, x_c = api.map_rotation_number(model, start, params, variable=angle_variable,
+                                      n_transient=n_transient, n_average=n_average)
+    if not math.isfinite(nu) or nu == 0.0:
+        raise CycleNotFound(f"rotation number is {nu}: no invariant circle found")
+    return nu % 1.0, x_c
+
+
+def birkhoff_weights(n: int) -> np.ndarray:
+    """w(s) = exp(-1/(s(1-s))) at s = t/n, t = 0..n-1, summing to 1: the weighted Birkhoff
+    average of an orbit of a quasi-periodic circle converges faster than any power of 1/n
+    (Das, Sander & Yorke 2017; the kernels' rotation number uses the same weight)."""
+    s = np.arange(n) / n
+    with np.errstate(divide="ignore"):
+        w = np.where(s > 0.0, np.exp(-1.0 / (s * (1.0 - s))), 0.0)
+    return w / w.sum()
+
+
+def map_cycle_sample(model: Model, params: np.ndarray, start: np.ndarray, *,
+                     angle_variable: int, n_transient: int = 100_000,
+                     n_average: int = 1_000_000, n_points: int = 20_000) -> CycleSample:
+    """``n_points`` successive iterates on the invariant circle reached from ``start``, at
+    phases ω0 t with ω0 = 2π ν0, weighted by :func:`birkhoff_weights` (a periodic orbit is
+    sampled the same way).  Raises CycleNotFound like :func:`map_circle`."""
+    params = np.asarray(params, dtype=np.float64)
+    nu, x_c = _rotation(model, params, start, angle_variable, n_transient, n_average)
+    omega0 = TWO_PI * nu
+    phases = (omega0 * np.arange(n_points)) % TWO_PI
+    return CycleSample(1.0 / nu, omega0, phases, api.map_orbit(model, x_c, params, n_points),
+                       birkhoff_weights(n_points))

@@ -10,7 +10,8 @@ from .base import Command, CommandError, _echo, figure
 
 def run(ctx, path):
     from ..analysis.cycle import CycleNotFound
-    from ..experiments.common import find_cycle, resolve_model
+    from ..experiments.common import resolve_model
+    from ..experiments.cycles import find_cycle
 
     model, params = resolve_model(ctx.cfg)
     try:

@@ -26,7 +26,8 @@ def run(ctx, path):
 
     res = ftle.run(ctx.cfg, checkpoint_for=path, **ctx.run_options())
     if res.model.kind == "map" and ctx.cfg.plot.show_cycle:  # drawn over the field
-        from ..experiments.common import find_cycle, resolve_model
+        from ..experiments.common import resolve_model
+        from ..experiments.cycles import find_cycle
 
         model, params = resolve_model(ctx.cfg)
         res = replace(res, cycle=find_cycle(ctx.cfg, model, params))

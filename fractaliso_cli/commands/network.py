@@ -34,7 +34,8 @@ def write(path, res, ctx):
 
 
 def read(path, ctx):
-    from ..experiments.common import observable_of_config, resolve_model
+    from ..experiments.common import resolve_model
+    from ..experiments.cycles import observable_of_config
     from ..io.readback import read_network
 
     models = [resolve_model(c)[0] for c in ctx.cfg.members]

@@ -38,7 +38,9 @@ from ..integrate.api import Integrator
 from ..paper import BETA, NETWORK_MAX, NETWORK_MEAN, paper_row
 from ..results import MemberResult, NetworkResult
 from .check import convergence_check
-from .common import execution_of, find_cycle, phase_problem, resolve_model
+from .common import execution_of, phase_problem, resolve_model
+from .cycles import find_cycle
+from .observable_check import check_observable
 
 TWO_PI = 2.0 * math.pi
 
@@ -112,6 +114,7 @@ class _Setup:
 def _setup(cfg: Config, *, seed: int) -> _Setup:
     net = cfg.network
     model, params = resolve_model(cfg)
+    check_observable(cfg, model, params)
     cycle = find_cycle(cfg, model, params)
     problem, source = phase_problem(cfg, model, params, cycle)
     var = net.direction or model.variables[0]

@@ -9,7 +9,9 @@ from ..config import Config, resolved_json
 from ..execution.phases import run_phases
 from ..results import PhaseResult
 from .check import convergence_check
-from .common import execution_of, find_cycle, grid_points, phase_problem, resolve_model
+from .common import execution_of, grid_points, phase_problem, resolve_model
+from .cycles import find_cycle
+from .observable_check import check_observable
 
 
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
@@ -20,6 +22,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     if cfg.grid is None:
         raise ValueError("the phase command needs a [grid] table")
     model, params = resolve_model(cfg)
+    check_observable(cfg, model, params)
     cycle = None
     if cfg.plot.show_cycle or cfg.phase.omega0 == "computed":
         cycle = find_cycle(cfg, model, params)

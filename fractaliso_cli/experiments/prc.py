@@ -25,7 +25,9 @@ from ..execution.phases import run_phases
 from ..integrate.api import Integrator
 from ..results import PrcCurve, PrcResult
 from .check import convergence_check
-from .common import execution_of, find_cycle, phase_problem, resolve_model
+from .common import execution_of, phase_problem, resolve_model
+from .cycles import find_cycle
+from .observable_check import check_observable
 from .psc import direction_vector
 
 TWO_PI = 2.0 * math.pi
@@ -85,6 +87,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
         raise ValueError("the prc command needs a [prc] table")
     model, params = resolve_model(cfg)
     beta, beta_source = resolve_beta(cfg, model.name, config_dir, out)
+    check_observable(cfg, model, params)
     cycle = find_cycle(cfg, model, params)
     problem, source = phase_problem(cfg, model, params, cycle)
     notes = []

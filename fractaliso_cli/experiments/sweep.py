@@ -22,7 +22,9 @@ from ..config import Config, resolved_json
 from ..execution.checkpoint import LevelStore
 from ..execution.engine import run_chunked
 from ..results.sweep import SweepResult
-from .common import execution_of, find_cycle, resolve_model
+from .common import execution_of, resolve_model
+from .cycles import find_cycle
+from .observable_check import check_observable
 
 CYCLE_FIELDS = {"period": (np.float64, np.nan), "omega0": (np.float64, np.nan),
                 "status": (np.int8, 1)}
@@ -76,6 +78,9 @@ def run(cfg: Config, *, result_path: Path, workers: int | None = None,
                            {"period": out["period"], "omega0": out["omega0"]},
                            out["status"].astype(np.int8), variables=model.variables,
                            wall_s=time.perf_counter() - t0)
+    for value in values:  # g on the cycle at every value, before anything is computed
+        at = config_at(cfg, value)
+        check_observable(at, *resolve_model(at))
     store = LevelStore.open(result_path, _identity(cfg), fresh=fresh)
     per_value, how = [], []
     for value in values:

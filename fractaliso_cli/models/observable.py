@@ -28,6 +28,8 @@ import json
 import threading
 from dataclasses import dataclass, field
 
+import numpy as np
+
 from .user.checking import parse_expression
 from .user.errors import UserModelError
 from .user.lowering import kernel_code
@@ -65,12 +67,29 @@ class Observable:
     def is_variable(self) -> bool:
         return not self.module
 
-    def load(self) -> None:
-        """Import the generated module (a no-op once imported in this process)."""
+    def load(self):
+        """Import the generated module (a no-op once imported in this process); the module,
+        None for a state variable."""
         if self.module:
             from .generated import load_generated
 
-            load_generated(self.module, lambda: self.source)
+            return load_generated(self.module, lambda: self.source)
+        return None
+
+    def values(self, states: np.ndarray, params: np.ndarray) -> np.ndarray:
+        """g at each row of ``states`` (k, n), (k,) complex, computed as the kernels do (an
+        expression by its compiled ``observe``, so NaN and inf as in a run)."""
+        states = np.ascontiguousarray(states, dtype=np.float64)
+        if self.is_variable:
+            return states[:, self.index].astype(np.complex128)
+        observe = getattr(self.load(), OBSERVE_NAME)
+        p = np.ascontiguousarray(params, dtype=np.float64)
+        buffer = np.zeros(2 * STRIDE)
+        out = np.empty(len(states), dtype=np.complex128)
+        for k, x in enumerate(states):
+            observe(x, p, 0, buffer, 0)
+            out[k] = complex(buffer[0], buffer[STRIDE])
+        return out
 
     def __str__(self) -> str:
         return self.text
