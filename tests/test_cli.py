@@ -62,6 +62,27 @@ def test_phase_writes_contract(tmp_path):
     assert (out / "t_vdp.png").stat().st_size > 1000
 
 
+def test_phase_summary_counts_each_failure_by_name(tmp_path):
+    """Van der Pol's fixed point (0, 0) stays where g = y = 0 (a zero Fourier average); two
+    points start outside a domain of radius 4 (escaped); (1, 1) has a phase."""
+    cfg = _write(tmp_path, """
+        name = "t_fail"
+        [model]
+        name = "vdp"
+        [phase]
+        horizon = 20.0
+        domain_radius = 4.0
+        [grid]
+        points = [[0.0, 0.0], [10.0, 0.0], [0.0, -10.0], [1.0, 1.0]]
+        [plot]
+        show_cycle = false
+        """)
+    r = runner.invoke(app, ["phase", str(cfg), "--out", str(tmp_path), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    assert "1/4 phases: 2 escaped the domain, 1 had a zero Fourier average" in r.output
+    assert "outside the basin or failed" not in r.output
+
+
 def test_result_opens_in_xarray_with_named_coordinates(tmp_path):
     xr = pytest.importorskip("xarray")
     pytest.importorskip("h5netcdf")

@@ -60,8 +60,11 @@ def show(res, ctx):
               f"{res.problem.settle_tol:g} rad; horizon used median "
               f"{np.nanmedian(res.horizon):.6g}, max {np.nanmax(res.horizon):.6g} "
               f"(map: {ctx.name}.horizon.png)")
+    from ..integrate.api import failures
+
+    failed = failures(res.status)
     _echo(f"omega0 = {res.problem.omega0:.10g} ({res.omega0_source}); "
-          f"{n - res.n_failed}/{n} phases, {res.n_failed} outside the basin or failed")
+          f"{n - res.n_failed}/{n} phases" + (f": {failed}" if failed else ""))
 
 
 def figure_checks(result, png, min_share: float) -> tuple[float, list[Check]]:

@@ -60,15 +60,19 @@ def show(res, ctx):
           f"{'theta' if res.reference_kind == 'theta' else 'the computed Theta(x(theta))'}")
     ref = (f"1 + beta = {1 + res.beta:.3f} (beta from {res.beta_source})"
            if res.beta is not None else "no beta to compare (set prc.beta or prc.psc_result)")
+    from ..integrate.api import failures
+
     for curve, name in ((res.full, "full cycle"), (res.closeup, "close-up")):
         if curve is None:
             continue
         for k, a in enumerate(res.amplitudes):
             b = curve.box[k]
             dim = f"{b.dimension:.3f} +- {b.stderr:.3f}" if b is not None else "n/a"
+            failed = failures(curve.status[k])
             _echo(f"{name} [{curve.window[0]:.4g}, {curve.window[1]:.4g}], |e| = {a:g}: "
                   f"{int(curve.status[k].size - (curve.status[k] != 0).sum())}/"
-                  f"{curve.status[k].size} phases; box-counting dimension {dim}")
+                  f"{curve.status[k].size} phases{f' ({failed})' if failed else ''}; "
+                  f"box-counting dimension {dim}")
     _echo(ref)
 
 

@@ -22,6 +22,19 @@ METHOD_IDS = {"RK45": 0, "DOP853": 1}
 
 STATUS_NAMES = {0: "ok", 1: "escaped", 2: "step_underflow", 3: "max_steps", 4: "zero_average", 5: "nonfinite_input", 6: "nonfinite_average"}  # noqa: E501 (4-6: set after the kernel, analysis/phase.py)
 
+STATUS_TEXT = {1: "escaped the domain", 2: "hit a step-size underflow", 3: "hit the step limit",
+               4: "had a zero Fourier average", 5: "started at a non-finite point",
+               6: "had a non-finite Fourier average"}
+"""What each failure status says in a run's summary (the trajectory ...)."""
+
+
+def failures(status) -> str:
+    """The non-zero statuses counted by name, e.g. "2 escaped the domain, 1 hit the step
+    limit" ("" if none)."""
+    values, counts = np.unique(np.asarray(status).ravel(), return_counts=True)
+    return ", ".join(f"{c} {STATUS_TEXT.get(int(v), f'failed with status {int(v)}')}"
+                     for v, c in zip(values, counts) if v != 0)
+
 
 def kernels(model: Model, observable: Observable | None = None) -> ModuleType:
     """The compiled kernel module specialised to ``model`` (and to an expression
