@@ -18,7 +18,29 @@ import typer
 from .commands import COMMANDS, Command
 from .commands.signals import Terminated, on_sigterm
 
-app = typer.Typer(add_completion=False, no_args_is_help=True, pretty_exceptions_enable=False,
+
+class _FlagsTakeNoValue:
+    """Flags (--quick, --force, --help, --progress/--no-progress) shown in --help without a
+    value type: Typer would print ``<bool>`` beside them, as if they took a value."""
+
+    def get_params(self, ctx):
+        params = super().get_params(ctx)
+        for param in params:
+            if getattr(param, "is_flag", False) and param.metavar is None:
+                param.metavar = ""
+        return params
+
+
+class _Command(_FlagsTakeNoValue, typer.core.TyperCommand):
+    pass
+
+
+class _Group(_FlagsTakeNoValue, typer.core.TyperGroup):
+    pass
+
+
+app = typer.Typer(cls=_Group, add_completion=False, no_args_is_help=True,
+                  pretty_exceptions_enable=False,
                   help="Asymptotic phases, fractal isochrons and phase sensitivity of "
                        "limit-cycle systems (Mauroy & Mezić).")
 
@@ -158,7 +180,7 @@ def _typer_command(command: Command):
     return run
 
 
-@app.command("models")
+@app.command("models", cls=_Command)
 def models_cmd(
     config: Annotated[Path | None, typer.Option(
         "--config", help="show the model of this config as the tool understands it (for a "
@@ -190,10 +212,10 @@ def models_cmd(
 
 
 for _name in ("cycle", "phase", "psc", "place", "study", "sweep"):
-    app.command(_name)(_typer_command(COMMANDS[_name]))
+    app.command(_name, cls=_Command)(_typer_command(COMMANDS[_name]))
 
 
-@app.command("overlay")
+@app.command("overlay", cls=_Command)
 def overlay_cmd(output: Annotated[Path, typer.Argument(help="the PNG to write")],
                 results: Annotated[list[Path], typer.Argument(help="psc result files (.psc.h5)")],
                 title: Annotated[str | None, typer.Option(help="figure title")] = None) -> None:
@@ -211,7 +233,7 @@ def overlay_cmd(output: Annotated[Path, typer.Argument(help="the PNG to write")]
     typer.echo(f"wrote {output}")
 
 
-@app.command("schema")
+@app.command("schema", cls=_Command)
 def schema_cmd(markdown: Annotated[bool, typer.Option(
         "--markdown", help="print the config reference (docs/config.md) instead")] = False
                ) -> None:
@@ -229,7 +251,7 @@ def schema_cmd(markdown: Annotated[bool, typer.Option(
     typer.echo(json.dumps(Config.model_json_schema(), indent=1))
 
 
-@app.command("plot")
+@app.command("plot", cls=_Command)
 def plot_cmd(result: Annotated[Path, typer.Argument(help="a result file (.h5) of any command")],
              output: Annotated[Path | None, typer.Option(
                  "-o", "--output", help="the PNG to write (default: beside the result, named "
@@ -259,7 +281,7 @@ def plot_cmd(result: Annotated[Path, typer.Argument(help="a result file (.h5) of
     typer.echo("wrote " + ", ".join(str(p) for p in figures))
 
 
-@app.command("init")
+@app.command("init", cls=_Command)
 def init_cmd(kind: Annotated[str, typer.Argument(help="ode, map, psc or study")],
              path: Annotated[Path | None, typer.Argument(
                  help="the config to write (default: <kind>.toml here)")] = None,
@@ -282,7 +304,7 @@ def init_cmd(kind: Annotated[str, typer.Argument(help="ode, map, psc or study")]
 
 
 for _name in ("ftle", "trajectories"):
-    app.command(_name)(_typer_command(COMMANDS[_name]))
+    app.command(_name, cls=_Command)(_typer_command(COMMANDS[_name]))
 
 
 def _project_root(root: Path | None) -> Path:
@@ -300,7 +322,7 @@ def _project_root(root: Path | None) -> Path:
     raise AssertionError  # unreachable
 
 
-@app.command("reproduce")
+@app.command("reproduce", cls=_Command)
 def reproduce_cmd(
         quick: QuickOpt = False,
         only: Annotated[list[str] | None, typer.Option(
@@ -516,7 +538,7 @@ def reproduce_cmd(
 
 
 for _name in ("prc", "network"):
-    app.command(_name)(_typer_command(COMMANDS[_name]))
+    app.command(_name, cls=_Command)(_typer_command(COMMANDS[_name]))
 
 
 def _show_log() -> None:

@@ -179,3 +179,16 @@ def test_yaml_config_is_accepted(tmp_path):
     assert r.exit_code == 0, r.output
     with h5py.File(tmp_path / "t_yaml.h5") as f:
         assert f["phase"].shape == (50,)
+
+
+@pytest.mark.parametrize("args", [["phase", "--help"], ["--help"], ["reproduce", "--help"],
+                                  ["plot", "--help"]])
+def test_help_shows_no_value_type_for_flags(args):
+    """--quick, --force, --fresh, --progress/--no-progress, --help take no value: no <bool>
+    beside them; options that take one keep their type."""
+    r = runner.invoke(app, args, terminal_width=200)
+    assert r.exit_code == 0, r.output
+    assert "<bool>" not in r.output
+    if args[0] == "phase":
+        assert "--quick" in r.output and "--force" in r.output and "--no-progress" in r.output
+        assert "<path>" in r.output and "<str>" in r.output
