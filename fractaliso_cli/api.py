@@ -25,23 +25,25 @@ __all__ = ["cycle", "ftle", "network", "open_result", "phase", "place", "prc", "
            "sweep", "trajectories"]
 
 
-def _config_file(config, profile: str | None, overrides: dict, folder: Path,
-                 network: bool) -> tuple[Path, Path, str | None]:
-    """(file to load, config path to report, profile to load it with): the config file as
-    given, or the config with its profile applied and the overrides merged over that, written
-    as YAML to ``folder`` (so that the overrides win over the profile)."""
+def _config_file(name: str, config, profile: str | None, overrides: dict, folder: Path,
+                 network: bool) -> tuple[Path, Path, str, str | None]:
+    """(file to load, the config's own path, how errors name it, profile to load it with):
+    the config file as given, or the config with its profile applied and the overrides merged
+    over that, written as YAML to ``folder`` (so that the overrides win over the profile)."""
     import yaml
 
     from .config import Config, apply_profiles, deep_merge, read_config_text
 
     if isinstance(config, (str, Path)) and not overrides:
-        return Path(config), Path(config), profile
+        return Path(config), Path(config), str(config), profile
+    passed = f"fractaliso_cli.{name}(...)"
     if isinstance(config, (str, Path)):
-        raw, shown = read_config_text(config)[1], Path(config)
-    elif isinstance(config, Config):
-        raw, shown = json.loads(config.model_dump_json(exclude_unset=True)), Path("<config>")
-    elif isinstance(config, dict):
-        raw, shown = config, Path("<dict>")
+        raw, own = read_config_text(config)[1], Path(config)
+        shown = f"{config} with the overrides passed to {passed}"
+    elif isinstance(config, (Config, dict)):
+        raw = json.loads(config.model_dump_json(exclude_unset=True)) \
+            if isinstance(config, Config) else config
+        own, shown = None, f"the config passed to {passed}"
     else:
         raise TypeError("config: give a path, a dict or a fractaliso_cli.config.Config, not "
                         f"{type(config).__name__}")
@@ -50,11 +52,11 @@ def _config_file(config, profile: str | None, overrides: dict, folder: Path,
         from .config.network import _raw_label
 
         keyed = {"members": _raw_label}
-    merged = deep_merge(apply_profiles(raw, profile, str(shown), keyed), overrides, keyed)
+    merged = deep_merge(apply_profiles(raw, profile, shown, keyed), overrides, keyed)
     merged.pop("profiles", None)
     path = folder / f".{merged.get('name', 'config')}.api.yaml"
     path.write_text(yaml.safe_dump(merged, sort_keys=False))
-    return path, shown, None
+    return path, own or path, shown, None
 
 
 def run_command(name: str, config, *, profile: str | None = None, out=None,
@@ -64,18 +66,21 @@ def run_command(name: str, config, *, profile: str | None = None, out=None,
     """Run the command ``name`` on ``config``; its result as an ``xarray.Dataset``."""
     from .commands import COMMANDS, Context, execute, load
     from .commands.base import QUIET, check_options
+    from .config import ConfigError
 
     command = COMMANDS[name]
     with tempfile.TemporaryDirectory(prefix="fractaliso-") as tmp:
         folder = Path(out) if out is not None else Path(tmp)
         check_options(folder, scheduler)
         folder.mkdir(parents=True, exist_ok=True)
-        path, shown, load_profile = _config_file(config, profile, overrides, folder,
-                                                 command.loader == "network")
-        cfg, text = load(command, path, load_profile)
-        reported = path if str(shown).startswith("<") else shown
-        ctx = Context(reported, cfg, text, profile, folder, workers=workers,
-                      scheduler=scheduler, fresh=fresh, progress=progress, force=force)
+        path, own, shown, load_profile = _config_file(name, config, profile, overrides,
+                                                      folder, command.loader == "network")
+        try:
+            cfg, text = load(command, path, load_profile)
+        except ConfigError as exc:
+            raise exc.located(shown) from None
+        ctx = Context(own, cfg, text, profile, folder, workers=workers, scheduler=scheduler,
+                      fresh=fresh, progress=progress, force=force, shown=shown)
         token = QUIET.set(True)
         try:
             execute(command, ctx)

@@ -100,6 +100,41 @@ def test_config_as_a_dict(tmp_path):
     assert ds.phase.shape == (2, 7)
 
 
+def test_a_bad_dict_config_is_named_as_passed(tmp_path):
+    """A dict that fails validation (or a run-time check) is reported as the config passed to
+    the function, not under the file the API writes it to."""
+    import tomllib
+
+    from fractaliso_cli.commands import CommandError
+    from fractaliso_cli.config import ConfigError
+
+    raw = tomllib.loads(textwrap.dedent(VDP))
+    raw["grid"]["axes"]["x"]["num"] = 1
+    with pytest.raises(ConfigError) as info:
+        fi.phase(raw, out=tmp_path)
+    assert str(info.value).startswith(
+        "config error in the config passed to fractaliso_cli.phase(...): field "
+        "'grid.axes.x.num': ")
+    assert info.value.field == "grid.axes.x.num" and "api.yaml" not in str(info.value)
+    assert info.value.path == "the config passed to fractaliso_cli.phase(...)"
+    raw["grid"]["axes"]["x"]["num"] = 3
+    raw["phase"]["observable"] = "x**2"  # refused on the cycle, after loading
+    with pytest.raises(CommandError) as info:
+        fi.psc(raw, out=tmp_path)
+    assert info.value.code == 2 and info.value.message.startswith(
+        "config error in the config passed to fractaliso_cli.psc(...): field "
+        "'phase.observable': ")
+
+
+def test_overrides_that_fail_are_named_with_the_file(tmp_path, config):
+    from fractaliso_cli.config import ConfigError
+
+    with pytest.raises(ConfigError) as info:
+        fi.phase(config, grid={"axes": {"x": {"num": 1}}})
+    assert info.value.path == f"{config} with the overrides passed to fractaliso_cli.phase(...)"
+    assert info.value.field == "grid.axes.x.num"
+
+
 @pytest.mark.parametrize("command, suffix, variable", [
     ("cycle", ".cycle.h5", "points"), ("ftle", ".ftle.h5", "ftle"),
     ("trajectories", ".traj.h5", "phase"), ("psc", ".psc.h5", "epsilon")])

@@ -162,3 +162,17 @@ def test_unreachable_scheduler_refused_quickly():
 def test_yaml_load_is_a_plain_mapping(tmp_path):
     p = _yaml(tmp_path, BASE)
     assert yaml.safe_load(p.read_text())["name"] == "fz"
+
+
+def test_a_bad_profile_names_its_field_whatever_the_path(tmp_path):
+    """The profile's field and message come from the error's attributes: a folder whose name
+    holds "': " (which splitting the message at the first "': " cut wrongly) changes nothing."""
+    folder = tmp_path / "it's': here"
+    folder.mkdir()
+    d = dict(BASE, profiles={"quick": {"phase": {"horizn": 1.0}}})
+    with pytest.raises(ConfigError) as info:
+        load_config(_yaml(folder, d))
+    err = info.value
+    assert err.field == "profiles.quick.phase.horizn"
+    assert err.message.startswith("unknown field") and str(folder) not in err.message
+    assert str(err) == f"config error in {err.path}: field '{err.field}': {err.message}"

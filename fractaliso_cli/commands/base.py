@@ -49,6 +49,11 @@ class Context:
     force: bool = False  # recompute even if an up-to-date result is there
     stem: str | None = None  # the files' name (default: the config's name)
     redirect: dict = field(default_factory=dict)  # suffix → path (`plot -o`)
+    shown: str | None = None  # how errors name the config (default: config_path)
+
+    @property
+    def where(self) -> str:
+        return self.shown or str(self.config_path)
 
     @property
     def name(self) -> str:
@@ -144,7 +149,7 @@ def execute(command: Command, ctx: Context) -> Any:
     if command.requires is not None:
         missing = command.requires(ctx.cfg)
         if missing:
-            raise CommandError(f"config error in {ctx.config_path}: {missing}", 2)
+            raise CommandError(f"config error in {ctx.where}: {missing}", 2)
     path = ctx.out_path(command.suffix)
     if not (ctx.force or ctx.fresh or any(v is not None for v in ctx.options.values())) \
             and up_to_date(command, ctx, path):
@@ -227,10 +232,9 @@ def _guarded(compute: Callable, ctx: Context):
     except CheckpointLocked as exc:
         raise CommandError(str(exc), 2) from None
     except CheckpointMismatch as exc:
-        raise CommandError(f"config error in {ctx.config_path}: {exc}", 2) from None
+        raise CommandError(f"config error in {ctx.where}: {exc}", 2) from None
     except ConfigError as exc:
-        raise CommandError(f"config error in {ctx.config_path}: "
-                           f"{str(exc).split(': ', 1)[1]}", 2) from None
+        raise CommandError(str(exc.located(ctx.where)), 2) from None
 
 
 def _checkpointed(command: Command, ctx: Context, path: Path):

@@ -80,9 +80,9 @@ def stored_config(result: Path, command: Command, text: str, profile: str | None
         try:
             return load(command, path, profile)
         except ConfigError as exc:
-            message = str(exc).replace(str(path), f"the config stored in {result}")
-            raise CommandError(f"the config stored in {result} no longer validates: {message}",
-                               2) from None
+            message = exc.message.replace(str(path), f"the config stored in {result}")
+            raise CommandError(f"the config stored in {result} no longer validates: field "
+                               f"'{exc.field}': {message}", 2) from None
 
 
 def _check_cmap(cmap: str) -> None:

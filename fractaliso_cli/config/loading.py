@@ -295,8 +295,7 @@ def load_config(path: str | Path, profile: str | None = None) -> tuple[Config, s
         try:
             validate_config(raw, name, str(path))
         except ConfigError as exc:
-            raise ConfigError(f"profiles.{name}.{exc.field}", str(exc).split("': ", 1)[1],
-                              str(path)) from None
+            raise ConfigError(f"profiles.{name}.{exc.field}", exc.message, str(path)) from None
     return (base if profile is None else validate_config(raw, profile, str(path))), text
 
 

@@ -95,7 +95,7 @@ class NetworkRun:
 
 
 def _prefixed(exc: ConfigError, prefix: str, path: str) -> ConfigError:
-    return ConfigError(f"{prefix}{exc.field}", str(exc).split("': ", 1)[1], path)
+    return ConfigError(f"{prefix}{exc.field}", exc.message, path)
 
 
 def _validate_part(cls, data: dict, prefix: str, path: str):

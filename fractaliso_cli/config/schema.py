@@ -21,13 +21,17 @@ ObservablePair = Annotated[list[str], Field(min_length=2, max_length=2)]
 """An observable as [real part, imaginary part]."""
 
 class ConfigError(ValueError):
-    """A config problem; ``field`` is the dotted path of the offending entry."""
+    """A config problem: ``field`` the dotted path of the offending entry, ``message`` what is
+    wrong with it, ``path`` where the config came from (a file, or a description of it)."""
 
     def __init__(self, field: str, message: str, path: str | None = None):
-        self.field = field
-        self.path = path
+        self.field, self.message, self.path = field, message, path
         where = f" in {path}" if path else ""
         super().__init__(f"config error{where}: field '{field}': {message}")
+
+    def located(self, path: str | None) -> ConfigError:
+        """The same problem in the config at ``path``."""
+        return ConfigError(self.field, self.message, path)
 
 
 # Bounds on sizes (a typo such as num = 10000000000 is refused at load time, not by a
