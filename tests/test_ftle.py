@@ -150,3 +150,31 @@ def test_lorenz_pair_of_fig3_ends_on_different_phases(tmp_path):
         assert f["states"].shape == (2, 2000, 3)
     assert phase[0] == pytest.approx(1.014282, abs=1e-3)
     assert phase[1] == pytest.approx(4.204059, abs=1e-3)
+
+
+@pytest.mark.parametrize("kind", ["missing", "text", "not a phase result"])
+def test_unreadable_compare_is_refused_before_computing(tmp_path, monkeypatch, kind):
+    import h5py
+
+    from fractaliso_cli.experiments import ftle as ftle_experiment
+
+    def refuse(*args, **kwargs):
+        raise AssertionError("the FTLE was computed before --compare was read")
+
+    monkeypatch.setattr(ftle_experiment, "run", refuse)
+    cfg = tmp_path / "f.toml"
+    cfg.write_text('name = "t_cmp"\n[model]\nname = "vdp"\n[ftle]\nhorizon = 5.0\n'
+                   '[grid.axes.x]\nstart = -2.0\nstop = 2.0\nnum = 3\n'
+                   '[grid.axes.y]\nstart = -2.0\nstop = 2.0\nnum = 3\n')
+    compare = tmp_path / "phase.h5"
+    if kind == "text":
+        compare.write_text("not HDF5")
+    elif kind == "not a phase result":
+        with h5py.File(compare, "w") as f:
+            f["ftle"] = np.zeros(3)
+    out = tmp_path / "out"
+    r = runner.invoke(app, ["ftle", str(cfg), "--out", str(out), "--compare", str(compare)])
+    assert r.exit_code == 2, r.output
+    assert f"option --compare: cannot read the phase result {compare}" in r.output
+    assert "Traceback" not in r.output
+    assert not (out / "t_cmp.ftle.h5").exists()

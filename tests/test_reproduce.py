@@ -317,6 +317,16 @@ def test_report_only_without_matching_results_exits_2_and_keeps_the_reports(tmp_
     assert sorted(p.name for p in empty.iterdir() if p.is_file()) == ["report.md"]
 
 
+def test_report_only_on_an_empty_folder_writes_nothing(tmp_path):
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    for quick in ([], ["--quick"]):
+        r = runner.invoke(app, ["reproduce", *quick, "--report-only", "--out", str(empty),
+                                "--root", str(ROOT)])
+        assert r.exit_code == 2, r.output
+        assert list(empty.iterdir()) == []  # no logs/, no ledger, no report
+
+
 def test_report_only_works_from_any_directory(tmp_path, monkeypatch):
     """Without --root, the configs are found in the project the package was installed from."""
     monkeypatch.chdir(tmp_path)

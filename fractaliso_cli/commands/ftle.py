@@ -24,6 +24,8 @@ def run(ctx, path):
 
     from ..experiments import ftle
 
+    if ctx.options.get("compare") is not None:
+        _phase_beside(ctx)  # an unreadable --compare is refused before anything is computed
     res = ftle.run(ctx.cfg, checkpoint_for=path, **ctx.run_options())
     if res.model.kind == "map" and ctx.cfg.plot.show_cycle:  # drawn over the field
         from ..experiments.common import resolve_model

@@ -128,12 +128,13 @@ def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
     ledger = ledger or Ledger(out)
     profile = _profile(job, quick)
     log = out / "logs" / f"{job.id.replace(':', '_')}.log"
-    log.parent.mkdir(parents=True, exist_ok=True)
     try:
         result = _result_path(job, out, quick, root)
         inputs = tuple(_result_path(BY_ID[n], out, quick, root) for n in job.needs)
     except ConfigError as exc:  # the job fails (its row says why); the others still run
-        log.write_text(f"{exc}\n")
+        if not dry:  # a dry run writes nothing
+            log.parent.mkdir(parents=True, exist_ok=True)
+            log.write_text(f"{exc}\n")
         return JobRun(job, out / f"{job.id.replace(':', '_')}.invalid", False, 0.0, False, log,
                       skipped=dry)
     text = (root / job.config).read_text()
@@ -146,6 +147,7 @@ def run_job(job: Job, out: Path, quick: bool, root: Path, dry: bool = False,
     if on_start is not None:
         on_start(log)
     t0, cpu0 = time.perf_counter(), _cpu_of_children()
+    log.parent.mkdir(parents=True, exist_ok=True)
     with open(log, "w") as fh:
         proc = subprocess.Popen(_command(job, out, quick, workers, scheduler), cwd=root,
                                 stdout=fh,
