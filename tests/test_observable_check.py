@@ -242,3 +242,17 @@ def test_configured_omega0_close_to_the_cycle_is_quiet(tmp_path, warnings_seen):
                             "--no-progress"])
     assert r.exit_code == 0, r.output
     assert not [w for w in warnings_seen if "differs" in w]
+
+
+def test_without_a_cycle_the_observable_is_not_checked_once(tmp_path, warnings_seen):
+    """The linear test system has no cycle and no start point: the run goes on (its phases
+    are whatever they are) with one warning that g was not checked."""
+    path = tmp_path / "lin.toml"
+    path.write_text('name = "lin"\n[model]\nname = "linear"\n[phase]\nhorizon = 5.0\n'
+                    '[grid.axes.x]\nstart = 0.5\nstop = 1.0\nnum = 2\n[grid.fixed]\ny = 0.5\n'
+                    '[plot]\nshow_cycle = false\n')
+    r = runner.invoke(app, ["phase", str(path), "--out", str(tmp_path / "out"),
+                            "--no-progress"])
+    assert r.exit_code == 0, r.output
+    skipped = [w for w in warnings_seen if "not checked on the cycle" in w]
+    assert len(skipped) == 1 and "set cycle.start" in skipped[0]

@@ -22,30 +22,33 @@ from .cycles import configured_omega0, cycle_sample, observable_of_config
 
 LOG = logging.getLogger("fractaliso")
 
-_PASSED: set[str] = set()  # the checks passed in this process (a psc run asks twice)
+_DONE: set[str] = set()  # the configs checked in this process (a psc run asks twice)
 
 
 def check_observable(cfg: Config, model: Model, params: np.ndarray) -> None:
     """Raise ConfigError if g (phase.observable, else model.observable) is not finite on the
     cycle or has no first harmonic there; warn if a configured ω0 moves the phases by more
-    than check.threshold over the horizon.  Where no cycle is found from the start, warn that
-    g is not checked (the run itself then says what fails)."""
+    than check.threshold over the horizon (once per process and config).  Where no cycle is
+    found from the start, warn that g is not checked."""
     key = json.dumps([model.name, getattr(model, "cache_key", ""), [float(v) for v in params],
                       cfg.cycle.model_dump(), cfg.phase.model_dump(), cfg.check.threshold],
                      default=repr)
-    if key in _PASSED:
+    if key in _DONE:
         return
     try:
         sample = cycle_sample(cfg, model, params)
     except (CycleNotFound, ValueError) as exc:
+        # No cycle to check g on (a map without an invariant circle, a model without a start
+        # point): the run goes on, and says itself what fails.
         LOG.warning(f"warning: the observable is not checked on the cycle ({exc})")
+        _DONE.add(key)
         return
     _judge(cfg, model, params, sample)
     omega0, source = configured_omega0(cfg, model)
     if source in ("config", "model.omega0"):
         horizon = cfg.phase.horizon if cfg.phase.horizon is not None else model.horizon
         _warn_drift(omega0, sample.omega0, float(horizon), source, cfg.check.threshold)
-    _PASSED.add(key)
+    _DONE.add(key)
 
 
 def _judge(cfg: Config, model: Model, params: np.ndarray, sample: CycleSample) -> None:
