@@ -62,6 +62,27 @@ def test_phase_writes_contract(tmp_path):
     assert (out / "t_vdp.png").stat().st_size > 1000
 
 
+def test_phase_summary_counts_each_failure_by_name(tmp_path):
+    """Van der Pol's fixed point (0, 0) stays where g = y = 0 (a zero Fourier average); two
+    points start outside a domain of radius 4 (escaped); (1, 1) has a phase."""
+    cfg = _write(tmp_path, """
+        name = "t_fail"
+        [model]
+        name = "vdp"
+        [phase]
+        horizon = 20.0
+        domain_radius = 4.0
+        [grid]
+        points = [[0.0, 0.0], [10.0, 0.0], [0.0, -10.0], [1.0, 1.0]]
+        [plot]
+        show_cycle = false
+        """)
+    r = runner.invoke(app, ["phase", str(cfg), "--out", str(tmp_path), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    assert "1/4 phases: 2 escaped the domain, 1 had a zero Fourier average" in r.output
+    assert "outside the basin or failed" not in r.output
+
+
 def test_result_opens_in_xarray_with_named_coordinates(tmp_path):
     xr = pytest.importorskip("xarray")
     pytest.importorskip("h5netcdf")
@@ -158,3 +179,16 @@ def test_yaml_config_is_accepted(tmp_path):
     assert r.exit_code == 0, r.output
     with h5py.File(tmp_path / "t_yaml.h5") as f:
         assert f["phase"].shape == (50,)
+
+
+@pytest.mark.parametrize("args", [["phase", "--help"], ["--help"], ["reproduce", "--help"],
+                                  ["plot", "--help"]])
+def test_help_shows_no_value_type_for_flags(args):
+    """--quick, --force, --fresh, --progress/--no-progress, --help take no value: no <bool>
+    beside them; options that take one keep their type."""
+    r = runner.invoke(app, args, terminal_width=200)
+    assert r.exit_code == 0, r.output
+    assert "<bool>" not in r.output
+    if args[0] == "phase":
+        assert "--quick" in r.output and "--force" in r.output and "--no-progress" in r.output
+        assert "<path>" in r.output and "<str>" in r.output

@@ -24,9 +24,12 @@ def run(ctx, path):
 
     from ..experiments import ftle
 
+    if ctx.options.get("compare") is not None:
+        _phase_beside(ctx)  # an unreadable --compare is refused before anything is computed
     res = ftle.run(ctx.cfg, checkpoint_for=path, **ctx.run_options())
     if res.model.kind == "map" and ctx.cfg.plot.show_cycle:  # drawn over the field
-        from ..experiments.common import find_cycle, resolve_model
+        from ..experiments.common import resolve_model
+        from ..experiments.cycles import find_cycle
 
         model, params = resolve_model(ctx.cfg)
         res = replace(res, cycle=find_cycle(ctx.cfg, model, params))
