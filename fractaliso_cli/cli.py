@@ -61,7 +61,7 @@ FreshOpt = Annotated[bool, typer.Option(
     "--fresh", help="discard an existing checkpoint instead of resuming from it")]
 ForceOpt = Annotated[bool, typer.Option(
     "--force", help="recompute even when the result in --out is up to date (the same resolved "
-                    "config, version and revision)")]
+                    "config, computed by the same code)")]
 
 
 def _version(value: bool) -> None:

@@ -150,3 +150,17 @@ def test_reuse_outside_a_sample_size_study_is_a_config_error(tmp_path):
     r = runner.invoke(app, ["study", str(_write(tmp_path / "st.toml", text)), "--out",
                             str(tmp_path)])
     assert r.exit_code == 2 and "study.reuse" in r.output
+
+
+def test_a_psc_result_of_other_code_is_refused_naming_the_fingerprints(tmp_path, computed):
+    out = tmp_path / "out"
+    _psc(tmp_path, out)
+    with h5py.File(out / "p.psc.h5", "a") as f:
+        f.attrs["code_fingerprint"] = "0123456789abcdef"  # as if an edited model made it
+    r = _study(tmp_path, out, reuse="p.psc.h5")
+    lines = [ln for ln in r.output.splitlines() if "study.reuse" in ln]
+    assert len(lines) == 1 and "computed by other code" in lines[0]
+    assert "0123456789abcdef" in lines[0]
+    data, how = _datasets(out / "st.study.h5")
+    assert how == ["10 new points", "10 new points", "20 new points"]
+    np.testing.assert_array_equal(data["beta"], computed[0]["beta"])

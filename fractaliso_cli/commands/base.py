@@ -153,8 +153,10 @@ def execute(command: Command, ctx: Context) -> Any:
     path = ctx.out_path(command.suffix)
     if not (ctx.force or ctx.fresh or any(v is not None for v in ctx.options.values())) \
             and up_to_date(command, ctx, path):
-        _echo(f"up to date: {path} (the same resolved config, version and revision; --force "
-              "recomputes)")
+        from ..io.provenance import code_fingerprint
+
+        _echo(f"up to date: {path} (the same resolved config, computed by the same code: "
+              f"fingerprint {code_fingerprint()}; --force recomputes)")
         return None
     if command.batch:
         res = _checkpointed(command, ctx, path)
@@ -168,8 +170,9 @@ def execute(command: Command, ctx: Context) -> Any:
 
 
 def up_to_date(command: Command, ctx: Context, path: Path) -> bool:
-    """Whether ``path`` holds this run's result already: the same resolved config, package
-    version and revision, with every figure there (a command that can read its result back
+    """Whether ``path`` holds this run's result already: the same resolved config and code
+    fingerprint (the package's source and the numerical libraries' versions: an uncommitted
+    edit of a model counts), with every figure there (a command that can read its result back
     redraws missing figures).  The config text and profile recorded in it are brought up to
     date (a comment edited in the config changes no number)."""
     if not path.exists():
@@ -187,9 +190,7 @@ def up_to_date(command: Command, ctx: Context, path: Path) -> bool:
         with h5py.File(path, "r") as f:
             a = f.attrs
             same = (a.get("config_resolved") == resolved
-                    and a.get("fractaliso_version") == now["fractaliso_version"]
-                    and str(a.get("git_revision", "")).removesuffix("-dirty")
-                    == now["git_revision"].removesuffix("-dirty"))
+                    and a.get("code_fingerprint") == now["code_fingerprint"])
             stale_text = a.get("config") != ctx.text or a.get("profile") != (
                 ctx.profile or "default")
     except OSError:

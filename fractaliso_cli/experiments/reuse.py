@@ -77,9 +77,15 @@ def first_difference(there, here, prefix: str) -> str | None:
 
 def mismatch(stored: dict, cfg: Config, omega0: float, source: str) -> str | None:
     """Why the phases of a psc result (:func:`~..io.results.read_psc_phases`) are not the
-    study's: the first field that differs, with both values; None when they match."""
+    study's: the code that computed them, or the first field that differs, with both values;
+    None when they match."""
     import json
 
+    from ..io.provenance import code_fingerprint
+
+    if stored.get("code_fingerprint") != code_fingerprint():
+        return (f"computed by other code (fingerprint {stored.get('code_fingerprint')} there, "
+                f"{code_fingerprint()} here)")
     here = json.loads(resolved_json(cfg))
     there = stored["resolved"]
     for field in COMPARED:

@@ -1,9 +1,11 @@
 """Provenance stamped on every result: package version, the project's git revision, the
-Python/numpy/numba versions, platform and core count, time, command line."""
+fingerprint of the code that computed it, the Python/numpy/numba versions, platform and core
+count, time, command line."""
 
 from __future__ import annotations
 
 import datetime as _dt
+import hashlib
 import os
 import platform
 import subprocess
@@ -67,6 +69,28 @@ def git_revision() -> str:
     return revision_of(PACKAGE_DIR)
 
 
+# The libraries whose code decides the numbers, beside the package's own source.
+_NUMERIC_LIBRARIES = ("numpy", "scipy", "numba", "llvmlite")
+
+
+@lru_cache(maxsize=1)
+def code_fingerprint() -> str:
+    """Sixteen hex digits over every Python source file of the package (path and bytes: the
+    models, the kernel template and its generators, the tableaus, the analysis) and the
+    versions of the numerical libraries.  Two results with the same resolved config and the
+    same fingerprint were computed by the same code, committed or not; the git revision is
+    provenance only (an installed copy may have none)."""
+    h = hashlib.sha256()
+    for path in sorted(PACKAGE_DIR.rglob("*.py")):
+        if "__pycache__" in path.parts:
+            continue
+        h.update(path.relative_to(PACKAGE_DIR).as_posix().encode() + b"\0")
+        h.update(path.read_bytes() + b"\0")
+    for lib in _NUMERIC_LIBRARIES:
+        h.update(f"{lib}={_version(lib)}\0".encode())
+    return h.hexdigest()[:16]
+
+
 def _version(dist: str) -> str:
     from importlib.metadata import PackageNotFoundError, version
 
@@ -91,6 +115,7 @@ def provenance(command: str) -> dict[str, str]:
     return {
         "fractaliso_version": __version__,
         "git_revision": git_revision(),
+        "code_fingerprint": code_fingerprint(),
         **environment(),
         "command": command,
         "argv": " ".join(sys.argv),

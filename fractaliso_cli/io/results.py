@@ -214,7 +214,8 @@ def read_psc_phases(path: Path) -> dict:
     """The phases a psc result stores, for a study to reuse: ``resolved`` (the resolved config
     as stored), ``segment`` (the set A as run), ``omega0`` and ``omega0_source``, ``coord``
     (n,) on the segment's variable, ``epsilon`` (m,), ``center`` (n,), ``minus`` and ``plus``
-    (n, m).  OSError or KeyError when the file is not a readable psc result."""
+    (n, m), ``code_fingerprint`` (None in files written before it was recorded).  OSError or
+    KeyError when the file is not a readable psc result."""
     import json
 
     import h5py
@@ -228,7 +229,8 @@ def read_psc_phases(path: Path) -> dict:
                 "omega0": float(a["omega0"]), "omega0_source": str(a["omega0_source"]),
                 "coord": f[segment["variable"]][()],
                 "epsilon": f["epsilon"][()], "center": f["phase_center"][()],
-                "minus": f["phase_minus"][()], "plus": f["phase_plus"][()]}
+                "minus": f["phase_minus"][()], "plus": f["phase_plus"][()],
+                "code_fingerprint": a.get("code_fingerprint")}
 
 
 def write_ftle(path: Path, res, *, config_text: str, config_json: str,

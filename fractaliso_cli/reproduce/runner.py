@@ -67,7 +67,10 @@ def _result_path(job: Job, out: Path, quick: bool, root: Path = Path(".")) -> Pa
 
 def _reusable(path: Path, config_text: str, profile: str | None,
               inputs: tuple[Path, ...] = ()) -> bool:
-    """``path`` holds the result of this config and profile, newer than every input it read."""
+    """``path`` holds the result of this config and profile, computed by this code (its
+    fingerprint), newer than every input it read."""
+    from ..io.provenance import code_fingerprint
+
     if not path.exists():
         return False
     if any(not p.exists() or p.stat().st_mtime > path.stat().st_mtime for p in inputs):
@@ -75,7 +78,8 @@ def _reusable(path: Path, config_text: str, profile: str | None,
     try:
         with h5py.File(path, "r") as f:
             return (f.attrs.get("config") == config_text
-                    and f.attrs.get("profile") == (profile or "default"))
+                    and f.attrs.get("profile") == (profile or "default")
+                    and f.attrs.get("code_fingerprint") == code_fingerprint())
     except OSError:
         return False
 
