@@ -309,16 +309,19 @@ for _name in ("ftle", "trajectories"):
 
 def _project_root(root: Path | None) -> Path:
     """--root, else the working directory when it holds configs/, else the project folder the
-    package was installed from (an editable install) when that holds configs/."""
+    package was installed from (an editable install) when that holds configs/, else the
+    configs installed with the package (a wheel carries them: setup.py)."""
     if root is not None:
         if not (root / "configs").is_dir():
             _fail(f"option --root: no configs/ folder in {root.resolve()}", 2)
         return root.resolve()
-    for candidate in (Path.cwd(), Path(__file__).resolve().parents[1]):
+    here = Path(__file__).resolve()
+    for candidate in (Path.cwd(), here.parents[1], here.parent):
         if (candidate / "configs").is_dir():
             return candidate
-    _fail("no configs/ folder here nor in the project the package was installed from: run "
-          "from the project folder (the checkout holding configs/) or give --root DIR", 2)
+    _fail("no configs/ folder here, in the project the package was installed from, nor "
+          "installed with the package: run from the project folder (the checkout holding "
+          "configs/) or give --root DIR", 2)
     raise AssertionError  # unreachable
 
 
