@@ -94,6 +94,30 @@ def test_resume_keeps_good_chunks_and_manifest_is_clean(tmp_path):
         Checkpoint.open(path, changed, n_items=40, chunk_size=8)
 
 
+def test_chunks_of_other_code_are_never_resumed(tmp_path):
+    """The manifest records the code fingerprint; a checkpoint of other code (an edited model,
+    another numba) is refused naming both, and --fresh (fresh=True) starts afresh."""
+    from fractaliso_cli.execution.checkpoint import CheckpointOfOtherCode
+    from fractaliso_cli.fingerprint import code_fingerprint
+
+    path = tmp_path / "r.h5"
+    x0 = _partial_run(path, stop_after=2)
+    manifest_path = checkpoint_folder(path) / "manifest.json"
+    manifest = json.loads(manifest_path.read_text())
+    assert manifest["code_fingerprint"] == code_fingerprint()
+    manifest["code_fingerprint"] = "0123456789abcdef"
+    manifest_path.write_text(json.dumps(manifest))
+    with pytest.raises(CheckpointOfOtherCode, match="0123456789abcdef") as refused:
+        run_chunked(_compute, x0, FIELDS, workers=1, chunk_size=8, checkpoint_for=path,
+                    resolved=RESOLVED, progress=False)
+    assert code_fingerprint() in str(refused.value) and "--fresh" in str(refused.value)
+    out, stats = run_chunked(_compute, x0, FIELDS, workers=1, chunk_size=8,
+                             checkpoint_for=path, resolved=RESOLVED, progress=False,
+                             fresh=True)
+    assert stats.chunks_resumed == 0 and stats.chunks_computed == 5
+    np.testing.assert_array_equal(out["y"], x0[:, 0] ** 2)
+
+
 def test_a_live_lock_refuses_and_a_stale_one_is_taken_over(tmp_path, capsys):
     path = tmp_path / "r.h5"
     lock = lock_path(path)

@@ -153,7 +153,7 @@ def execute(command: Command, ctx: Context) -> Any:
     path = ctx.out_path(command.suffix)
     if not (ctx.force or ctx.fresh or any(v is not None for v in ctx.options.values())) \
             and up_to_date(command, ctx, path):
-        from ..io.provenance import code_fingerprint
+        from ..fingerprint import code_fingerprint
 
         _echo(f"up to date: {path} (the same resolved config, computed by the same code: "
               f"fingerprint {code_fingerprint()}; --force recomputes)")

@@ -1,7 +1,8 @@
 """Checkpoints: finished chunks saved as they arrive, so an interrupted run loses nothing.
 
 The checkpoint of ``outputs/<name>.h5`` is the folder ``outputs/.<name>.h5.chunks/``: a
-``manifest.json`` (the resolved config, its fingerprint, the chunking, the package version)
+``manifest.json`` (the resolved config, its fingerprint, the chunking, the package version,
+the fingerprint of the code: chunks of other code are never resumed)
 and one ``<index>.npz`` per finished chunk, each written to a temporary name and renamed, so a
 kill at any moment leaves only whole chunks.  The final result write folds the chunks in and
 removes the folder.
@@ -28,6 +29,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import __version__
+from ..fingerprint import code_fingerprint
 
 MANIFEST = "manifest.json"
 FORMAT = 2  # chunks with __meta__ (index, fingerprint, version, checksum); 1: bare arrays
@@ -45,6 +47,19 @@ class CheckpointMismatch(ValueError):
             f"field '{field}': the checkpoint in {folder} was made with {field} = {old!r}, the "
             f"config now has {new!r}; run with --fresh to discard the checkpoint, or restore the "
             f"config to resume")
+
+
+class CheckpointOfOtherCode(CheckpointMismatch):
+    """The checkpoint's chunks were computed by other code (another code fingerprint)."""
+
+    def __init__(self, old: str | None, new: str, folder: Path):
+        self.field = "code"
+        made = (f"by other code (fingerprint {old}; this code is {new})" if old else
+                "before checkpoints recorded the code that computed them")
+        ValueError.__init__(
+            self, f"the checkpoint in {folder} was computed {made}; its chunks cannot be "
+            f"mixed with this code's: run with --fresh to discard the checkpoint, or resume "
+            f"with the code that made it")
 
 
 class CheckpointLocked(CheckpointMismatch):
@@ -239,6 +254,9 @@ class Checkpoint:
                     same = True  # only unset fields or plot settings differ
                 else:
                     raise CheckpointMismatch(field, old, new, folder)
+            if manifest.get("code_fingerprint") != code_fingerprint():
+                raise CheckpointOfOtherCode(manifest.get("code_fingerprint"),
+                                            code_fingerprint(), folder)
             if manifest["n_items"] != n_items:
                 raise CheckpointMismatch("n_items", manifest["n_items"], n_items, folder)
             for stale in folder.glob(".*.tmp.npz"):  # a save cut short by a kill
@@ -246,7 +264,8 @@ class Checkpoint:
             return cls(folder, manifest, lock)
         folder.mkdir(parents=True, exist_ok=True)
         manifest = {"format": FORMAT, "fingerprint": fp, "config": part, "n_items": n_items,
-                    "chunk_size": chunk_size, "version": __version__}
+                    "chunk_size": chunk_size, "version": __version__,
+                    "code_fingerprint": code_fingerprint()}
         tmp = folder / f".{MANIFEST}.{os.getpid()}.tmp"
         tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True))
         os.replace(tmp, manifest_path)

@@ -81,7 +81,7 @@ def mismatch(stored: dict, cfg: Config, omega0: float, source: str) -> str | Non
     None when they match."""
     import json
 
-    from ..io.provenance import code_fingerprint
+    from ..fingerprint import code_fingerprint
 
     if stored.get("code_fingerprint") != code_fingerprint():
         return (f"computed by other code (fingerprint {stored.get('code_fingerprint')} there, "

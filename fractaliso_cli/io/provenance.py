@@ -5,7 +5,6 @@ count, time, command line."""
 from __future__ import annotations
 
 import datetime as _dt
-import hashlib
 import os
 import platform
 import subprocess
@@ -14,6 +13,7 @@ from functools import lru_cache
 from pathlib import Path
 
 from .. import __version__
+from ..fingerprint import code_fingerprint, library_version
 
 PACKAGE_DIR = Path(__file__).resolve().parents[1]  # fractaliso_cli/
 PROJECT = "fractaliso"
@@ -69,35 +69,8 @@ def git_revision() -> str:
     return revision_of(PACKAGE_DIR)
 
 
-# The libraries whose code decides the numbers, beside the package's own source.
-_NUMERIC_LIBRARIES = ("numpy", "scipy", "numba", "llvmlite")
-
-
-@lru_cache(maxsize=1)
-def code_fingerprint() -> str:
-    """Sixteen hex digits over every Python source file of the package (path and bytes: the
-    models, the kernel template and its generators, the tableaus, the analysis) and the
-    versions of the numerical libraries.  Two results with the same resolved config and the
-    same fingerprint were computed by the same code, committed or not; the git revision is
-    provenance only (an installed copy may have none)."""
-    h = hashlib.sha256()
-    for path in sorted(PACKAGE_DIR.rglob("*.py")):
-        if "__pycache__" in path.parts:
-            continue
-        h.update(path.relative_to(PACKAGE_DIR).as_posix().encode() + b"\0")
-        h.update(path.read_bytes() + b"\0")
-    for lib in _NUMERIC_LIBRARIES:
-        h.update(f"{lib}={_version(lib)}\0".encode())
-    return h.hexdigest()[:16]
-
-
 def _version(dist: str) -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version(dist)
-    except PackageNotFoundError:
-        return "unknown"
+    return library_version(dist)
 
 
 @lru_cache(maxsize=1)

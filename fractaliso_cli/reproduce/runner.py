@@ -69,7 +69,7 @@ def _reusable(path: Path, config_text: str, profile: str | None,
               inputs: tuple[Path, ...] = ()) -> bool:
     """``path`` holds the result of this config and profile, computed by this code (its
     fingerprint), newer than every input it read."""
-    from ..io.provenance import code_fingerprint
+    from ..fingerprint import code_fingerprint
 
     if not path.exists():
         return False
