@@ -224,13 +224,17 @@ def _guarded(compute: Callable, ctx: Context):
     """``compute()`` with the errors a computation may end in turned into clean exits."""
     from ..analysis.cycle import CycleNotFound
     from ..config import ConfigError
-    from ..execution.checkpoint import CheckpointLocked, CheckpointMismatch
+    from ..execution.checkpoint import (
+        CheckpointLocked,
+        CheckpointMismatch,
+        CheckpointOfOtherCode,
+    )
 
     try:
         return compute()
     except CycleNotFound as exc:
         raise CommandError(f"no cycle found: {exc}", 1) from None
-    except CheckpointLocked as exc:
+    except (CheckpointLocked, CheckpointOfOtherCode) as exc:
         raise CommandError(str(exc), 2) from None
     except CheckpointMismatch as exc:
         raise CommandError(f"config error in {ctx.where}: {exc}", 2) from None
