@@ -59,6 +59,11 @@ def _real(a) -> np.ndarray:
     return np.asarray(a, dtype=np.float64)
 
 
+def _as_given(out):
+    """A ufunc's result as the argument was: a float for a scalar, else the array."""
+    return float(out) if np.ndim(out) == 0 else out
+
+
 PERTURB_ULPS_ENV = "FRACTALISO_PERTURB_ULPS"
 """Set to k > 0, every angle moves by k ulps, up or down by a hash of its bits: how the spread run
 (``reproduce --quick --measure-spread``) measures what one ulp of a phase does to each row."""
@@ -81,29 +86,25 @@ def angle(z) -> np.ndarray | float:
     ulps = int(os.environ.get(PERTURB_ULPS_ENV) or 0)
     if ulps > 0:
         out = _perturbed(out, ulps)
-    return float(out) if np.ndim(out) == 0 else out
+    return _as_given(out)
 
 
 def log(x) -> np.ndarray | float:
     """Natural logarithm (−inf at 0, NaN below), the C library's."""
-    out = _log(_real(x))
-    return float(out) if np.ndim(out) == 0 else out
+    return _as_given(_log(_real(x)))
 
 
 def log10(x) -> np.ndarray | float:
-    out = _log10(_real(x))
-    return float(out) if np.ndim(out) == 0 else out
+    return _as_given(_log10(_real(x)))
 
 
 def exp(x) -> np.ndarray | float:
-    out = _exp(_real(x))
-    return float(out) if np.ndim(out) == 0 else out
+    return _as_given(_exp(_real(x)))
 
 
 def power(x, y) -> np.ndarray | float:
     """x ** y elementwise (the C library's pow; numpy's ``**`` dispatches by CPU)."""
-    out = _pow(_real(x), _real(y))
-    return float(out) if np.ndim(out) == 0 else out
+    return _as_given(_pow(_real(x), _real(y)))
 
 
 def wrap_angle(d) -> np.ndarray:
@@ -117,12 +118,6 @@ def norm(v) -> float:
     """Euclidean norm of a short vector, √(fsum v²)."""
     v = _real(v).ravel()
     return math.sqrt(math.fsum(v * v))
-
-
-def row_norms(v) -> np.ndarray:
-    """Euclidean norm of each row of a 2-D array (the last axis), in a fixed order."""
-    v = _real(v)
-    return np.sqrt(np.sum(v * v, axis=-1))
 
 
 def fsum(v) -> float:
@@ -170,3 +165,12 @@ def quadratic_form(g, C) -> float:
     """gᵀ C g as one correctly rounded sum."""
     g = _real(g)
     return math.fsum((g[:, None] * _real(C) * g[None, :]).ravel())
+
+
+def log_slope(x, values) -> float:
+    """The slope of ln(values) against ``x`` (usually ln ε) by :func:`line_fit`, over the
+    positive values; NaN with fewer than two."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        y = log(values)
+    ok = np.isfinite(y)
+    return line_fit(_real(x)[ok], y[ok])[0] if ok.sum() >= 2 else math.nan

@@ -137,11 +137,6 @@ class SlopeFit:
     warnings: list[str] = field(default_factory=list)
 
 
-def _ols(x: np.ndarray, y: np.ndarray) -> tuple[float, float, float]:
-    """(slope, intercept, standard error of the slope), the same bits on every CPU."""
-    return portable.line_fit(x, y)
-
-
 def fit_power_law(eps: np.ndarray, values: np.ndarray, *, lo: int | None = None,
                   hi: int | None = None, region: LargestLinearRegion | None = None,
                   floor: float = 0.0, first: int = 0) -> SlopeFit:
@@ -162,7 +157,7 @@ def fit_power_law(eps: np.ndarray, values: np.ndarray, *, lo: int | None = None,
     if ok.sum() < 2:
         return SlopeFit(np.nan, np.nan, np.nan, np.nan, lo, hi, (eps[lo], eps[hi]), 0.0,
                         ["fewer than two positive values in the fit range: no slope"])
-    slope, intercept, se = _ols(x[ok], y[ok])
+    slope, intercept, se = portable.line_fit(x[ok], y[ok])
     decades = float(portable.log10(eps[hi] / eps[lo]))
     if ok.sum() < MIN_FIT_POINTS:
         warnings.append(f"only {int(ok.sum())} values of epsilon in the fit range")
@@ -181,11 +176,7 @@ def bootstrap_slope(f: np.ndarray, eps: np.ndarray, lo: int, hi: int, statistic,
     slopes = np.empty(n_boot)
     for b in range(n_boot):
         idx = rng.integers(0, n, n)
-        vals = statistic(f[idx])[lo:hi + 1]
-        with np.errstate(divide="ignore", invalid="ignore"):
-            y = portable.log(vals)
-        ok = np.isfinite(y)
-        slopes[b] = _ols(x[ok], y[ok])[0] if ok.sum() >= 2 else np.nan
+        slopes[b] = portable.log_slope(x, statistic(f[idx])[lo:hi + 1])
     return slopes
 
 

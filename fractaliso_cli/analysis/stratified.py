@@ -244,16 +244,6 @@ def _slope_weights(eps, lo, hi):
     return c
 
 
-def _ols_slope(eps, values, lo, hi):
-    with np.errstate(divide="ignore", invalid="ignore"):
-        y = portable.log(values[lo:hi + 1])
-    x = portable.log(eps[lo:hi + 1])
-    ok = np.isfinite(y)
-    if ok.sum() < 2:
-        return np.nan
-    return portable.line_fit(x[ok], y[ok])[0]
-
-
 def _groups(leaf: np.ndarray) -> np.ndarray:
     """Bootstrap groups: the strata, consecutive strata with a single point merged until the
     group holds two (collapsed strata)."""
@@ -377,11 +367,12 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
             groups.append((order, start[gi], cnt[gi]))
         brng = np.random.default_rng(seed + 1)
         offs = np.concatenate([[0], np.cumsum(sizes)])
+        log_eps = portable.log(eps[fit.lo:fit.hi + 1])
         for k in range(n_boot):
             idx = np.concatenate([offs[r] + order[st + (brng.random(len(st)) * ct).astype(int)]
                                   for r, (order, st, ct) in enumerate(groups)])
             mf = _combine(f_all[idx], weight[idx])
-            boot[k] = _ols_slope(eps, mf, fit.lo, fit.hi)
+            boot[k] = portable.log_slope(log_eps, mf[fit.lo:fit.hi + 1])
         fit.stderr = float(np.nanstd(boot, ddof=1))
     return StratifiedResult(eps, mean_f, covs, fit, delta_se, points, f_all, weight, round_of,
                             edges, int(len(points) * epp), boot, float(resolvable))

@@ -71,10 +71,7 @@ def subset_slopes(f: np.ndarray, eps: np.ndarray, lo: int, hi: int,
             continue
         ok = np.isfinite(sub)
         with np.errstate(divide="ignore", invalid="ignore"):
-            y = portable.log(np.where(ok, sub, 0.0).sum(axis=0) / ok.sum(axis=0))
-        ok = np.isfinite(y)
-        if ok.sum() >= 2:
-            out[s] = portable.line_fit(x[ok], y[ok])[0]
+            out[s] = portable.log_slope(x, np.where(ok, sub, 0.0).sum(axis=0) / ok.sum(axis=0))
     return out
 
 

@@ -58,12 +58,10 @@ def status_summary(status) -> str:
     """"; status: 3 escaped, 1 zero_average" for the non-zero statuses (empty if none)."""
     if status is None:
         return ""
-    from ..integrate.api import STATUS_NAMES
+    from ..integrate.api import STATUS_NAMES, failures
 
-    values, counts = np.unique(np.asarray(status).ravel(), return_counts=True)
-    parts = [f"{c} {STATUS_NAMES.get(int(v), f'status {int(v)}')}"
-             for v, c in zip(values, counts) if v != 0]
-    return f"; status: {', '.join(parts)}" if parts else ""
+    parts = failures(status, STATUS_NAMES, "status {}")
+    return f"; status: {parts}" if parts else ""
 
 
 def _dask_client(scheduler: str | None, cluster: dict | None):

@@ -42,11 +42,8 @@ def _boot_betas(fs, eps, fits, n_boot, rng):
     for b in range(n_boot):
         idx = rng.integers(0, n, n)
         for k, (f, (lo, hi)) in enumerate(zip(fs, fits)):
-            with np.errstate(divide="ignore", invalid="ignore"):
-                y = portable.log(mean_sensitivity(f[idx])[lo:hi + 1])
-            x = portable.log(eps[lo:hi + 1])
-            ok = np.isfinite(y)
-            out[b, k] = 1.0 - portable.line_fit(x[ok], y[ok])[0] if ok.sum() >= 2 else np.nan
+            out[b, k] = 1.0 - portable.log_slope(portable.log(eps[lo:hi + 1]),
+                                                 mean_sensitivity(f[idx])[lo:hi + 1])
     return out
 
 

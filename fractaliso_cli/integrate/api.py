@@ -28,11 +28,13 @@ STATUS_TEXT = {1: "escaped the domain", 2: "hit a step-size underflow", 3: "hit 
 """What each failure status says in a run's summary (the trajectory ...)."""
 
 
-def failures(status) -> str:
+def failures(status, names: dict[int, str] | None = None,
+             unknown: str = "failed with status {}") -> str:
     """The non-zero statuses counted by name, e.g. "2 escaped the domain, 1 hit the step
-    limit" ("" if none)."""
+    limit" ("" if none); ``names`` (default STATUS_TEXT) and ``unknown`` name each status."""
+    names = STATUS_TEXT if names is None else names
     values, counts = np.unique(np.asarray(status).ravel(), return_counts=True)
-    return ", ".join(f"{c} {STATUS_TEXT.get(int(v), f'failed with status {int(v)}')}"
+    return ", ".join(f"{c} {names.get(int(v), unknown.format(int(v)))}"
                      for v, c in zip(values, counts) if v != 0)
 
 
