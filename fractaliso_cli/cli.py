@@ -402,7 +402,9 @@ def reproduce_cmd(
         "reproduce-quick" if quick else "reproduce"
     out = (out or Path("outputs") / default_out).resolve()
     here, description = platforms.here()
-    job_env = platforms.perturbed_environment(out / "kernels") if measure_spread else None
+    spread_settings = platforms.perturbed_environment() if measure_spread else None
+    job_env = {**spread_settings, "FRACTALISO_CACHE_DIR": str(out / "kernels")} \
+        if measure_spread else None
     stem = report_stem(quick)
     if report_only and not out.is_dir():
         _fail(f"--report-only: no folder {out}", 2)
@@ -475,9 +477,8 @@ def reproduce_cmd(
         lines = runner.record_spread(rows, here)
         for line in lines:
             typer.echo(line, err=True)
-        settings = {k: v for k, v in job_env.items() if k != "FRACTALISO_CACHE_DIR"}
         platforms.save_platform(here, description, runner.platforms_path(),
-                                spread_settings=settings)
+                                spread_settings=spread_settings)
         typer.echo(f"spread stored for the rows of {len(rows)} recorded on {here} "
                    f"({sum('spread ' in x for x in lines)} nonzero); the rows below are judged "
                    "with the cross-platform band", err=True)

@@ -249,7 +249,7 @@ def test_the_platform_id_follows_what_changes_bits_not_the_cpu_name():
     assert len(pid) == 12 and d["numpy"] and d["numba"]
     assert platform.platform_id({**d, "cpu": "another name"}) == pid
     assert platform.platform_id({**d, "features": [*d["features"], "AVX512F"]}) != pid
-    env = platform.perturbed_environment(Path("/tmp/k"))
+    env = platform.perturbed_environment()
     assert env["NUMBA_CPU_NAME"] == "generic" and env[platform.PERTURB_ULPS_ENV] == "1"
 
 

@@ -69,18 +69,14 @@ def git_revision() -> str:
     return revision_of(PACKAGE_DIR)
 
 
-def _version(dist: str) -> str:
-    return library_version(dist)
-
-
 @lru_cache(maxsize=1)
 def environment() -> dict[str, str]:
     try:
         cores = len(os.sched_getaffinity(0))
     except AttributeError:  # pragma: no cover (macOS)
         cores = os.cpu_count() or 1
-    return {"python_version": platform.python_version(), "numpy_version": _version("numpy"),
-            "numba_version": _version("numba"), "platform": platform.platform(),
+    return {"python_version": platform.python_version(), "numpy_version": library_version("numpy"),
+            "numba_version": library_version("numba"), "platform": platform.platform(),
             "cpu_count": str(cores)}
 
 

@@ -20,8 +20,6 @@ from pathlib import Path
 
 from ..portable import PERTURB_ULPS_ENV
 
-PLATFORMS = Path(__file__).with_name("quick_platforms.json")
-
 # numpy's float64 loops whose implementation numpy picks by CPU (X86_V3 / X86_V4 / baseline)
 _DISPATCHED = ("arctan2", "exp", "log", "sin", "cos", "tanh", "power", "log10")
 _FEATURES = ("SSE42", "AVX", "AVX2", "FMA3", "AVX512F", "AVX512_SKX", "ASIMD", "SVE")
@@ -109,28 +107,22 @@ def summary(description: dict) -> str:
             f"numba {description.get('numba', '?')})")
 
 
-def load_platforms(path: Path | None = None) -> dict:
-    path = path or PLATFORMS
+def load_platforms(path: Path) -> dict:
     return json.loads(path.read_text()) if path.exists() else {}
 
 
-def save_platform(pid: str, description: dict, path: Path | None = None, **extra) -> None:
-    path = path or PLATFORMS
+def save_platform(pid: str, description: dict, path: Path, **extra) -> None:
     table = load_platforms(path)
     table[pid] = {**table.get(pid, {}), **description, **extra}
     path.write_text(json.dumps(table, indent=1, sort_keys=True) + "\n")
 
 
-def perturbed_environment(cache_dir: Path) -> dict[str, str]:
-    """The settings of the spread run: kernels compiled for a generic CPU (in their own
-    cache), numpy's CPU-dispatched loops at its baseline, OpenBLAS on an older core, and every
-    phase moved by one ulp (``portable.angle``)."""
+def perturbed_environment() -> dict[str, str]:
+    """The settings of the spread run: kernels compiled for a generic CPU (the caller gives
+    them a kernel cache of their own), numpy's CPU-dispatched loops at its baseline, OpenBLAS
+    on an older core, and every phase moved by one ulp (``portable.angle``)."""
     features, _ = _numpy_cpu()
-    env = {
-        PERTURB_ULPS_ENV: "1",
-        "NUMBA_CPU_NAME": "generic",
-        "FRACTALISO_CACHE_DIR": str(cache_dir),
-    }
+    env = {PERTURB_ULPS_ENV: "1", "NUMBA_CPU_NAME": "generic"}
     disable = [f for f in ("X86_V4", "X86_V3") if features.get(f)]
     if disable:
         env["NPY_DISABLE_CPU_FEATURES"] = " ".join(disable)
