@@ -5,9 +5,13 @@ empty kernel caches (``FRACTALISO_CACHE_DIR`` and ``NUMBA_CACHE_DIR`` new tempor
 records every ``numba:compile`` event (numba.core.event) and prints the compile time of each
 function (its own time: nested compilations are counted once, in the function that compiled
 them), the total compile time and the wall time of the whole run, then the same run warm on
-those caches.
+those caches.  ``--edit`` then changes one term of a user model's equations (a coefficient of
+its first equation) and times the rerun on the same caches: what a researcher pays per edit.
+``--baseline DIR`` runs the same measurements first with the package of another checkout
+(``PYTHONPATH=DIR``), side by side on this machine, and prints the ratios.
 
 Usage: python benchmarks/bench_compile.py [--configs vdp user_lorenz] [--top 15]
+                                          [--edit user_lorenz] [--baseline /path/to/checkout]
 """
 
 from __future__ import annotations
@@ -53,28 +57,77 @@ print(json.dumps({"wall_s": wall, "compile": dict(totals)}))
 
 
 def _run(config: str, out: str, env: dict) -> dict:
-    r = subprocess.run([sys.executable, "-c", _CHILD, f"configs/{config}.toml", out], cwd=ROOT,
+    """One run in a child process; it imports the package from $PYTHONPATH when set (run
+    there, so that this checkout's folder does not come first on sys.path)."""
+    path = config if config.endswith(".toml") else str(ROOT / "configs" / f"{config}.toml")
+    r = subprocess.run([sys.executable, "-c", _CHILD, path, out],
+                       cwd=env.get("PYTHONPATH") or ROOT,
                        env=env, check=True, capture_output=True, text=True)
     return json.loads(r.stdout.strip().splitlines()[-1])
+
+
+def cpu_flags() -> str:
+    import llvmlite.binding as llvm
+
+    features = llvm.get_host_cpu_features()
+    return f"{llvm.get_host_cpu_name()}, " + ", ".join(
+        f"{f} {'yes' if features.get(f, False) else 'no'}" for f in ("avx2", "fma", "avx512f"))
+
+
+def measure(config: str, pythonpath: str | None, edit: bool = False) -> dict:
+    """Cold first run, warm rerun and (``edit``) a rerun after editing one term, in fresh
+    caches; with ``pythonpath``, of the package found there."""
+    with tempfile.TemporaryDirectory() as kernels, tempfile.TemporaryDirectory() as nb, \
+            tempfile.TemporaryDirectory() as outs:
+        env = {**os.environ, "FRACTALISO_CACHE_DIR": kernels, "NUMBA_CACHE_DIR": nb}
+        if pythonpath:
+            env["PYTHONPATH"] = pythonpath
+        result = {"cold": _run(config, f"{outs}/1", env), "warm": _run(config, f"{outs}/2", env)}
+        if edit:
+            text = (ROOT / "configs" / f"{config}.toml").read_text()
+            head, eqs = text.split("[model.equations]", 1)
+            line = next(ln for ln in eqs.splitlines() if "=" in ln)
+            key, rhs = line.split("=", 1)
+            edited = f"{key}= 1.0000001 * ({rhs.strip().strip(chr(34))})"
+            edited = f'{key}= "{edited.split("= ", 1)[1]}"'
+            path = Path(outs) / f"{config}_edited.toml"
+            path.write_text(head + "[model.equations]" + eqs.replace(line, edited, 1))
+            result["edit"] = _run(str(path), f"{outs}/3", env)
+    return result
+
+
+def _report(label: str, config: str, res: dict, top: int) -> None:
+    cold, warm = res["cold"], res["warm"]
+    comp = sorted(cold["compile"].items(), key=lambda kv: -kv[1])
+    total = sum(cold["compile"].values())
+    line = (f"{label} {config}: first run {cold['wall_s']:.1f} s, of which compiling "
+            f"{total:.1f} s ({len(comp)} functions); warm {warm['wall_s']:.1f} s")
+    if "edit" in res:
+        line += f"; after an edit {res['edit']['wall_s']:.1f} s"
+    print(line)
+    for name, s in comp[:top]:
+        print(f"  {s:6.1f} s  {name}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--configs", nargs="+", default=["vdp"])
+    ap.add_argument("--edit", nargs="*", default=[], help="user-model configs to edit")
     ap.add_argument("--top", type=int, default=15)
+    ap.add_argument("--baseline", help="a checkout of the revision to compare with")
     args = ap.parse_args()
+    print(f"CPU: {cpu_flags()}")
     for config in args.configs:
-        with tempfile.TemporaryDirectory() as kernels, tempfile.TemporaryDirectory() as nb, \
-                tempfile.TemporaryDirectory() as out1, tempfile.TemporaryDirectory() as out2:
-            env = {**os.environ, "FRACTALISO_CACHE_DIR": kernels, "NUMBA_CACHE_DIR": nb}
-            cold = _run(config, out1, env)
-            warm = _run(config, out2, env)
-        comp = sorted(cold["compile"].items(), key=lambda kv: -kv[1])
-        total = sum(cold["compile"].values())
-        print(f"{config}: first run {cold['wall_s']:.1f} s, of which compiling {total:.1f} s "
-              f"({len(comp)} functions); warm {warm['wall_s']:.1f} s")
-        for name, s in comp[:args.top]:
-            print(f"  {s:6.1f} s  {name}")
+        edit = config in args.edit
+        base = measure(config, args.baseline, edit) if args.baseline else None
+        this = measure(config, None, edit)
+        if base:
+            _report("baseline", config, base, args.top)
+        _report("this", config, this, args.top)
+        if base:
+            ratios = {k: base[k]["wall_s"] / this[k]["wall_s"] for k in this}
+            print(f"{config}: baseline / this = " + ", ".join(
+                f"{k} {v:.2f}x" for k, v in ratios.items()))
 
 
 if __name__ == "__main__":

@@ -135,7 +135,7 @@ BAD = {
     "bad window": (GOOD.replace("rtol = 1e-8", 'rtol = 1e-8\nwindow = "last"'), "phase.window",
                    "'full' or 'last_period'"),
     "bad method": (GOOD.replace("rtol = 1e-8", 'rtol = 1e-8\nmethod = "euler"'),
-                   "phase.method", "'RK45' or 'DOP853'"),
+                   "phase.method", "'RK45', 'DOP853' or 'Tsit5'"),
     "bad profile": (GOOD.replace("num = 4", "nm = 4"), "profiles.quick.grid.axes.x.nm",
                     "unknown field"),
     "bad parameter": (GOOD.replace('name = "vdp"', 'name = "vdp"\nparameters = {eta = 1.0}'),

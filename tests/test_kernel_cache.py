@@ -45,8 +45,8 @@ def copied_vdp(tmp_path, monkeypatch):
     def forget():
         """A fresh process, as far as loading the copy goes: neither it nor the kernel
         modules made since the fixture started are imported."""
-        for ident in [i for i in codegen._BY_MODEL if i[0].startswith(PACKAGE)]:
-            del codegen._BY_MODEL[ident]
+        for ident in [i for i in codegen._BY_KEY if i[0].startswith(PACKAGE)]:
+            del codegen._BY_KEY[ident]
         for name in [n for n in sys.modules if n not in loaded_before
                      and n.startswith((PACKAGE, "_fractaliso_kernels_"))]:
             del sys.modules[name]

@@ -166,10 +166,8 @@ def _kernel_calls(monkeypatch) -> list:
     from fractaliso_cli.integrate import api
 
     calls = []
-    for name in ("kernels", "lane_kernels"):
-        real = getattr(api, name)
-        monkeypatch.setattr(api, name, lambda *a, real=real, **k: calls.append(a) or
-                            real(*a, **k))
+    real = api.kernels
+    monkeypatch.setattr(api, "kernels", lambda *a, **k: calls.append(a) or real(*a, **k))
     return calls
 
 

@@ -204,13 +204,12 @@ def test_generated_code_is_cached_by_content(shipped, tmp_path):
     script = textwrap.dedent(f"""
         import json, pickle, sys
         from fractaliso_cli.analysis.phase import compute_phases
-        from fractaliso_cli.integrate.api import kernels, lane_kernels
+        from fractaliso_cli.integrate.api import kernels
         from fractaliso_cli.integrate.lanes import resolve_lanes
         problem, x0 = pickle.loads(open({str(tmp_path / "pb.pkl")!r}, "rb").read())
         phase = compute_phases(problem, x0).phase
         lanes = resolve_lanes(problem.lanes, len(x0))  # the kernel compute_phases used
-        k = (lane_kernels(problem.model, lanes).lane_fourier_batch if lanes > 1
-             else kernels(problem.model).ode_fourier_batch)
+        k = kernels(problem.model, problem.integrator.method, lanes).fourier_batch
         print(json.dumps(dict(phase=phase.tolist(), misses=sum(k.stats.cache_misses.values()),
                               hits=sum(k.stats.cache_hits.values()),
                               sympy="sympy" in sys.modules)))

@@ -17,6 +17,9 @@ import numpy as np
 from .. import portable
 from ..integrate import api
 from ..integrate.api import Integrator
+
+# statuses set after the kernel, so that every NaN phase has a reason
+from ..integrate.status import NONFINITE_AVERAGE, NONFINITE_INPUT, ZERO_AVERAGE
 from ..models.base import Model
 from ..models.observable import Observable
 
@@ -77,10 +80,6 @@ def phase_from_average(average: np.ndarray, status: np.ndarray) -> np.ndarray:
     return theta
 
 
-# Statuses set after the kernel, so that every NaN phase has a reason (integrate/api.py).
-ZERO_AVERAGE = 4  # the Fourier average vanished (e.g. started at a fixed point)
-NONFINITE_INPUT = 5  # the initial condition has a NaN or infinite coordinate
-NONFINITE_AVERAGE = 6  # the average came out NaN or infinite
 
 
 def phase_status(average: np.ndarray, status: np.ndarray, x0: np.ndarray | None = None

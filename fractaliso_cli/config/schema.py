@@ -17,8 +17,15 @@ from pydantic import (
     model_validator,
 )
 
+from ..integrate.tableaus import METHODS
+
 ObservablePair = Annotated[list[str], Field(min_length=2, max_length=2)]
 """An observable as [real part, imaginary part]."""
+
+Method = Literal[METHODS]
+"""A Runge–Kutta method: one of the tableaus of integrate/tableaus.py."""
+METHOD_HELP = ("the embedded Runge–Kutta pair: \"RK45\" (Dormand–Prince 5(4), MATLAB's ode45, "
+               "the paper's), \"DOP853\" (Hairer's 8(5,3)) or \"Tsit5\" (Tsitouras 5(4))")
 
 class ConfigError(ValueError):
     """A config problem: ``field`` the dotted path of the offending entry, ``message`` what is
@@ -88,7 +95,7 @@ class PhaseSpec(_Strict):
     omega0: Literal["paper", "computed"] | PositiveFloat = "paper"
     horizon: PositiveFloat | None = None
     window: Literal["full", "last_period"] | None = None
-    method: Literal["RK45", "DOP853"] = "DOP853"
+    method: Method = Field("DOP853", description=METHOD_HELP)
     rtol: PositiveFloat | None = None
     atol: PositiveFloat | None = None
     max_steps: int = Field(50_000_000, ge=1, le=MAX_STEPS)
@@ -302,7 +309,7 @@ class CycleSpec(_Strict):
     start: list[float] | None = None
     transient_periods: PositiveFloat = 100.0
     returns: int = Field(5, ge=1, le=10_000)
-    method: Literal["RK45", "DOP853"] = "DOP853"
+    method: Method = Field("DOP853", description=METHOD_HELP)
     rtol: PositiveFloat = 1e-11
     atol: PositiveFloat = 1e-12
     n_points: int = Field(1000, ge=1, le=10_000_000)

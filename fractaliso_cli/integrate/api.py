@@ -12,20 +12,16 @@ from types import ModuleType
 
 import numpy as np
 
+from .. import portable
 from ..models.base import Model
 from ..models.observable import Observable
 from .codegen import kernels_for
-from .lanes import lane_kernels_for, resolve_lanes, slp_vectorized
+from .lanes import resolve_lanes, slp_vectorized
+from .status import STATUS_NAMES, STATUS_TEXT  # noqa: F401  (re-exported)
+from .tableaus import METHODS
 
-METHOD_IDS = {"RK45": 0, "DOP853": 1}
-"""Method name (as in configs and scipy) -> the integer id the kernels take."""
-
-STATUS_NAMES = {0: "ok", 1: "escaped", 2: "step_underflow", 3: "max_steps", 4: "zero_average", 5: "nonfinite_input", 6: "nonfinite_average"}  # noqa: E501 (4-6: set after the kernel, analysis/phase.py)
-
-STATUS_TEXT = {1: "escaped the domain", 2: "hit a step-size underflow", 3: "hit the step limit",
-               4: "had a zero Fourier average", 5: "started at a non-finite point",
-               6: "had a non-finite Fourier average"}
-"""What each failure status says in a run's summary (the trajectory ...)."""
+MAP_METHOD = "RK45"
+"""The method named in a map's kernel module (maps use none; one module serves them all)."""
 
 
 def failures(status, names: dict[int, str] | None = None,
@@ -38,29 +34,30 @@ def failures(status, names: dict[int, str] | None = None,
                      for v, c in zip(values, counts) if v != 0)
 
 
-def kernels(model: Model, observable: Observable | None = None) -> ModuleType:
-    """The compiled kernel module specialised to ``model`` (and to an expression
-    ``observable``; None or a state variable: the model's common module)."""
+def kernels(model: Model, method: str = "DOP853", lanes: int = 1,
+            observable: Observable | None = None) -> ModuleType:
+    """The compiled kernel module of ``model`` for one Runge–Kutta ``method`` and lane count,
+    specialised to an expression ``observable`` (None or a state variable: the model's common
+    module)."""
     return kernels_for(model.module, model.rhs_name, model.jac_name,
-                       getattr(model, "cache_key", ""), observable)
+                       getattr(model, "cache_key", ""), observable, method, lanes)
 
 
-def _observed(model: Model, observable: Observable | int
-              ) -> tuple[ModuleType, int, Observable | None]:
-    """(scalar kernel module, the kernels' ``obs`` index, the expression or None) for g, a
-    state variable (an index or a variable :class:`Observable`) or an expression."""
+def _observed(observable: Observable | int) -> tuple[int, Observable | None]:
+    """(the kernels' ``obs`` index, the expression or None) for g, a state variable (an index
+    or a variable :class:`Observable`) or an expression."""
     if isinstance(observable, Observable):
         if not observable.is_variable:
-            return kernels(model, observable), 0, observable
+            return 0, observable
         observable = observable.index
-    return kernels(model), int(observable), None
+    return int(observable), None
 
 
-def lane_kernels(model: Model, lanes: int, expression: Observable | None = None) -> ModuleType:
-    """The compiled lane kernel module of ``model`` with ``lanes`` lanes (4 or 8), specialised
-    to an ``expression`` observable like :func:`kernels`."""
-    return lane_kernels_for(model.module, model.rhs_name, model.jac_name, lanes,
-                            getattr(model, "cache_key", ""), expression)
+def _call(kernel, lanes: int, *args):
+    """``kernel(*args)``, compiled (on its first call) with the SLP vectorizer when it runs
+    several lanes."""
+    with slp_vectorized() if lanes > 1 else nullcontext():
+        return kernel(*args)
 
 
 @dataclass(frozen=True)
@@ -79,14 +76,10 @@ class Integrator:
     max_step: float = np.inf
 
     def __post_init__(self):
-        if self.method not in METHOD_IDS:
-            raise ValueError(f"method must be one of {', '.join(METHOD_IDS)}, not {self.method!r}")
+        if self.method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}, not {self.method!r}")
         if not (self.rtol > 0 and self.atol > 0):
             raise ValueError("rtol and atol must be positive")
-
-    @property
-    def method_id(self) -> int:
-        return METHOD_IDS[self.method]
 
 
 @dataclass
@@ -131,23 +124,14 @@ def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     status = np.zeros(m, dtype=np.int64)
     nfev = np.zeros(m, dtype=np.int64)
     state = np.empty_like(x0)
-    p = np.ascontiguousarray(params, dtype=np.float64)
-    r = float(radius or model.domain_radius)
-    module, obs, expression = _observed(model, observable)
+    obs, expression = _observed(observable)
     n_lanes = resolve_lanes(lanes, m)
-    if n_lanes > 1:
-        with slp_vectorized():
-            lane_kernels(model, n_lanes, expression).lane_fourier_batch(
-                x0, np.zeros(m), np.full(m, float(integrator.first_step)), np.zeros((m, 2)), p,
-                integrator.method_id, integrator.rtol, integrator.atol, float(t_end),
-                float(t_window), float(omega), obs, r, int(integrator.max_steps),
-                float(integrator.max_step), acc, status, nfev, state, np.zeros(m))
-    else:
-        module.ode_fourier_batch(
-            x0, p, integrator.method_id, integrator.rtol, integrator.atol, float(t_end),
-            float(t_window), float(omega), obs, r, int(integrator.max_steps),
-            float(integrator.first_step), float(integrator.max_step), acc, status, nfev, state,
-        )
+    _call(kernels(model, integrator.method, n_lanes, expression).fourier_batch, n_lanes,
+          x0, np.zeros(m), np.full(m, float(integrator.first_step)), np.zeros((m, 2)),
+          np.ascontiguousarray(params, dtype=np.float64), integrator.rtol, integrator.atol,
+          float(t_end), float(t_window), float(omega), obs,
+          float(radius or model.domain_radius), int(integrator.max_steps),
+          float(integrator.max_step), acc, status, nfev, state, np.zeros(m))
     average = (acc[:, 0] + 1j * acc[:, 1]) / (t_end - t_window)
     return FourierAverages(average, status, nfev, state, n_lanes)
 
@@ -201,18 +185,15 @@ def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.nda
     nfev = np.zeros(m, dtype=np.int64)
     state = np.empty((m, model.dim))
     h = np.zeros(m)
-    module, obs, expression = _observed(model, observable)
+    obs, expression = _observed(observable)
     n_lanes = resolve_lanes(lanes, m)
-    kernel = (lane_kernels(model, n_lanes, expression).lane_fourier_batch if n_lanes > 1
-              else module.ode_fourier_resume_batch)
-    with slp_vectorized() if n_lanes > 1 else nullcontext():
-        kernel(
-            np.ascontiguousarray(prev.state[ok]), np.ascontiguousarray(prev.t[ok]),
-            np.ascontiguousarray(prev.h[ok]), np.ascontiguousarray(prev.acc[ok]),
-            np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
-            integrator.rtol, integrator.atol, float(t_end), float(t_window), float(omega),
-            obs, float(radius or model.domain_radius), int(integrator.max_steps),
-            float(integrator.max_step), acc, status, nfev, state, h)
+    _call(kernels(model, integrator.method, n_lanes, expression).fourier_batch, n_lanes,
+          np.ascontiguousarray(prev.state[ok]), np.ascontiguousarray(prev.t[ok]),
+          np.ascontiguousarray(prev.h[ok]), np.ascontiguousarray(prev.acc[ok]),
+          np.ascontiguousarray(params, dtype=np.float64), integrator.rtol, integrator.atol,
+          float(t_end), float(t_window), float(omega), obs,
+          float(radius or model.domain_radius), int(integrator.max_steps),
+          float(integrator.max_step), acc, status, nfev, state, h)
     out.t[ok] = np.where(status == 0, t_end, np.nan)
     out.state[ok], out.h[ok], out.acc[ok], out.status[ok] = state, h, acc, status
     out.nfev[ok] += nfev
@@ -233,14 +214,12 @@ def map_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     acc = np.zeros((m, 2))
     status = np.zeros(m, dtype=np.int64)
     state = np.empty_like(x0)
-    module, obs, expression = _observed(model, observable)
+    obs, expression = _observed(observable)
     n_lanes = resolve_lanes(lanes, m)
-    kernel = (lane_kernels(model, n_lanes, expression).lane_map_fourier_batch if n_lanes > 1
-              else module.map_fourier_batch)
-    with slp_vectorized() if n_lanes > 1 else nullcontext():
-        kernel(x0, np.ascontiguousarray(params, dtype=np.float64), model.modulus_vector(),
-               int(n_iter), int(n_window), float(omega), obs,
-               float(radius or model.domain_radius), acc, status, state)
+    _call(kernels(model, MAP_METHOD, n_lanes, expression).map_fourier_batch, n_lanes,
+          x0, np.ascontiguousarray(params, dtype=np.float64), model.modulus_vector(),
+          int(n_iter), int(n_window), float(omega), obs,
+          float(radius or model.domain_radius), acc, status, state)
     average = (acc[:, 0] + 1j * acc[:, 1]) / (n_iter - n_window + 1)
     nfev = np.full(m, n_iter, dtype=np.int64)
     return FourierAverages(average, status, nfev, state, n_lanes)
@@ -259,13 +238,11 @@ def sample_trajectories(model: Model, x0, params: np.ndarray, times, *,
     out = np.empty((m, len(times), model.dim))
     status = np.zeros(m, dtype=np.int64)
     n_lanes = resolve_lanes(lanes, m)
-    kernel = (lane_kernels(model, n_lanes).lane_sample_batch if n_lanes > 1
-              else kernels(model).ode_sample_batch)
-    with slp_vectorized() if n_lanes > 1 else nullcontext():
-        kernel(x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
-               integrator.rtol, integrator.atol, times, float(radius or model.domain_radius),
-               int(integrator.max_steps), float(integrator.first_step),
-               float(integrator.max_step), out, status)
+    _call(kernels(model, integrator.method, n_lanes).sample_batch, n_lanes,
+          x0, np.ascontiguousarray(params, dtype=np.float64), integrator.rtol,
+          integrator.atol, times, float(radius or model.domain_radius),
+          int(integrator.max_steps), float(integrator.first_step), float(integrator.max_step),
+          out, status)
     return out, status
 
 
@@ -275,8 +252,8 @@ def section_crossings(model: Model, x0, params: np.ndarray, *, variable: int, le
     x0 = np.ascontiguousarray(np.asarray(x0, dtype=np.float64))
     out_t = np.empty(max_crossings)
     out_x = np.empty((max_crossings, model.dim))
-    count, status = kernels(model).ode_section_crossings(
-        x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
+    count, status = kernels(model, integrator.method).section_crossings(
+        x0, np.ascontiguousarray(params, dtype=np.float64),
         integrator.rtol, integrator.atol, float(t_end), int(variable), float(level),
         float(model.domain_radius), int(integrator.max_steps), out_t, out_x,
     )
@@ -286,7 +263,7 @@ def section_crossings(model: Model, x0, params: np.ndarray, *, variable: int, le
 def map_orbit(model: Model, x0, params: np.ndarray, n_iter: int) -> np.ndarray:
     """The orbit x_0 .. x_{n_iter-1} of a map, shape (n_iter, n)."""
     out = np.empty((int(n_iter), model.dim))
-    kernels(model).map_orbit(np.ascontiguousarray(x0, dtype=np.float64),
+    kernels(model, MAP_METHOD).map_orbit(np.ascontiguousarray(x0, dtype=np.float64),
                              np.ascontiguousarray(params, dtype=np.float64),
                              model.modulus_vector(), int(n_iter), out)
     return out
@@ -295,7 +272,7 @@ def map_orbit(model: Model, x0, params: np.ndarray, n_iter: int) -> np.ndarray:
 def map_rotation_number(model: Model, x0, params: np.ndarray, *, variable: int,
                         n_transient: int, n_average: int):
     """Rotation number of x[variable] (weighted Birkhoff average) and the post-transient point."""
-    nu, start = kernels(model).map_rotation_number(
+    nu, start = kernels(model, MAP_METHOD).map_rotation_number(
         np.ascontiguousarray(x0, dtype=np.float64), np.ascontiguousarray(params, dtype=np.float64),
         model.modulus_vector(), int(variable), int(n_transient), int(n_average))
     return float(nu), start
@@ -304,21 +281,24 @@ def map_rotation_number(model: Model, x0, params: np.ndarray, *, variable: int,
 @dataclass
 class FtleBatch:
     """Largest finite-time Lyapunov exponents: ``ftle`` (m,), NaN where ``status`` != 0;
-    ``lanes``: the lane count of the kernels used (1: scalar)."""
+    ``lanes``: the lane count of the kernels used (1: scalar); with ``matrix=True`` (ODEs)
+    also the fundamental matrix M(T) (m, n, n) of each row."""
 
     ftle: np.ndarray
     status: np.ndarray
     nfev: np.ndarray
     final_state: np.ndarray
     lanes: int = 1
+    matrix: np.ndarray | None = None
 
 
 def ftle(model: Model, x0, params: np.ndarray, *, horizon: float,
          integrator: Integrator | None = None, radius: float | None = None,
-         lanes="auto") -> FtleBatch:
+         lanes="auto", matrix: bool = False) -> FtleBatch:
     """log σ_max(M(T)) / T with M the fundamental matrix (ODE) or the Jacobian product (map).
 
-    ``lanes`` as in :func:`ode_fourier_averages` (bitwise the same results)."""
+    ``lanes`` as in :func:`ode_fourier_averages` (bitwise the same results); ``matrix``: also
+    return M(T) of an ODE (M' = J(φ(t, x)) M, M(0) = I; it overflows to inf beyond 1e308)."""
     x0 = _as_batch(model, x0)
     m = x0.shape[0]
     out = np.empty(m)
@@ -328,21 +308,25 @@ def ftle(model: Model, x0, params: np.ndarray, *, horizon: float,
     p = np.ascontiguousarray(params, dtype=np.float64)
     r = float(radius or model.domain_radius)
     n_lanes = resolve_lanes(lanes, m)
+    fundamental = None
     if model.kind == "map":
-        kernel = (lane_kernels(model, n_lanes).lane_map_ftle_batch if n_lanes > 1
-                  else kernels(model).map_ftle_batch)
-        with slp_vectorized() if n_lanes > 1 else nullcontext():
-            kernel(x0, p, model.modulus_vector(), int(horizon), r, out, status, state)
+        if matrix:
+            raise ValueError("matrix=True is for ODEs (a map's Jacobian product: map_ftle)")
+        _call(kernels(model, MAP_METHOD, n_lanes).map_ftle_batch, n_lanes,
+              x0, p, model.modulus_vector(), int(horizon), r, out, status, state)
         nfev[:] = int(horizon)
     else:
         integ = integrator or Integrator()
-        kernel = (lane_kernels(model, n_lanes).lane_ftle_batch if n_lanes > 1
-                  else kernels(model).ode_ftle_batch)
-        with slp_vectorized() if n_lanes > 1 else nullcontext():
-            kernel(x0, p, integ.method_id, integ.rtol, integ.atol, float(horizon), r,
-                   int(integ.max_steps), float(integ.first_step), float(integ.max_step), out,
-                   status, nfev, state)
-    return FtleBatch(out, status, nfev, state, n_lanes)
+        rows = m if matrix else 0
+        scaled = np.zeros((rows, model.dim, model.dim))
+        log_scale = np.zeros(rows)
+        _call(kernels(model, integ.method, n_lanes).ftle_batch, n_lanes,
+              x0, p, integ.rtol, integ.atol, float(horizon), r, int(integ.max_steps),
+              float(integ.first_step), float(integ.max_step), out, status, nfev, state,
+              scaled, log_scale)
+        if matrix:
+            fundamental = scaled * portable.exp(log_scale)[:, None, None]
+    return FtleBatch(out, status, nfev, state, n_lanes, fundamental)
 
 
 @dataclass
@@ -370,18 +354,14 @@ def ode_adaptive_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     horizon = np.zeros(m)
     converged = np.zeros(m, dtype=np.int64)
     period = 2.0 * np.pi / omega
-    module, obs, expression = _observed(model, observable)
+    obs, expression = _observed(observable)
     n_lanes = resolve_lanes(lanes, m)
-    kernel = (lane_kernels(model, n_lanes, expression).lane_adaptive_batch if n_lanes > 1
-              else module.ode_adaptive_batch)
-    with slp_vectorized() if n_lanes > 1 else nullcontext():
-        kernel(
-            x0, np.ascontiguousarray(params, dtype=np.float64), integrator.method_id,
-            integrator.rtol, integrator.atol, float(period), float(t_min), float(t_max),
-            float(tol), int(settle), float(omega), obs,
-            float(radius or model.domain_radius), int(integrator.max_steps),
-            float(integrator.first_step), float(integrator.max_step), acc, status, nfev, state,
-            horizon, converged)
+    _call(kernels(model, integrator.method, n_lanes, expression).adaptive_batch, n_lanes,
+          x0, np.ascontiguousarray(params, dtype=np.float64), integrator.rtol,
+          integrator.atol, float(period), float(t_min), float(t_max), float(tol),
+          int(settle), float(omega), obs, float(radius or model.domain_radius),
+          int(integrator.max_steps), float(integrator.first_step), float(integrator.max_step),
+          acc, status, nfev, state, horizon, converged)
     average = (acc[:, 0] + 1j * acc[:, 1]) / period
     return AdaptiveAverages(average, status, nfev, state, n_lanes, horizon=horizon,
                             converged=converged)

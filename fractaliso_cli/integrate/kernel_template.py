@@ -1,55 +1,67 @@
-"""Compiled batch kernels, specialised per model by :mod:`.codegen`.
+"""Compiled batch kernels: the control loops, written once for any lane count.
 
-This file is a template: :func:`fractaliso_cli.integrate.codegen.kernels_for` writes a copy in
-which the placeholder line below imports one model's ``rhs``/``jac`` as the globals ``rhs`` and
-``jac``, so numba's on-disk cache holds one compiled set of kernels per model and a new process
-does not recompile them.  Every kernel is serial over its batch and releases the GIL; the
-execution layer runs chunks of a batch on several threads.
+This file is a template: :func:`fractaliso_cli.integrate.codegen.kernels_for` writes a module
+made of this text followed by the generated definitions of one model, one method and one lane
+count (:mod:`.unrolled`): the model's ``rhs``/``jac`` and the observable ``_observe``
+imported, the constants ``LANES``, ``METHOD``, ``N_STAGES``, ``STRIDE``, ``ERROR_EXPONENT``,
+``START_EXPONENT``, ``EXPRESSION_OBSERVABLE``, ``COMPLEX_OBSERVABLE``, and the functions
+``_lane_attempt``, ``_lane_attempt_var``, ``_lane_error``, ``_lane_quad``, ``_quad_direct``.
+numba's on-disk cache then holds one compiled module per (model, method, lanes, observable),
+and a run compiles only the kernels it calls.
+
+LANES trajectories of a batch advance in lockstep, stored as structure of arrays (the lane is
+the last axis: state ``Y[k, l]``, stages ``K[i, k, l]``); LANES = 1 is the scalar kernel.  The
+stage combinations, error norm and quadrature are straight-line code per lane that LLVM's SLP
+vectorizer packs into vector registers; the model's ``rhs`` is called on each lane's column.
+Every lane has its own t, step proposal and error estimate; accept/reject is a per-lane blend.
+A lane whose trajectory finishes (horizon, settled phase, escape, step underflow, max steps)
+is refilled with the next row of the batch; a lane with no row left mirrors a running one
+(harmless arithmetic) and writes nothing.  Every lane performs the same floating-point
+operations in the same order whatever LANES is, so results are bitwise the same for every
+lane count (no fastmath; libm calls are scalar calls).
 
 Step control follows scipy's ``RK45``/``DOP853`` (Hairer's rules): weighted RMS error with
 scale atol + rtol max(|y|, |y_new|) over the *state only*; the Fourier quadrature is carried by
 the same stages but never enters the error norm, so pure relative control (atol = 1e-300) cannot
-stall on a quadrature component that starts at zero.
+stall on a quadrature component that starts at zero.  Statuses: :mod:`.status`.
 
-Status codes (per trajectory; the phase is NaN unless OK):
-    0 OK, 1 ESCAPED (non-finite or beyond the domain radius), 2 STEP_UNDERFLOW, 3 MAX_STEPS.
+Kernels: ``fourier_batch`` (fixed horizon, also continued), ``adaptive_batch`` (horizon chosen
+per trajectory), ``sample_batch`` (states at given times), ``ftle_batch`` (variational system),
+``section_crossings`` (one trajectory), ``map_fourier_batch``, ``map_ftle_batch``,
+``map_orbit`` and ``map_rotation_number`` (maps).
 """
+# ruff: noqa: F821  (LANES, rhs, _lane_attempt, ...: defined by the generated definitions)
 
 import math
 
 import numpy as np
 from numba import njit
 
-rhs = jac = None  # CODEGEN: model functions are imported here
-_attempt_rk45 = _error_terms_rk45 = _quad_rk45 = None  # CODEGEN: unrolled RK45
-_attempt_dop853 = _error_terms_dop853 = _quad_dop853 = None  # CODEGEN: unrolled DOP853
-
-OK, ESCAPED, STEP_UNDERFLOW, MAX_STEPS = 0, 1, 2, 3
+from fractaliso_cli.integrate.status import ESCAPED, MAX_STEPS, OK, STEP_UNDERFLOW
 
 SAFETY = 0.9  # margin on the optimal step factor, as in scipy and Hairer
 MIN_FACTOR = 0.2  # a rejected step shrinks by at most 5x
 MAX_FACTOR = 10.0  # an accepted step grows by at most 10x
 EPS = 2.220446049250313e-16
-
-N_STAGES_MAX = 12
-STRIDE = N_STAGES_MAX  # gst[STRIDE + i]: Im g at stage i (models/observable.py writes it)
-
-# Solver state carried between calls (float64 vector): step proposal, last-step-rejected flag,
-# RHS evaluations, accepted+rejected steps.
-H, REJECTED, NFEV, NSTEPS = 0, 1, 2, 3
-
-
 SMALL_ANGLE = 0.3  # |ω h| below which the quadrature uses _cis_small
+
+# Per-lane solver state S[slot, l] (float64): the integration (T .. CLAMPED) and the
+# adaptive horizon's period index, last estimate, calm count and verdict; FTLE's log scale.
+T, HPROP, REJ, NFEV_L, NSTEPS_L, TSTOP, QUAD, HH, CLAMPED = range(9)
+PERIOD, PREV, CALM, CONV, LOGSCALE = range(9, 14)
+N_SLOTS = 14
+IDLE = -1  # row index of a lane with no trajectory
+DONE = -1  # status of a trajectory finished without failure (reported as OK)
+
+RESCALE_ABOVE = 1e32  # M is divided by its norm when it exceeds this (scalar: keeps directions)
+JACOBI_MAX_SWEEPS = 60  # cyclic Jacobi converges quadratically: a few sweeps for n <= 10
+JACOBI_TOL = 1e-32  # stop when the off-diagonal mass is below (1e-16)^2 of the diagonal
 
 
 @njit(cache=True, nogil=True)
 def _observe_variable(y, p, obs, g, k):
     """g = x[obs] (real): the default observable, a state variable."""
     g[k] = y[obs]
-
-
-_observe = _observe_variable  # CODEGEN: the observable
-COMPLEX_OBSERVABLE = False  # CODEGEN: whether g has an imaginary part
 
 
 @njit(cache=True, nogil=True)
@@ -65,81 +77,27 @@ def _cis_small(a):
 
 
 @njit(cache=True, nogil=True)
-def _variational(u, p, du):
-    """x' = F(x), M' = J(x) M for u = (x, M row-major), n + n^2 components."""
-    n = _state_dim(u.shape[0], 1)
+def _variational(u, p, du, JW):
+    """x' = F(x), M' = J(x) M for u = (x, M row-major), n + n^2 components; the Jacobian is
+    written to the scratch JW (n, n)."""
+    n = JW.shape[0]
     rhs(u[:n], p, du[:n])
-    J = np.empty((n, n))
-    jac(u[:n], p, J)
+    jac(u[:n], p, JW)
     for i in range(n):
         for j in range(n):
             acc = 0.0
             for k in range(n):
-                acc += J[i, k] * u[n + k * n + j]
+                acc += JW[i, k] * u[n + k * n + j]
             du[n + i * n + j] = acc
 
 
 @njit(cache=True, nogil=True)
-def _state_dim(size, sysid):
-    """Model dimension n of an integrated vector: size (sysid 0) or n + n^2 = size (1)."""
-    if sysid == 0:
-        return size
-    return int((math.sqrt(1.0 + 4.0 * size) - 1.0) / 2.0 + 0.5)
-
-
-@njit(cache=True, nogil=True)
-def _f(y, p, out, sysid):
+def _f(y, p, out, sysid, JW):
     """The integrated vector field: the model (sysid 0) or its variational system (1)."""
     if sysid == 0:
         rhs(y, p, out)
     else:
-        _variational(y, p, out)
-
-
-@njit(cache=True, nogil=True)
-def _stages(meth):
-    if meth == 1:
-        return 12
-    return 6
-
-
-@njit(cache=True, nogil=True)
-def _attempt(y, h, p, meth, K, ytmp, ynew, gst, obs, sysid):
-    """One RK attempt of size h from y (K[0] = F(y) on entry); fills K, ynew and gst.
-
-    K[s] = F(ynew) (first-same-as-last); gst[i] is the observable at stage i, for the
-    Fourier quadrature.
-    """
-    if meth == 1:
-        _attempt_dop853(y, h, p, K, ytmp, ynew, gst, obs, sysid)
-    else:
-        _attempt_rk45(y, h, p, K, ytmp, ynew, gst, obs, sysid)
-
-
-@njit(cache=True, nogil=True)
-def _error_norm(y, ynew, K, h, meth, rtol, atol, n):
-    """scipy's error norms over the first n components: RMS of h E·K / scale (RK45);
-    Hairer's blend of the 5th- and 3rd-order estimates (DOP853)."""
-    if meth == 1:
-        e5sum = 0.0
-        e3sum = 0.0
-        for k in range(n):
-            sc = atol + rtol * max(abs(y[k]), abs(ynew[k]))
-            e5, e3 = _error_terms_dop853(K, k)
-            e5 /= sc
-            e3 /= sc
-            e5sum += e5 * e5
-            e3sum += e3 * e3
-        if e5sum == 0.0 and e3sum == 0.0:
-            return 0.0
-        return abs(h) * e5sum / math.sqrt((e5sum + 0.01 * e3sum) * n)
-    esum = 0.0
-    for k in range(n):
-        sc = atol + rtol * max(abs(y[k]), abs(ynew[k]))
-        e, _ = _error_terms_rk45(K, k)
-        e = h * e / sc
-        esum += e * e
-    return math.sqrt(esum / n)
+        _variational(y, p, out, JW)
 
 
 @njit(cache=True, nogil=True)
@@ -152,7 +110,7 @@ def _rms_scaled(v, scale):
 
 
 @njit(cache=True, nogil=True)
-def _initial_step(y, f0, p, meth, rtol, atol, span, ytmp, ftmp, sysid):
+def _initial_step(y, f0, p, rtol, atol, span, ytmp, ftmp, sysid, JW):
     """Hairer's starting-step heuristic (scipy ``select_initial_step``).
 
     The scale is floored at rtol * 1e-3 max|y| so that pure relative control with a zero
@@ -175,17 +133,16 @@ def _initial_step(y, f0, p, meth, rtol, atol, span, ytmp, ftmp, sysid):
     h0 = min(h0, span)
     for k in range(n):
         ytmp[k] = y[k] + h0 * f0[k]
-    _f(ytmp, p, ftmp, sysid)
+    _f(ytmp, p, ftmp, sysid, JW)
     for k in range(n):
         ftmp[k] = ftmp[k] - f0[k]
     d2 = _rms_scaled(ftmp, scale) / h0
-    order = 8.0 if meth == 1 else 5.0
     if not math.isfinite(d2):
         h1 = 1e-6 * span
     elif d1 <= 1e-15 and d2 <= 1e-15:
         h1 = max(1e-6, h0 * 1e-3)
     else:
-        h1 = (0.01 / max(d1, d2)) ** (1.0 / order)
+        h1 = (0.01 / max(d1, d2)) ** START_EXPONENT
     return min(100.0 * h0, h1, span)
 
 
@@ -199,335 +156,585 @@ def _escaped(y, radius):
 
 
 @njit(cache=True, nogil=True)
-def _start(y, t, t_end, p, meth, rtol, atol, first_step, st, K, ytmp, ynew, sysid=0):
-    """Evaluate K[0] = F(y) and choose the first step (unless ``first_step`` > 0)."""
-    _f(y, p, K[0], sysid)
-    st[NFEV] += 1.0
-    if first_step > 0.0:
-        st[H] = first_step
-    else:
-        st[H] = _initial_step(y, K[0], p, meth, rtol, atol, t_end - t, ytmp, ynew, sysid)
-        st[NFEV] += 1.0
-    st[REJECTED] = 0.0
-
-
-@njit(cache=True, nogil=True)
-def _step(y, t, t_stop, p, meth, rtol, atol, max_step, st, K, ytmp, ynew, gst, obs, sysid=0):
-    """Attempt one step towards t_stop; returns (status, accepted, h_used).
-
-    On acceptance ynew holds the new state and K[s] = F(ynew); y is left unchanged so that
-    the caller can use both ends of the step.  Never steps past t_stop.
-    """
-    s = _stages(meth)
-    h = st[H]
-    hh = min(h, t_stop - t, max_step)
-    clamped = hh < h
-    if hh <= 10.0 * EPS * max(abs(t), 1e-300):
-        return STEP_UNDERFLOW, False, hh
-    _attempt(y, hh, p, meth, K, ytmp, ynew, gst, obs, sysid)
-    st[NFEV] += s
-    st[NSTEPS] += 1.0
-    # The variational part M of (x, M) is carried by the state's steps, not error-controlled.
-    err = _error_norm(y, ynew, K, hh, meth, rtol, atol, _state_dim(y.shape[0], sysid))
-    expo = -1.0 / 8.0 if meth == 1 else -1.0 / 5.0
-    if err < 1.0:
-        if err == 0.0:
-            factor = MAX_FACTOR
-        else:
-            factor = min(MAX_FACTOR, SAFETY * err**expo)
-        if st[REJECTED] != 0.0:
-            factor = min(1.0, factor)
-        st[H] = max(h, hh * factor) if clamped else hh * factor
-        st[REJECTED] = 0.0
-        return OK, True, hh
-    if math.isfinite(err):
-        st[H] = hh * max(MIN_FACTOR, SAFETY * err**expo)
-    else:
-        st[H] = hh * MIN_FACTOR
-    st[REJECTED] = 1.0
-    return OK, False, hh
-
-
-@njit(cache=True, nogil=True)
-def _workspace(size):
-    """Scratch of one integration of a ``size``-vector: stages K, two stage states, the
-    observable at each stage (real parts, then imaginary parts) and the solver state (H,
-    REJECTED, NFEV, NSTEPS)."""
-    return (np.empty((N_STAGES_MAX + 1, size)), np.empty(size), np.empty(size),
-            np.zeros(2 * N_STAGES_MAX), np.zeros(4))
-
-
-@njit(cache=True, nogil=True)
-def _accept(y, ynew, K, meth):
-    s = _stages(meth)
-    for k in range(y.shape[0]):
-        y[k] = ynew[k]
-        K[0, k] = K[s, k]
-
-
-@njit(cache=True, nogil=True)
-def _advance(y, t, t_stop, p, meth, rtol, atol, max_step, max_steps, radius, st, K, ytmp,
-             ynew, gst, obs, quad, omega, acc):
-    """Integrate y from t to t_stop in place; if ``quad``, add the Fourier quadrature
-    ∫ g(x(t)) exp(-i omega t) dt to acc[0] (real) and acc[1] (imaginary).
-
-    Returns (status, t).
-    """
-    while t < t_stop:
-        if st[NSTEPS] >= max_steps:
-            return MAX_STEPS, t
-        status, accepted, hh = _step(y, t, t_stop, p, meth, rtol, atol, max_step, st, K,
-                                     ytmp, ynew, gst, obs)
-        if status != OK:
-            return status, t
-        if not accepted:
-            continue
-        if quad:
-            if meth == 1:
-                _quad_dop853(gst, t, hh, omega, acc)
-            else:
-                _quad_rk45(gst, t, hh, omega, acc)
-        t = t_stop if hh == t_stop - t else t + hh
-        _accept(y, ynew, K, meth)
-        if _escaped(y, radius):
-            return ESCAPED, t
-    return OK, t
-
-
-@njit(cache=True, nogil=True)
-def _fourier_trajectory(y, t, t_end, t_window, p, meth, rtol, atol, first_step, max_step,
-                        max_steps, radius, st, K, ytmp, ynew, gst, obs, omega, acc):
-    """Integrate y in place from t to t_end, adding ∫ g exp(-i omega t) dt over
-    [max(t, t_window), t_end] to acc; st is reset first.  Returns the status."""
-    st[:] = 0.0
-    status = ESCAPED if _escaped(y, radius) else OK
-    if status == OK and t < t_end:
-        _start(y, t, t_end, p, meth, rtol, atol, first_step, st, K, ytmp, ynew)
-        if t < t_window:
-            status, t = _advance(y, t, t_window, p, meth, rtol, atol, max_step, max_steps,
-                                 radius, st, K, ytmp, ynew, gst, obs, False, omega, acc)
-        if status == OK:
-            status, t = _advance(y, t, t_end, p, meth, rtol, atol, max_step, max_steps,
-                                 radius, st, K, ytmp, ynew, gst, obs, True, omega, acc)
-    return status
-
-
-@njit(cache=True, nogil=True)
-def ode_fourier_batch(x0s, p, meth, rtol, atol, t_end, t_window, omega, obs, radius,
-                      max_steps, first_step, max_step, out_acc, out_status, out_nfev,
-                      out_state):
-    """Fourier averages of g = x[obs] over [t_window, t_end] for every row of x0s.
-
-    Parameters
-    ----------
-    x0s : (m, n) initial conditions at t = 0.
-    out_acc : (m, 2) written: real and imaginary part of ∫ g exp(-i omega t) dt.
-    out_status : (m,) int64 written; out_nfev : (m,) int64 written (RHS evaluations).
-    out_state : (m, n) written: the state at t_end (or where the trajectory stopped).
-    """
-    m, n = x0s.shape
-    K, ytmp, ynew, gst, st = _workspace(n)
-    acc = np.zeros(2)
-    y = np.empty(n)
-    for i in range(m):
-        for k in range(n):
-            y[k] = x0s[i, k]
-        acc[:] = 0.0
-        out_status[i] = _fourier_trajectory(y, 0.0, t_end, t_window, p, meth, rtol, atol,
-                                            first_step, max_step, max_steps, radius, st, K,
-                                            ytmp, ynew, gst, obs, omega, acc)
-        out_acc[i, 0] = acc[0]
-        out_acc[i, 1] = acc[1]
-        out_nfev[i] = int(st[NFEV])
-        for k in range(n):
-            out_state[i, k] = y[k]
-
-
-@njit(cache=True, nogil=True)
-def ode_fourier_resume_batch(x0s, t0s, h0s, acc0s, p, meth, rtol, atol, t_end, t_window, omega,
-                             obs, radius, max_steps, max_step, out_acc, out_status, out_nfev,
-                             out_state, out_h):
-    """ode_fourier_batch continued: row i starts at time t0s[i] from state x0s[i] with step
-    proposal h0s[i] (0: choose one) and the quadrature acc0s[i] already accumulated, and is
-    integrated to t_end, adding ∫ g exp(-i omega t) dt over [max(t0, t_window), t_end].
-
-    out_h : (m,) written: the step proposal at t_end, so that a later call can continue again.
-    """
-    m, n = x0s.shape
-    K, ytmp, ynew, gst, st = _workspace(n)
-    acc = np.zeros(2)
-    y = np.empty(n)
-    for i in range(m):
-        for k in range(n):
-            y[k] = x0s[i, k]
-        acc[0] = acc0s[i, 0]
-        acc[1] = acc0s[i, 1]
-        out_status[i] = _fourier_trajectory(y, t0s[i], t_end, t_window, p, meth, rtol, atol,
-                                            h0s[i], max_step, max_steps, radius, st, K, ytmp,
-                                            ynew, gst, obs, omega, acc)
-        out_acc[i, 0] = acc[0]
-        out_acc[i, 1] = acc[1]
-        out_nfev[i] = int(st[NFEV])
-        out_h[i] = st[H] if st[H] > 0.0 else h0s[i]
-        for k in range(n):
-            out_state[i, k] = y[k]
-
-
-@njit(cache=True, nogil=True)
 def _circle_distance(a, b):
     d = abs(a - b) % (2.0 * math.pi)
     return min(d, 2.0 * math.pi - d)
 
 
-@njit(cache=True, nogil=True)
-def ode_adaptive_batch(x0s, p, meth, rtol, atol, period, t_min, t_max, tol, settle, omega, obs,
-                       radius, max_steps, first_step, max_step, out_acc, out_status, out_nfev,
-                       out_state, out_horizon, out_converged):
-    """Last-period Fourier averages with an adaptive horizon (issue: stop when settled).
+# ---- one step in every lane ------------------------------------------------------------------
 
-    The per-period estimate Θ_k = ∠∫_{(k−1)T0}^{k T0} g e^{-iωt} dt converges exponentially
-    once the transient has died.  Each trajectory stops at the first k T0 >= t_min at which
-    ``settle`` successive estimates differ by less than ``tol`` rad, or at the last whole
-    period before t_max.  out_acc (m, 2) holds the last period's integral; out_horizon (m,)
-    the horizon used; out_converged (m,) 1 where the estimate settled.
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _lane_control(S, err, acc_mask):
+    """Per-lane accept/reject (acc_mask[l] = 1.0 or 0.0) and the next step proposal, by
+    blends: an accepted step grows by SAFETY err**ERROR_EXPONENT (at most MAX_FACTOR, not at
+    all after a rejection), a rejected one shrinks by the same (at least MIN_FACTOR)."""
+    for l in range(LANES):
+        e = err[l]
+        h = S[HPROP, l]
+        hh = S[HH, l]
+        q = SAFETY * e**ERROR_EXPONENT
+        fa = MAX_FACTOR if e == 0.0 else min(MAX_FACTOR, q)
+        fa = min(1.0, fa) if S[REJ, l] != 0.0 else fa
+        ha = max(h, hh * fa) if S[CLAMPED, l] != 0.0 else hh * fa
+        hr = hh * (max(MIN_FACTOR, q) if math.isfinite(e) else MIN_FACTOR)
+        ok = e < 1.0
+        S[HPROP, l] = ha if ok else hr
+        S[REJ, l] = 0.0 if ok else 1.0
+        acc_mask[l] = 1.0 if ok else 0.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _lane_accept(Y, Yn, K, S, acc_mask, radius, esc, ns):
+    """Accepted lanes: t advances, Y <- Yn, K[0] <- K[s]; esc[l] = 1.0 where the first ns
+    components of the new state of an accepted lane are non-finite or beyond the radius."""
+    n = Y.shape[0]
+    for l in range(LANES):
+        t = S[T, l]
+        hh = S[HH, l]
+        stop = S[TSTOP, l]
+        tn = stop if hh == stop - t else t + hh
+        S[T, l] = tn if acc_mask[l] != 0.0 else t
+        esc[l] = 0.0
+    for k in range(n):
+        checked = k < ns
+        for l in range(LANES):
+            a = acc_mask[l] != 0.0
+            v = Yn[k, l]
+            Y[k, l] = v if a else Y[k, l]
+            K[0, k, l] = K[N_STAGES, k, l] if a else K[0, k, l]
+            bad = not (abs(v) < math.inf and abs(v) <= radius)  # as _escaped
+            esc[l] = 1.0 if (a and bad and checked) else esc[l]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, ns, omega, radius, err, acc_mask,
+                 quad_mask, esc, ct, st, QW):
+    """After an attempt in every lane: error norms over the first ns components (the
+    variational part M of (x, M) is carried by the state's steps, not error-controlled),
+    accept/reject, the quadrature of the accepted lanes with S[QUAD] set, the accepted states
+    and escapes, the step counts."""
+    _lane_error(Y, Yn, K, S, rtol, atol, err, ns)
+    _lane_control(S, err, acc_mask)
+    any_quad = False
+    for l in range(LANES):
+        on = acc_mask[l] != 0.0 and S[QUAD, l] != 0.0 and rows[l] != IDLE
+        quad_mask[l] = 1.0 if on else 0.0
+        any_quad = any_quad or on
+    if any_quad:
+        _lane_quad(G, S, omega, ACC, quad_mask, ct, st, QW)
+    _lane_accept(Y, Yn, K, S, acc_mask, radius, esc, ns)
+    for l in range(LANES):
+        if rows[l] != IDLE:
+            S[NFEV_L, l] += N_STAGES
+            S[NSTEPS_L, l] += 1.0
+
+
+@njit(cache=True, nogil=True)
+def _lane_prepare(S, l, max_steps, max_step):
+    """Status before lane l's next attempt (OK, MAX_STEPS or STEP_UNDERFLOW); sets its
+    attempt size S[HH, l] = min(proposal, distance to S[TSTOP, l], max_step) and whether it
+    was clamped.  Never steps past S[TSTOP, l]."""
+    if S[NSTEPS_L, l] >= max_steps:
+        return MAX_STEPS
+    t = S[T, l]
+    h = S[HPROP, l]
+    hh = min(h, S[TSTOP, l] - t, max_step)
+    S[HH, l] = hh
+    S[CLAMPED, l] = 1.0 if hh < h else 0.0
+    if hh <= 10.0 * EPS * max(abs(t), 1e-300):
+        return STEP_UNDERFLOW
+    return OK
+
+
+@njit(cache=True, nogil=True)
+def _lane_mirror(Y, K, S, rows):
+    """Idle lanes copy the state, FSAL stage and attempt size of a running lane, so that
+    their (discarded) arithmetic stays on a valid trajectory; False when none is running."""
+    ref = -1
+    for l in range(LANES):
+        if rows[l] != IDLE:
+            ref = l
+            break
+    if ref < 0:
+        return False
+    n = Y.shape[0]
+    for l in range(LANES):
+        if rows[l] == IDLE:
+            for k in range(n):
+                Y[k, l] = Y[k, ref]
+                K[0, k, l] = K[0, k, ref]
+            S[HH, l] = S[HH, ref]
+    return True
+
+
+# ---- starting a row in a lane ---------------------------------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def _lane_take_row(l, y1, t, a0, a1, Y, S, ACC):
+    """Lane l starts afresh at state y1 and time t, with (a0, a1) accumulated: the one row
+    loader of every family."""
+    for k in range(y1.shape[0]):
+        Y[k, l] = y1[k]
+    for q in range(N_SLOTS):
+        S[q, l] = 0.0
+    S[T, l] = t
+    S[PREV, l] = np.nan
+    ACC[0, l] = a0
+    ACC[1, l] = a1
+
+
+@njit(cache=True, nogil=True)
+def _lane_begin(l, y1, span, first_step, p, rtol, atol, K, S, f1, w1, w2, sysid, JW):
+    """K[0] = F(y1) and the first step proposal of lane l (``first_step`` if > 0, else
+    Hairer's heuristic over ``span``)."""
+    _f(y1, p, f1, sysid, JW)
+    for k in range(y1.shape[0]):
+        K[0, k, l] = f1[k]
+    S[NFEV_L, l] = 1.0
+    if first_step > 0.0:
+        S[HPROP, l] = first_step
+    else:
+        S[HPROP, l] = _initial_step(y1, f1, p, rtol, atol, span, w1, w2, sysid, JW)
+        S[NFEV_L, l] = 2.0
+
+
+@njit(cache=True, nogil=True)
+def _lane_scratch(n):
+    """Lane arrays of an n-vector: stages K, states Y, Yt, Yn, the observable per stage G
+    (Re g in G[i], Im g in G[STRIDE + i]), the solver state S and the quadrature sums ACC."""
+    return (np.zeros((N_STAGES + 1, n, LANES)), np.zeros((n, LANES)), np.zeros((n, LANES)),
+            np.zeros((n, LANES)), np.zeros((2 * STRIDE, LANES)),
+            np.zeros((N_SLOTS, LANES)), np.zeros((2, LANES)))
+
+
+@njit(cache=True, nogil=True)
+def _lane_step_scratch():
+    """Per-lane step arrays: error norms, cos/sin of ωt, quadrature weights QW, the accept,
+    quadrature and escape masks, and the row each lane holds (IDLE: none)."""
+    return (np.zeros(LANES), np.zeros(LANES), np.zeros(LANES), np.zeros((3, LANES)),
+            np.zeros(LANES), np.zeros(LANES), np.zeros(LANES),
+            np.full(LANES, IDLE, dtype=np.int64))
+
+
+@njit(cache=True, nogil=True)
+def _start_scratch(size, n):
+    """Vectors of one start (the initial step heuristic) of a ``size``-vector, and a Jacobian
+    (n, n) per lane for the variational system."""
+    return (np.empty(size), np.empty(size), np.empty(size), np.empty(size),
+            np.empty((LANES, n, n)))
+
+
+# ---- fixed horizon --------------------------------------------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def _load_fourier(i, l, x0s, t0s, h0s, acc0s, p, rtol, atol, t_end, t_window, radius,
+                  max_steps, max_step, Y, K, S, ACC, y1, f1, w1, w2, JW):
+    """Start row i in lane l; returns the status, OK meaning that the lane is ready for an
+    attempt (DONE: finished already)."""
+    for k in range(y1.shape[0]):
+        y1[k] = x0s[i, k]
+    t = t0s[i]
+    _lane_take_row(l, y1, t, acc0s[i, 0], acc0s[i, 1], Y, S, ACC)
+    if _escaped(y1, radius):
+        return ESCAPED
+    if not t < t_end:
+        return DONE
+    _lane_begin(l, y1, t_end - t, h0s[i], p, rtol, atol, K, S, f1, w1, w2, 0, JW[l])
+    if t < t_window:
+        S[TSTOP, l] = t_window
+        S[QUAD, l] = 0.0
+    else:
+        S[TSTOP, l] = t_end
+        S[QUAD, l] = 1.0
+    return _lane_prepare(S, l, max_steps, max_step)
+
+
+@njit(cache=True, nogil=True)
+def _finish_fourier(i, l, status, h0, Y, S, ACC, out_acc, out_status, out_nfev, out_state,
+                    out_h):
+    n = Y.shape[0]
+    out_acc[i, 0] = ACC[0, l]
+    out_acc[i, 1] = ACC[1, l]
+    out_status[i] = status
+    out_nfev[i] = int(S[NFEV_L, l])
+    out_h[i] = S[HPROP, l] if S[HPROP, l] > 0.0 else h0
+    for k in range(n):
+        out_state[i, k] = Y[k, l]
+
+
+@njit(cache=True, nogil=True)
+def _next_fourier(l, nxt, x0s, t0s, h0s, acc0s, p, rtol, atol, t_end, t_window, radius,
+                  max_steps, max_step, Y, K, S, ACC, rows, y1, f1, w1, w2, JW, out_acc,
+                  out_status, out_nfev, out_state, out_h):
+    """Give lane l the next rows from ``nxt`` until one needs stepping (rows finished at
+    their start are written); returns the new ``nxt``.  rows[l] = IDLE when none is left."""
+    m = x0s.shape[0]
+    rows[l] = IDLE
+    while nxt < m:
+        i = nxt
+        nxt += 1
+        status = _load_fourier(i, l, x0s, t0s, h0s, acc0s, p, rtol, atol, t_end, t_window,
+                               radius, max_steps, max_step, Y, K, S, ACC, y1, f1, w1, w2, JW)
+        if status == OK:
+            rows[l] = i
+            return nxt
+        _finish_fourier(i, l, OK if status == DONE else status, h0s[i], Y, S, ACC, out_acc,
+                        out_status, out_nfev, out_state, out_h)
+    return nxt
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def fourier_batch(x0s, t0s, h0s, acc0s, p, rtol, atol, t_end, t_window, omega, obs, radius,
+                  max_steps, max_step, out_acc, out_status, out_nfev, out_state, out_h):
+    """∫ g(x(t)) e^{-i omega t} dt over [max(t0, t_window), t_end] for every row of x0s.
+
+    Row i starts at time t0s[i] from state x0s[i] with step proposal h0s[i] (0: Hairer's
+    heuristic chooses it) and the quadrature acc0s[i] already accumulated (all zero: a fresh
+    start); g = x[obs] or the expression observable.
+
+    out_acc (m, 2): real and imaginary part; out_status, out_nfev (m,) int64 (RHS
+    evaluations); out_state (m, n): the state at t_end (or where the trajectory stopped);
+    out_h (m,): the step proposal at t_end, so that a later call can continue.
     """
     m, n = x0s.shape
-    K, ytmp, ynew, gst, st = _workspace(n)
-    acc = np.zeros(2)
-    y = np.empty(n)
-    n_max = max(1, int(math.floor(t_max / period + 1e-9)))
-    for i in range(m):
-        for k in range(n):
-            y[k] = x0s[i, k]
-        st[:] = 0.0
-        acc[:] = 0.0  # a row that starts outside the domain reports 0, not the last row's
-        status = ESCAPED if _escaped(y, radius) else OK
-        t = 0.0
-        previous = np.nan
-        calm = 0
-        converged = 0
-        if status == OK:
-            _start(y, 0.0, period, p, meth, rtol, atol, first_step, st, K, ytmp, ynew)
-        for j in range(1, n_max + 1):
+    K, Y, Yt, Yn, G, S, ACC = _lane_scratch(n)
+    err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
+    y1, f1, w1, w2, JW = _start_scratch(n, n)
+    nxt = 0
+    for l in range(LANES):
+        nxt = _next_fourier(l, nxt, x0s, t0s, h0s, acc0s, p, rtol, atol, t_end, t_window,
+                            radius, max_steps, max_step, Y, K, S, ACC, rows, y1, f1, w1, w2,
+                            JW, out_acc, out_status, out_nfev, out_state, out_h)
+    while _lane_mirror(Y, K, S, rows):
+        _lane_attempt(Y, S, p, K, Yt, Yn, G, obs)
+        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, n, omega, radius, err, acc_mask,
+                     quad_mask, esc, ct, st, QW)
+        for l in range(LANES):
+            i = rows[l]
+            if i == IDLE:
+                continue
+            status = OK
+            if esc[l] != 0.0:
+                status = ESCAPED
+            elif not S[T, l] < S[TSTOP, l] and S[QUAD, l] == 0.0:
+                S[TSTOP, l] = t_end  # the window starts: integrate on with the quadrature
+                S[QUAD, l] = 1.0
+            if status == OK and not S[T, l] < S[TSTOP, l]:
+                status = DONE  # reached t_end
+            if status == OK:
+                status = _lane_prepare(S, l, max_steps, max_step)
             if status != OK:
-                break
-            acc[:] = 0.0
-            status, t = _advance(y, t, j * period, p, meth, rtol, atol, max_step, max_steps,
-                                 radius, st, K, ytmp, ynew, gst, obs, True, omega, acc)
-            theta = math.atan2(acc[1], acc[0])
-            if previous == previous and _circle_distance(theta, previous) < tol:
-                calm += 1
-            else:
-                calm = 0
-            previous = theta
-            if calm >= settle and t >= t_min:
-                converged = 1
-                break
-        out_acc[i, 0] = acc[0]
-        out_acc[i, 1] = acc[1]
-        out_status[i] = status
-        out_nfev[i] = int(st[NFEV])
-        out_horizon[i] = t
-        out_converged[i] = converged
-        for k in range(n):
-            out_state[i, k] = y[k]
+                _finish_fourier(i, l, OK if status == DONE else status, h0s[i], Y, S, ACC,
+                                out_acc, out_status, out_nfev, out_state, out_h)
+                nxt = _next_fourier(l, nxt, x0s, t0s, h0s, acc0s, p, rtol, atol, t_end,
+                                    t_window, radius, max_steps, max_step, Y, K, S, ACC, rows,
+                                    y1, f1, w1, w2, JW, out_acc, out_status, out_nfev,
+                                    out_state, out_h)
+
+
+# ---- sampling --------------------------------------------------------------------------------
 
 
 @njit(cache=True, nogil=True)
-def ode_sample_batch(x0s, p, meth, rtol, atol, times, radius, max_steps, first_step, max_step,
-                     out_states, out_status):
+def _sample_outputs(i, l, times, Y, S, J, out_states):
+    """Write lane l's state for every output time it has reached (times[J[l]] <= t), then
+    stop at the next one; returns DONE when all are written, else OK."""
+    nt = times.shape[0]
+    n = Y.shape[0]
+    while J[l] < nt and not times[J[l]] > S[T, l]:
+        for k in range(n):
+            out_states[i, J[l], k] = Y[k, l]
+        J[l] += 1
+    if J[l] == nt:
+        return DONE
+    S[TSTOP, l] = times[J[l]]
+    return OK
+
+
+@njit(cache=True, nogil=True)
+def _finish_sample(i, l, status, J, times, out_states, out_status):
+    """Row i ends: NaN for the output times a failed trajectory did not reach."""
+    for j in range(J[l], times.shape[0]):
+        for k in range(out_states.shape[2]):
+            out_states[i, j, k] = np.nan
+    out_status[i] = OK if status == DONE else status
+
+
+@njit(cache=True, nogil=True)
+def _next_sample(l, nxt, x0s, p, rtol, atol, times, max_steps, first_step, max_step, Y, K, S,
+                 ACC, rows, J, y1, f1, w1, w2, JW, out_states, out_status):
+    """_next_fourier for sampling: row i starts at t = 0 (no domain check before the first
+    step)."""
+    m, n = x0s.shape
+    span = max(times[times.shape[0] - 1], 1e-300)
+    rows[l] = IDLE
+    while nxt < m:
+        i = nxt
+        nxt += 1
+        for k in range(n):
+            y1[k] = x0s[i, k]
+        _lane_take_row(l, y1, 0.0, 0.0, 0.0, Y, S, ACC)
+        _lane_begin(l, y1, span, first_step, p, rtol, atol, K, S, f1, w1, w2, 0, JW[l])
+        J[l] = 0
+        status = _sample_outputs(i, l, times, Y, S, J, out_states)
+        if status == OK:
+            status = _lane_prepare(S, l, max_steps, max_step)
+        if status == OK:
+            rows[l] = i
+            return nxt
+        _finish_sample(i, l, status, J, times, out_states, out_status)
+    return nxt
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def sample_batch(x0s, p, rtol, atol, times, radius, max_steps, first_step, max_step,
+                 out_states, out_status):
     """States at the increasing ``times`` (>= 0) of the trajectory from each row of x0s.
 
-    out_states : (m, len(times), n) written (NaN after a failure); out_status : (m,) written.
+    Each output time is a stop of the integration.  out_states (m, len(times), n) written
+    (NaN after a failure); out_status (m,) written.
     """
     m, n = x0s.shape
-    nt = times.shape[0]
-    K, ytmp, ynew, gst, st = _workspace(n)
-    acc = np.zeros(2)
-    y = np.empty(n)
-    for i in range(m):
-        for k in range(n):
-            y[k] = x0s[i, k]
-        st[:] = 0.0
-        status = OK
-        t = 0.0
-        _start(y, 0.0, max(times[nt - 1], 1e-300), p, meth, rtol, atol, first_step, st, K,
-               ytmp, ynew)
-        for j in range(nt):
-            if status == OK and times[j] > t:
-                status, t = _advance(y, t, times[j], p, meth, rtol, atol, max_step, max_steps,
-                                     radius, st, K, ytmp, ynew, gst, 0, False, 0.0, acc)
-            for k in range(n):
-                out_states[i, j, k] = y[k] if status == OK else np.nan
-        out_status[i] = status
+    K, Y, Yt, Yn, G, S, ACC = _lane_scratch(n)
+    err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
+    y1, f1, w1, w2, JW = _start_scratch(n, n)
+    J = np.zeros(LANES, dtype=np.int64)  # the next output time of each lane
+    nxt = 0
+    for l in range(LANES):
+        nxt = _next_sample(l, nxt, x0s, p, rtol, atol, times, max_steps, first_step,
+                           max_step, Y, K, S, ACC, rows, J, y1, f1, w1, w2, JW, out_states,
+                           out_status)
+    while _lane_mirror(Y, K, S, rows):
+        _lane_attempt(Y, S, p, K, Yt, Yn, G, 0)
+        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, n, 0.0, radius, err, acc_mask,
+                     quad_mask, esc, ct, st, QW)
+        for l in range(LANES):
+            i = rows[l]
+            if i == IDLE:
+                continue
+            status = ESCAPED if esc[l] != 0.0 else OK
+            if status == OK and not S[T, l] < S[TSTOP, l]:
+                status = _sample_outputs(i, l, times, Y, S, J, out_states)
+            if status == OK:
+                status = _lane_prepare(S, l, max_steps, max_step)
+            if status != OK:
+                _finish_sample(i, l, status, J, times, out_states, out_status)
+                nxt = _next_sample(l, nxt, x0s, p, rtol, atol, times, max_steps, first_step,
+                                   max_step, Y, K, S, ACC, rows, J, y1, f1, w1, w2, JW,
+                                   out_states, out_status)
 
 
-@njit(cache=True, nogil=True)
-def ode_section_crossings(x0, p, meth, rtol, atol, t_end, var, level, radius, max_steps,
-                          out_t, out_states):
+@njit(cache=True, nogil=True, error_model="numpy")
+def section_crossings(x0, p, rtol, atol, t_end, var, level, radius, max_steps, out_t,
+                      out_states):
     """Upward crossings of x[var] = level along the trajectory from x0, over [0, t_end].
 
     Each crossing is located to round-off by the Illinois method on the step size of one RK
     step from the last accepted point (the step polynomial is accurate to the method's order).
-    Fills out_t (k,) and out_states (k, n) up to their length; returns (count, status).
+    One trajectory, in lane 0 (other lanes mirror it).  Fills out_t (k,) and out_states (k, n)
+    up to their length; returns (count, status).
     """
     n = x0.shape[0]
-    K, ytmp, ynew, gst, st = _workspace(n)
-    Kc = np.empty((N_STAGES_MAX + 1, n))
-    yc = np.empty(n)
-    y = x0.copy()
+    K, Y, Yt, Yn, G, S, ACC = _lane_scratch(n)
+    err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
+    y1, f1, w1, w2, JW = _start_scratch(n, n)
+    Kc = np.zeros_like(K)
+    Y0 = np.zeros((n, LANES))
+    Yc = np.zeros((n, LANES))
+    Sc = np.zeros((N_SLOTS, LANES))
+    for k in range(n):
+        y1[k] = x0[k]
+    _lane_take_row(0, y1, 0.0, 0.0, 0.0, Y, S, ACC)
+    _lane_begin(0, y1, t_end, 0.0, p, rtol, atol, K, S, f1, w1, w2, 0, JW[0])
+    S[TSTOP, 0] = t_end
+    rows[0] = 0
     cap = out_t.shape[0]
     count = 0
-    t = 0.0
-    _start(y, t, t_end, p, meth, rtol, atol, 0.0, st, K, ytmp, ynew)
-    while t < t_end and count < cap:
-        if st[NSTEPS] >= max_steps:
-            return count, MAX_STEPS
-        status, accepted, hh = _step(y, t, t_end, p, meth, rtol, atol, np.inf, st, K, ytmp,
-                                     ynew, gst, var)
+    status = _lane_prepare(S, 0, max_steps, np.inf) if (0.0 < t_end and cap > 0) else DONE
+    while status == OK:
+        _lane_mirror(Y, K, S, rows)
+        t = S[T, 0]
+        for k in range(n):
+            for l in range(LANES):
+                Y0[k, l] = Y[k, l]
+                Kc[0, k, l] = K[0, k, l]
+        _lane_attempt(Y, S, p, K, Yt, Yn, G, var)
+        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, n, 0.0, radius, err, acc_mask,
+                     quad_mask, esc, ct, st, QW)
+        if acc_mask[0] != 0.0:
+            hh = S[HH, 0]
+            f0 = Y0[var, 0] - level
+            fn = Y[var, 0] - level
+            if f0 < 0.0 <= fn:
+                # Illinois (modified regula falsi) on h in [0, hh]; Kc[0] = F(y) is reused.
+                lo, hi, flo, fhi = 0.0, hh, f0, fn
+                side = 0
+                hc = hh
+                for _ in range(60):
+                    hc = (lo * fhi - hi * flo) / (fhi - flo)
+                    for l in range(LANES):
+                        Sc[HH, l] = hc
+                    _lane_attempt(Y0, Sc, p, Kc, Yt, Yc, G, var)
+                    fc = Yc[var, 0] - level
+                    if fc == 0.0 or hi - lo <= 4.0 * EPS * max(abs(t), 1.0):
+                        break
+                    if (fc < 0.0) == (flo < 0.0):
+                        lo, flo = hc, fc
+                        if side == -1:
+                            fhi *= 0.5
+                        side = -1
+                    else:
+                        hi, fhi = hc, fc
+                        if side == 1:
+                            flo *= 0.5
+                        side = 1
+                out_t[count] = t + hc
+                for k in range(n):
+                    out_states[count, k] = Yc[k, 0]
+                count += 1
+        if esc[0] != 0.0:
+            status = ESCAPED
+        elif not S[T, 0] < S[TSTOP, 0] or count >= cap:
+            status = DONE
+        else:
+            status = _lane_prepare(S, 0, max_steps, np.inf)
+    return count, (OK if status == DONE else status)
+
+
+# ---- adaptive horizon -----------------------------------------------------------------------
+
+
+@njit(cache=True, nogil=True)
+def _period_end(l, status, period, n_max, t_min, tol, settle, max_steps, max_step, S, ACC):
+    """After integrating lane l's current period (to its end, or stopped with ``status``):
+    the period's estimate Θ_k = ∠ACC updates the calm count; returns OK when the lane starts
+    the next period (ready for an attempt), else the trajectory's final status (DONE: settled
+    or at the last period, without failure)."""
+    while True:
+        theta = math.atan2(ACC[1, l], ACC[0, l])
+        previous = S[PREV, l]
+        if previous == previous and _circle_distance(theta, previous) < tol:
+            S[CALM, l] += 1.0
+        else:
+            S[CALM, l] = 0.0
+        S[PREV, l] = theta
+        if S[CALM, l] >= settle and S[T, l] >= t_min:
+            S[CONV, l] = 1.0
+            return DONE if status == OK else status
         if status != OK:
-            return count, status
-        if not accepted:
-            continue
-        f0 = y[var] - level
-        f1 = ynew[var] - level
-        if f0 < 0.0 <= f1:
-            # Illinois (modified regula falsi) on h in [0, hh]; Kc[0] = F(y) is reused.
-            for k in range(n):
-                Kc[0, k] = K[0, k]
-            lo, hi, flo, fhi = 0.0, hh, f0, f1
-            side = 0
-            hc = hh
-            for _ in range(60):
-                hc = (lo * fhi - hi * flo) / (fhi - flo)
-                _attempt(y, hc, p, meth, Kc, ytmp, yc, gst, var, 0)
-                fc = yc[var] - level
-                if fc == 0.0 or hi - lo <= 4.0 * EPS * max(abs(t), 1.0):
-                    break
-                if (fc < 0.0) == (flo < 0.0):
-                    lo, flo = hc, fc
-                    if side == -1:
-                        fhi *= 0.5
-                    side = -1
-                else:
-                    hi, fhi = hc, fc
-                    if side == 1:
-                        flo *= 0.5
-                    side = 1
-            out_t[count] = t + hc
-            for k in range(n):
-                out_states[count, k] = yc[k]
-            count += 1
-        t = t_end if hh == t_end - t else t + hh
-        _accept(y, ynew, K, meth)
-        if _escaped(y, radius):
-            return count, ESCAPED
-    return count, OK
+            return status
+        j = S[PERIOD, l]
+        if j >= n_max:
+            return DONE
+        j += 1.0
+        S[PERIOD, l] = j
+        ACC[0, l] = 0.0
+        ACC[1, l] = 0.0
+        S[TSTOP, l] = j * period
+        status = _lane_prepare(S, l, max_steps, max_step)
+        if status == OK:
+            return OK
 
 
-RESCALE_ABOVE = 1e32  # M is divided by its norm when it exceeds this (scalar: keeps directions)
-JACOBI_MAX_SWEEPS = 60  # cyclic Jacobi converges quadratically: a few sweeps for n <= 10
-JACOBI_TOL = 1e-32  # stop when the off-diagonal mass is below (1e-16)^2 of the diagonal
+@njit(cache=True, nogil=True)
+def _finish_adaptive(i, l, status, Y, S, ACC, out_acc, out_status, out_nfev, out_state,
+                     out_horizon, out_converged):
+    n = Y.shape[0]
+    out_acc[i, 0] = ACC[0, l]
+    out_acc[i, 1] = ACC[1, l]
+    out_status[i] = OK if status == DONE else status
+    out_nfev[i] = int(S[NFEV_L, l])
+    out_horizon[i] = S[T, l]
+    out_converged[i] = int(S[CONV, l])
+    for k in range(n):
+        out_state[i, k] = Y[k, l]
+
+
+@njit(cache=True, nogil=True)
+def _next_adaptive(l, nxt, x0s, p, rtol, atol, period, n_max, t_min, tol, settle, radius,
+                   max_steps, first_step, max_step, Y, K, S, ACC, rows, y1, f1, w1, w2, JW,
+                   out_acc, out_status, out_nfev, out_state, out_horizon, out_converged):
+    """_next_fourier for the adaptive horizon: row i starts at t = 0 in its first period."""
+    m, n = x0s.shape
+    rows[l] = IDLE
+    while nxt < m:
+        i = nxt
+        nxt += 1
+        for k in range(n):
+            y1[k] = x0s[i, k]
+        _lane_take_row(l, y1, 0.0, 0.0, 0.0, Y, S, ACC)
+        S[PERIOD, l] = 1.0
+        S[TSTOP, l] = period
+        S[QUAD, l] = 1.0
+        if _escaped(y1, radius):
+            status = ESCAPED
+        else:
+            _lane_begin(l, y1, period, first_step, p, rtol, atol, K, S, f1, w1, w2, 0, JW[l])
+            status = _lane_prepare(S, l, max_steps, max_step)
+            if status != OK:
+                status = _period_end(l, status, period, n_max, t_min, tol, settle, max_steps,
+                                     max_step, S, ACC)
+        if status == OK:
+            rows[l] = i
+            return nxt
+        _finish_adaptive(i, l, status, Y, S, ACC, out_acc, out_status, out_nfev, out_state,
+                         out_horizon, out_converged)
+    return nxt
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def adaptive_batch(x0s, p, rtol, atol, period, t_min, t_max, tol, settle, omega, obs, radius,
+                   max_steps, first_step, max_step, out_acc, out_status, out_nfev, out_state,
+                   out_horizon, out_converged):
+    """Last-period Fourier averages with a horizon chosen per trajectory.
+
+    The per-period estimate Θ_k = ∠∫_{(k−1)T0}^{k T0} g e^{-iωt} dt converges exponentially
+    once the transient has died.  Each trajectory stops at the first k T0 >= t_min at which
+    ``settle`` successive estimates differ by less than ``tol`` rad, at the last whole period
+    before t_max, or on failure.  out_acc (m, 2) holds the last period's integral (0 for a
+    row that starts outside the domain); out_horizon (m,) the horizon used; out_converged (m,)
+    1 where the estimate settled.
+    """
+    m, n = x0s.shape
+    n_max = max(1, int(math.floor(t_max / period + 1e-9)))
+    K, Y, Yt, Yn, G, S, ACC = _lane_scratch(n)
+    err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
+    y1, f1, w1, w2, JW = _start_scratch(n, n)
+    nxt = 0
+    for l in range(LANES):
+        nxt = _next_adaptive(l, nxt, x0s, p, rtol, atol, period, n_max, t_min, tol, settle,
+                             radius, max_steps, first_step, max_step, Y, K, S, ACC, rows, y1,
+                             f1, w1, w2, JW, out_acc, out_status, out_nfev, out_state,
+                             out_horizon, out_converged)
+    while _lane_mirror(Y, K, S, rows):
+        _lane_attempt(Y, S, p, K, Yt, Yn, G, obs)
+        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, n, omega, radius, err, acc_mask,
+                     quad_mask, esc, ct, st, QW)
+        for l in range(LANES):
+            i = rows[l]
+            if i == IDLE:
+                continue
+            status = ESCAPED if esc[l] != 0.0 else OK
+            boundary = status == OK and not S[T, l] < S[TSTOP, l]
+            if status == OK and not boundary:
+                status = _lane_prepare(S, l, max_steps, max_step)
+            if status != OK or boundary:
+                status = _period_end(l, status, period, n_max, t_min, tol, settle, max_steps,
+                                     max_step, S, ACC)
+                if status != OK:
+                    _finish_adaptive(i, l, status, Y, S, ACC, out_acc, out_status, out_nfev,
+                                     out_state, out_horizon, out_converged)
+                    nxt = _next_adaptive(l, nxt, x0s, p, rtol, atol, period, n_max, t_min,
+                                         tol, settle, radius, max_steps, first_step, max_step,
+                                         Y, K, S, ACC, rows, y1, f1, w1, w2, JW, out_acc,
+                                         out_status, out_nfev, out_state, out_horizon,
+                                         out_converged)
+
+
+# ---- finite-time Lyapunov exponents ---------------------------------------------------------
 
 
 @njit(cache=True, nogil=True)
@@ -598,105 +805,124 @@ def _log_largest_singular_value(M):
 
 
 @njit(cache=True, nogil=True)
-def ode_ftle_batch(x0s, p, meth, rtol, atol, t_end, radius, max_steps, first_step, max_step,
-                   out_ftle, out_status, out_nfev, out_state):
+def _rescale_lane(l, Y, K, S, Mv):
+    """Lane l's M divided by its largest |entry| when that passes RESCALE_ABOVE (or its
+    inverse) after an accepted step, and the FSAL stage with it (F is linear in M); the log
+    of the factor goes to S[LOGSCALE, l]."""
+    n = Mv.shape[0]
+    size = Y.shape[0]
+    for a in range(n):
+        for b in range(n):
+            Mv[a, b] = Y[n + a * n + b, l]
+    shift = _rescale_matrix(Mv)
+    if shift != 0.0:
+        S[LOGSCALE, l] += shift
+        for a in range(n):
+            for b in range(n):
+                Y[n + a * n + b, l] = Mv[a, b]
+        for c in range(n, size):
+            K[0, c, l] /= math.exp(shift)
+
+
+@njit(cache=True, nogil=True)
+def _finish_ftle(i, l, status, t_end, Y, S, Mv, out_ftle, out_status, out_nfev, out_state,
+                 out_matrix, out_log_scale):
+    n = Mv.shape[0]
+    for a in range(n):
+        for b in range(n):
+            Mv[a, b] = Y[n + a * n + b, l]
+    out_ftle[i] = (S[LOGSCALE, l] + _log_largest_singular_value(Mv)) / t_end \
+        if status == DONE else np.nan
+    out_status[i] = OK if status == DONE else status
+    out_nfev[i] = int(S[NFEV_L, l])
+    for k in range(n):
+        out_state[i, k] = Y[k, l]
+    if i < out_matrix.shape[0]:  # M(t_end) = out_matrix * exp(out_log_scale) when asked
+        for a in range(n):
+            for b in range(n):
+                out_matrix[i, a, b] = Mv[a, b]
+        out_log_scale[i] = S[LOGSCALE, l]
+
+
+@njit(cache=True, nogil=True)
+def _next_ftle(l, nxt, x0s, p, rtol, atol, t_end, radius, max_steps, first_step, max_step, Y,
+               K, S, ACC, rows, Mv, y1, f1, w1, w2, JW, out_ftle, out_status, out_nfev,
+               out_state, out_matrix, out_log_scale):
+    """_next_fourier for the variational system: u = (x0, I) at t = 0."""
+    m, n = x0s.shape
+    size = Y.shape[0]
+    rows[l] = IDLE
+    while nxt < m:
+        i = nxt
+        nxt += 1
+        for k in range(size):
+            y1[k] = 0.0
+        for k in range(n):
+            y1[k] = x0s[i, k]
+            y1[n + k * n + k] = 1.0
+        _lane_take_row(l, y1, 0.0, 0.0, 0.0, Y, S, ACC)
+        S[TSTOP, l] = t_end
+        if _escaped(y1[:n], radius):
+            status = ESCAPED
+        else:
+            _lane_begin(l, y1, t_end, first_step, p, rtol, atol, K, S, f1, w1, w2, 1, JW[l])
+            status = _lane_prepare(S, l, max_steps, max_step) if 0.0 < t_end else DONE
+        if status == OK:
+            rows[l] = i
+            return nxt
+        _finish_ftle(i, l, status, t_end, Y, S, Mv, out_ftle, out_status, out_nfev, out_state,
+                     out_matrix, out_log_scale)
+    return nxt
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def ftle_batch(x0s, p, rtol, atol, t_end, radius, max_steps, first_step, max_step, out_ftle,
+               out_status, out_nfev, out_state, out_matrix, out_log_scale):
     """Largest finite-time Lyapunov exponent log σ_max(M(T)) / T (Sec. III.A).
 
     M solves M' = J(φ(t, x)) M, M(0) = I, integrated with the state (steps controlled on the
     state).  M is rescaled by a scalar whenever it grows past RESCALE_ABOVE, so long horizons
     neither overflow nor lose the leading direction; the scale is added back in the log.
-    out_ftle (m,), out_status (m,), out_nfev (m,), out_state (m, n) are written.
+    out_ftle (m,), out_status (m,), out_nfev (m,), out_state (m, n) are written; so are
+    out_matrix (m, n, n) and out_log_scale (m,), M(T) = out_matrix e^{out_log_scale}, when
+    they have m rows (none: not asked for).
     """
     m, n = x0s.shape
     size = n + n * n
-    K, ytmp, ynew, gst, st = _workspace(size)
-    u = np.empty(size)
+    K, Y, Yt, Yn, G, S, ACC = _lane_scratch(size)
+    err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
     Mv = np.empty((n, n))
-    for i in range(m):
-        u[:] = 0.0
-        for k in range(n):
-            u[k] = x0s[i, k]
-            u[n + k * n + k] = 1.0
-        st[:] = 0.0
-        log_scale = 0.0
-        t = 0.0
-        status = ESCAPED if _escaped(u[:n], radius) else OK
-        if status == OK:
-            _start(u, 0.0, t_end, p, meth, rtol, atol, first_step, st, K, ytmp, ynew, 1)
-        while status == OK and t < t_end:
-            if st[NSTEPS] >= max_steps:
-                status = MAX_STEPS
-                break
-            status, accepted, hh = _step(u, t, t_end, p, meth, rtol, atol, max_step, st, K,
-                                         ytmp, ynew, gst, 0, 1)
-            if status != OK or not accepted:
+    y1, f1, w1, w2, JW = _start_scratch(size, n)  # a Jacobian per lane: evaluations apart
+    nxt = 0
+    for l in range(LANES):
+        nxt = _next_ftle(l, nxt, x0s, p, rtol, atol, t_end, radius, max_steps, first_step,
+                         max_step, Y, K, S, ACC, rows, Mv, y1, f1, w1, w2, JW, out_ftle,
+                         out_status, out_nfev, out_state, out_matrix, out_log_scale)
+    while _lane_mirror(Y, K, S, rows):
+        _lane_attempt_var(Y, S, p, K, Yt, Yn, G, JW)
+        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, n, 0.0, radius, err, acc_mask,
+                     quad_mask, esc, ct, st, QW)
+        for l in range(LANES):
+            i = rows[l]
+            if i == IDLE:
                 continue
-            t = t_end if hh == t_end - t else t + hh
-            _accept(u, ynew, K, meth)
-            if _escaped(u[:n], radius):
-                status = ESCAPED
-                break
-            for a in range(n):
-                for b in range(n):
-                    Mv[a, b] = u[n + a * n + b]
-            shift = _rescale_matrix(Mv)
-            if shift != 0.0:
-                log_scale += shift
-                for a in range(n):
-                    for b in range(n):
-                        u[n + a * n + b] = Mv[a, b]
-                # F(u) at the new point is linear in M: rescale the stored FSAL stage too.
-                for c in range(n, size):
-                    K[0, c] /= math.exp(shift)
-        for a in range(n):
-            for b in range(n):
-                Mv[a, b] = u[n + a * n + b]
-        out_ftle[i] = (log_scale + _log_largest_singular_value(Mv)) / t_end \
-            if status == OK else np.nan
-        out_status[i] = status
-        out_nfev[i] = int(st[NFEV])
-        for k in range(n):
-            out_state[i, k] = u[k]
+            status = ESCAPED if esc[l] != 0.0 else OK
+            if status == OK and acc_mask[l] != 0.0:
+                _rescale_lane(l, Y, K, S, Mv)
+            if status == OK and not S[T, l] < S[TSTOP, l]:
+                status = DONE
+            if status == OK:
+                status = _lane_prepare(S, l, max_steps, max_step)
+            if status != OK:
+                _finish_ftle(i, l, status, t_end, Y, S, Mv, out_ftle, out_status, out_nfev,
+                             out_state, out_matrix, out_log_scale)
+                nxt = _next_ftle(l, nxt, x0s, p, rtol, atol, t_end, radius, max_steps,
+                                 first_step, max_step, Y, K, S, ACC, rows, Mv, y1, f1, w1, w2,
+                                 JW, out_ftle, out_status, out_nfev, out_state, out_matrix,
+                                 out_log_scale)
 
 
-@njit(cache=True, nogil=True)
-def map_ftle_batch(x0s, p, moduli, n_iter, radius, out_ftle, out_status, out_state):
-    """Largest FTLE of a map: log σ_max(Π_{t<T} J(x_t)) / T, with scalar rescaling."""
-    m, n = x0s.shape
-    y = np.empty(n)
-    ynew = np.empty(n)
-    M = np.empty((n, n))
-    Mn = np.empty((n, n))
-    J = np.empty((n, n))
-    for i in range(m):
-        for k in range(n):
-            y[k] = x0s[i, k]
-        M[:, :] = 0.0
-        for k in range(n):
-            M[k, k] = 1.0
-        log_scale = 0.0
-        status = OK
-        for _ in range(n_iter):
-            if _escaped(y, radius):
-                status = ESCAPED
-                break
-            jac(y, p, J)
-            for a in range(n):
-                for b in range(n):
-                    acc = 0.0
-                    for c in range(n):
-                        acc += J[a, c] * M[c, b]
-                    Mn[a, b] = acc
-            M[:, :] = Mn
-            log_scale += _rescale_matrix(M)
-            _map_step(y, p, moduli, ynew)
-            for k in range(n):
-                y[k] = ynew[k]
-        out_ftle[i] = (log_scale + _log_largest_singular_value(M)) / n_iter \
-            if status == OK else np.nan
-        out_status[i] = status
-        for k in range(n):
-            out_state[i, k] = y[k]
+# ---- maps -----------------------------------------------------------------------------------
 
 
 @njit(cache=True, nogil=True)
@@ -708,48 +934,218 @@ def _map_step(y, p, moduli, ynew):
             ynew[k] = ynew[k] - mod * math.floor(ynew[k] / mod)
 
 
+@njit(cache=True, nogil=True, error_model="numpy")
+def _map_step_lanes(Y, p, moduli, Yn):
+    """_map_step in every lane, then Y <- Yn."""
+    n = Y.shape[0]
+    for l in range(LANES):
+        rhs(Y[:, l], p, Yn[:, l])
+    for k in range(n):
+        mod = moduli[k]
+        for l in range(LANES):
+            v = Yn[k, l]
+            Y[k, l] = v - mod * math.floor(v / mod) if mod > 0.0 else v
+
+
 @njit(cache=True, nogil=True)
+def _map_load(x0s, g, Y, live):
+    """Orbits g .. g + LANES - 1 of the batch into the lanes (a lane past its end repeats the
+    last row and is not live); returns the number of live lanes."""
+    m, n = x0s.shape
+    for l in range(LANES):
+        i = min(g + l, m - 1)
+        for k in range(n):
+            Y[k, l] = x0s[i, k]
+        live[l] = 1 if g + l < m else 0
+    return min(LANES, m - g)
+
+
+@njit(cache=True, nogil=True)
+def _map_escapes(g, Y, live, radius, out_status, out_state, left):
+    """Live lanes outside the domain (checked before each iteration): their status ESCAPED
+    and state are written, left[l] = 1 (the caller writes its own output), and they stop
+    being live; returns how many."""
+    n = Y.shape[0]
+    count = 0
+    for l in range(LANES):
+        left[l] = 0
+        if live[l] != 0 and _escaped(Y[:, l], radius):
+            out_status[g + l] = ESCAPED
+            for k in range(n):
+                out_state[g + l, k] = Y[k, l]
+            live[l] = 0
+            left[l] = 1
+            count += 1
+    return count
+
+
+@njit(cache=True, nogil=True)
+def _map_follow(Y, live):
+    """Lanes that are not live take the state of the first live one, so that their
+    (discarded) arithmetic stays on an orbit of the map; returns that lane."""
+    ref = 0
+    for l in range(LANES):
+        if live[l] != 0:
+            ref = l
+            break
+    for l in range(LANES):
+        if live[l] == 0:
+            for k in range(Y.shape[0]):
+                Y[k, l] = Y[k, ref]
+    return ref
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
 def map_fourier_batch(x0s, p, moduli, n_iter, n_window, omega, obs, radius, out_acc,
                       out_status, out_state):
     """Sums of g(x_t) exp(-i omega t) for t = n_window, ..., n_iter (eq. Fourier_av2).
 
     x0s (m, n); out_acc (m, 2), out_status (m,), out_state (m, n) written.  ``moduli[k]`` > 0
-    reduces variable k modulo that period after every iteration.
+    reduces variable k modulo that period after every iteration.  The orbits of a group of
+    LANES share each e^{-iωt}; an orbit that leaves the domain is written and then follows a
+    live one (its sums are discarded).
     """
     m, n = x0s.shape
-    y = np.empty(n)
-    ynew = np.empty(n)
-    g = np.zeros(2 * N_STAGES_MAX)
-    for i in range(m):
-        for k in range(n):
-            y[k] = x0s[i, k]
-        re = 0.0
-        im = 0.0
-        status = OK
+    Y = np.zeros((n, LANES))
+    Yn = np.zeros((n, LANES))
+    RE = np.zeros(LANES)
+    IM = np.zeros(LANES)
+    GL = np.zeros((2 * STRIDE, LANES))
+    live = np.zeros(LANES, dtype=np.int64)
+    left = np.zeros(LANES, dtype=np.int64)
+    for g in range(0, m, LANES):
+        n_live = _map_load(x0s, g, Y, live)
+        for l in range(LANES):
+            RE[l] = 0.0
+            IM[l] = 0.0
         for it in range(n_iter + 1):
-            if _escaped(y, radius):
-                status = ESCAPED
+            gone = _map_escapes(g, Y, live, radius, out_status, out_state, left)
+            for l in range(LANES):
+                if left[l] != 0:
+                    out_acc[g + l, 0] = RE[l]
+                    out_acc[g + l, 1] = IM[l]
+            n_live -= gone
+            if n_live == 0:
                 break
+            _map_follow(Y, live)
             if it >= n_window:
                 ang = omega * it
-                _observe(y, p, obs, g, 0)
-                if COMPLEX_OBSERVABLE:  # g e^{-iθ} = (u cos θ + v sin θ) + i (v cos θ - u sin θ)
-                    c = math.cos(ang)
-                    s = math.sin(ang)
-                    re += g[0] * c + g[STRIDE] * s
-                    im += g[STRIDE] * c - g[0] * s
+                c = math.cos(ang)
+                sn = math.sin(ang)
+                if not EXPRESSION_OBSERVABLE:
+                    for l in range(LANES):
+                        RE[l] += Y[obs, l] * c
+                    for l in range(LANES):
+                        IM[l] -= Y[obs, l] * sn
                 else:
-                    re += g[0] * math.cos(ang)
-                    im -= g[0] * math.sin(ang)
+                    for l in range(LANES):
+                        _observe(Y[:, l], p, obs, GL[:, l], 0)
+                    if COMPLEX_OBSERVABLE:  # (u cos θ + v sin θ) + i (v cos θ - u sin θ)
+                        for l in range(LANES):
+                            RE[l] += GL[0, l] * c + GL[STRIDE, l] * sn
+                        for l in range(LANES):
+                            IM[l] += GL[STRIDE, l] * c - GL[0, l] * sn
+                    else:
+                        for l in range(LANES):
+                            RE[l] += GL[0, l] * c
+                        for l in range(LANES):
+                            IM[l] -= GL[0, l] * sn
             if it < n_iter:
-                _map_step(y, p, moduli, ynew)
+                _map_step_lanes(Y, p, moduli, Yn)
+        for l in range(LANES):
+            if live[l] != 0:
+                i = g + l
+                out_acc[i, 0] = RE[l]
+                out_acc[i, 1] = IM[l]
+                out_status[i] = OK
                 for k in range(n):
-                    y[k] = ynew[k]
-        out_acc[i, 0] = re
-        out_acc[i, 1] = im
-        out_status[i] = status
-        for k in range(n):
-            out_state[i, k] = y[k]
+                    out_state[i, k] = Y[k, l]
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def _rescale_products(Mn, M, LS, BIG):
+    """M[:, :, l] <- Mn[:, :, l] rescaled as ``_rescale_matrix`` does (divided by its
+    largest |entry| when that is beyond RESCALE_ABOVE or below its inverse), by blends;
+    LS[l] += the log of the factor (0.0 when not rescaled)."""
+    n = M.shape[0]
+    for l in range(LANES):
+        BIG[l] = 0.0
+    for a in range(n):
+        for b in range(n):
+            for l in range(LANES):
+                BIG[l] = max(BIG[l], abs(Mn[a, b, l]))
+    for a in range(n):
+        for b in range(n):
+            for l in range(LANES):
+                big = BIG[l]
+                scaled = big > RESCALE_ABOVE or (0.0 < big < 1.0 / RESCALE_ABOVE)
+                M[a, b, l] = Mn[a, b, l] / big if scaled else Mn[a, b, l]
+    for l in range(LANES):
+        big = BIG[l]
+        if big > RESCALE_ABOVE or (0.0 < big < 1.0 / RESCALE_ABOVE):
+            LS[l] += math.log(big)
+        else:
+            LS[l] += 0.0
+
+
+@njit(cache=True, nogil=True, error_model="numpy")
+def map_ftle_batch(x0s, p, moduli, n_iter, radius, out_ftle, out_status, out_state):
+    """Largest FTLE of a map: log σ_max(Π_{t<T} J(x_t)) / T, with scalar rescaling.  The
+    products M <- J(x_t) M are summed lane by lane in the innermost loop; an orbit that
+    leaves the domain is written and then follows a live one."""
+    m, n = x0s.shape
+    Y = np.zeros((n, LANES))
+    Yn = np.zeros((n, LANES))
+    M = np.zeros((n, n, LANES))
+    Mn = np.zeros((n, n, LANES))
+    JW = np.empty((LANES, n, n))
+    Mv = np.empty((n, n))
+    LS = np.zeros(LANES)
+    BIG = np.zeros(LANES)
+    live = np.zeros(LANES, dtype=np.int64)
+    left = np.zeros(LANES, dtype=np.int64)
+    for g in range(0, m, LANES):
+        n_live = _map_load(x0s, g, Y, live)
+        for l in range(LANES):
+            for a in range(n):
+                for b in range(n):
+                    M[a, b, l] = 1.0 if a == b else 0.0
+            LS[l] = 0.0
+        for _ in range(n_iter):
+            gone = _map_escapes(g, Y, live, radius, out_status, out_state, left)
+            for l in range(LANES):
+                if left[l] != 0:
+                    out_ftle[g + l] = np.nan
+            n_live -= gone
+            if n_live == 0:
+                break
+            ref = _map_follow(Y, live)
+            for l in range(LANES):
+                if live[l] == 0:
+                    for a in range(n):
+                        for b in range(n):
+                            M[a, b, l] = M[a, b, ref]
+            for l in range(LANES):
+                jac(Y[:, l], p, JW[l])
+            for a in range(n):
+                for b in range(n):
+                    for l in range(LANES):
+                        Mn[a, b, l] = 0.0
+                    for c in range(n):
+                        for l in range(LANES):
+                            Mn[a, b, l] += JW[l, a, c] * M[c, b, l]
+            _rescale_products(Mn, M, LS, BIG)
+            _map_step_lanes(Y, p, moduli, Yn)
+        for l in range(LANES):
+            if live[l] != 0:
+                i = g + l
+                for a in range(n):
+                    for b in range(n):
+                        Mv[a, b] = M[a, b, l]
+                out_ftle[i] = (LS[l] + _log_largest_singular_value(Mv)) / n_iter
+                out_status[i] = OK
+                for k in range(n):
+                    out_state[i, k] = Y[k, l]
 
 
 @njit(cache=True, nogil=True)
@@ -794,3 +1190,6 @@ def map_rotation_number(x0, p, moduli, var, n_transient, n_avg):
             mod = moduli[k]
             y[k] = ynew[k] - mod * math.floor(ynew[k] / mod) if mod > 0.0 else ynew[k]
     return num / den, start
+
+
+# The generated definitions of one model, method and lane count follow here.

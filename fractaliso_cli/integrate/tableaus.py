@@ -1,7 +1,13 @@
-"""Embedded Runge–Kutta tableaus, taken from scipy so that the coefficients are not retyped.
+"""Embedded Runge–Kutta methods as data: a method is its tableau.
 
-Both methods are first-same-as-last: ``K`` has ``n_stages + 1`` rows, the last one being
-F(y_new), which the error estimate uses and the next step reuses.
+Every method is first-same-as-last: ``K`` has ``n_stages + 1`` rows, the last one being
+F(y_new), which the error estimate uses and the next step reuses.  The kernels are generated
+from these arrays (:mod:`.unrolled`): the stage count, the observable's stage buffer and the
+step-control exponents all follow from the tableau, and a kernel module is compiled for the
+one method a run uses.  Adding a method is one entry in ``TABLEAUS``.
+
+Dormand–Prince's coefficients are scipy's (so that they are not retyped); Tsitouras's are
+those of his paper as printed to double precision (the values DifferentialEquations.jl uses).
 """
 
 from __future__ import annotations
@@ -15,18 +21,36 @@ from scipy.integrate._ivp.rk import RK45 as _RK45
 
 @dataclass(frozen=True)
 class Tableau:
+    """``order`` of the solution, ``error_order`` of the embedded estimate (the step control's
+    exponent is −1/(error_order + 1), as in scipy)."""
+
     name: str
     order: int
     error_order: int
     A: np.ndarray  # (n_stages, n_stages)
     B: np.ndarray  # (n_stages,)
     C: np.ndarray  # (n_stages,)
-    E: np.ndarray  # (n_stages + 1,) single error estimate (RK45) or the 5th-order one (DOP853)
-    E3: np.ndarray  # (n_stages + 1,) DOP853's 3rd-order estimate; zeros for RK45
+    E: np.ndarray  # (n_stages + 1,) the error estimate (DOP853: its 5th-order one)
+    E3: np.ndarray  # (n_stages + 1,) DOP853's 3rd-order estimate; zeros for the others
 
     @property
     def n_stages(self) -> int:
         return len(self.B)
+
+    @property
+    def blended_error(self) -> bool:
+        """Whether the error norm is Hairer's blend of two estimates (DOP853)."""
+        return bool(np.any(self.E3 != 0.0))
+
+    @property
+    def error_exponent(self) -> float:
+        """The step factor is SAFETY * err**error_exponent (scipy's rule)."""
+        return -1.0 / (self.error_order + 1)
+
+    @property
+    def start_exponent(self) -> float:
+        """Hairer's first step (0.01 / max(d1, d2))**start_exponent (scipy's rule)."""
+        return 1.0 / (self.error_order + 1)
 
 
 # Dormand–Prince 5(4), MATLAB's ode45, which the paper used (Appendix C).
@@ -49,93 +73,33 @@ DOP853 = Tableau(
     np.ascontiguousarray(_dop.E3, dtype=np.float64),
 )
 
-TABLEAUS = {"RK45": RK45, "DOP853": DOP853}
+
+def _tsitouras() -> Tableau:
+    """Tsitouras 5(4) (Comput. Math. Appl. 62, 770 (2011), Table 1): 6 stages + FSAL, the
+    default method of DifferentialEquations.jl."""
+    c = [0.0, 0.161, 0.327, 0.9, 0.9800255409045097, 1.0]
+    rows = [[],
+            [0.161],
+            [-0.008480655492356989, 0.335480655492357],
+            [2.8971530571054935, -6.359448489975075, 4.3622954328695815],
+            [5.325864828439257, -11.748883564062828, 7.4955393428898365,
+             -0.09249506636175525],
+            [5.86145544294642, -12.92096931784711, 8.159367898576159, -0.071584973281401,
+             -0.028269050394068383]]
+    b = [0.09646076681806523, 0.01, 0.4798896504144996, 1.379008574103742,
+         -3.290069515436081, 2.324710524099774]
+    # b - b̂ over the six stages and F(y_new) (the paper's error estimate)
+    e = [-0.00178001105222577714, -0.0008164344596567469, 0.007880878010261995,
+         -0.1447110071732629, 0.5823571654525552, -0.45808210592918697, 1.0 / 66.0]
+    a = np.zeros((6, 6))
+    for i, row in enumerate(rows):
+        a[i, :len(row)] = row
+    return Tableau("Tsit5", 5, 4, a, np.array(b), np.array(c), np.array(e), np.zeros(7))
 
 
-def _lin(terms: list[tuple[float, str]]) -> str:
-    """A literal linear combination 'c1 * x1 + c2 * x2', zero coefficients left out."""
-    parts = [f"{c!r} * {x}" for c, x in terms if c != 0.0]
-    return " + ".join(parts) if parts else "0.0"
+TSIT5 = _tsitouras()
 
+TABLEAUS = {"RK45": RK45, "DOP853": DOP853, "Tsit5": TSIT5}
+"""Method name (as in configs) -> its tableau."""
 
-def _term(b: float, i: int, cos: str, sin: str, complex_observable: bool) -> list[str]:
-    """Lines adding b g_i e^{-iθ} to (re, im), e^{-iθ} = cos - i sin: for real g as
-    b g cos and -b g sin; for complex g = u + iv as b(u cos + v sin) and b(v cos - u sin)."""
-    if not complex_observable:
-        return [f"    re += {b!r} * gst[{i}] * {cos}", f"    im -= {b!r} * gst[{i}] * {sin}"]
-    return [f"    c_, s_ = {cos}, {sin}",
-            f"    re += {b!r} * (gst[{i}] * c_ + gst[STRIDE + {i}] * s_)",
-            f"    im += {b!r} * (gst[STRIDE + {i}] * c_ - gst[{i}] * s_)"]
-
-
-def unrolled_source(tab: Tableau, complex_observable: bool = False) -> str:
-    """Source of the stage, error and quadrature functions of ``tab`` with literal coefficients.
-
-    Written out like Hairer's Fortran/C codes: one loop over components per stage and zero
-    entries omitted, so numba compiles straight-line arithmetic instead of loops over the
-    tableau.  Functions (suffix = tableau name in lower case):
-
-    ``_attempt_<m>(y, h, p, K, ytmp, ynew, gst, obs, sysid)``: one step (the template's
-    _attempt); ``sysid`` selects the model (0) or its variational system (1).
-    ``_error_terms_<m>(K, k)``: the error combinations (E·K[:, k], E3·K[:, k]).
-    ``_quad_<m>(gst, t, h, omega, acc)``: adds h Σ b_i g_i e^{-i omega (t + c_i h)} to acc,
-    g_i = gst[i] (+ i gst[STRIDE + i] if ``complex_observable``).
-    """
-    m = tab.name.lower()
-    s = tab.n_stages
-    lines = ["@njit(cache=True, nogil=True)",
-             f"def _attempt_{m}(y, h, p, K, ytmp, ynew, gst, obs, sysid):",
-             "    n = y.shape[0]",
-             "    _observe(y, p, obs, gst, 0)"]
-    for i in range(1, s):
-        combo = _lin([(float(tab.A[i, j]), f"K[{j}, k]") for j in range(i)])
-        lines += ["    for k in range(n):",
-                  f"        ytmp[k] = y[k] + h * ({combo})",
-                  f"    _observe(ytmp, p, obs, gst, {i})",
-                  f"    _f(ytmp, p, K[{i}], sysid)"]
-    combo = _lin([(float(tab.B[j]), f"K[{j}, k]") for j in range(s)])
-    lines += ["    for k in range(n):",
-              f"        ynew[k] = y[k] + h * ({combo})",
-              f"    _f(ynew, p, K[{s}], sysid)",
-              "", "",
-              "@njit(cache=True, nogil=True)",
-              f"def _error_terms_{m}(K, k):",
-              f"    return ({_lin([(float(tab.E[j]), f'K[{j}, k]') for j in range(s + 1)])}, "
-              f"{_lin([(float(tab.E3[j]), f'K[{j}, k]') for j in range(s + 1)])})",
-              "", "",
-              "@njit(cache=True, nogil=True)",
-              f"def _quad_{m}(gst, t, h, omega, acc):",
-              "    re = 0.0",
-              "    im = 0.0"]
-    for i in range(s):
-        b, c = float(tab.B[i]), float(tab.C[i])
-        if b != 0.0:
-            lines += [f"    ang = omega * (t + {c!r} * h)",
-                      *_term(b, i, "math.cos(ang)", "math.sin(ang)", complex_observable)]
-    lines += ["    acc[0] += h * re",
-              "    acc[1] += h * im",
-              ""]
-    direct = "\n".join(lines) + "\n"
-    # Same sum with one cos/sin per step: e^{-iω(t + c h)} = e^{-iωt} e^{-iωch}, the second
-    # factor by its Taylor series while |ω h| <= SMALL_ANGLE (terms to order 15: error < 1e-21).
-    fast = ["@njit(cache=True, nogil=True)",
-            f"def _quad_{m}(gst, t, h, omega, acc):",
-            "    x = omega * h",
-            "    if abs(x) > SMALL_ANGLE:",
-            f"        _quad_direct_{m}(gst, t, h, omega, acc)",
-            "        return",
-            "    ct = math.cos(omega * t)",
-            "    st = math.sin(omega * t)",
-            "    re = 0.0",
-            "    im = 0.0"]
-    for i in range(s):
-        b, c = float(tab.B[i]), float(tab.C[i])
-        if b != 0.0:
-            fast += [f"    cs, sn = _cis_small({c!r} * x)",
-                     *_term(b, i, "(ct * cs - st * sn)", "(st * cs + ct * sn)",
-                            complex_observable)]
-    fast += ["    acc[0] += h * re",
-             "    acc[1] += h * im",
-             ""]
-    return direct.replace(f"def _quad_{m}(", f"def _quad_direct_{m}(") + "\n\n" + \
-        "\n".join(fast) + "\n"
+METHODS = tuple(TABLEAUS)

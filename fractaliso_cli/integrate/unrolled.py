@@ -1,0 +1,199 @@
+"""Source of the method-specific kernel functions, written out from a :class:`.Tableau`.
+
+Written like Hairer's Fortran/C codes, with literal coefficients and zero entries omitted, so
+that numba compiles straight-line arithmetic instead of loops over the tableau; and written
+out per lane, loading every lane's operands before storing any result, so that LLVM's SLP
+vectorizer can pack the lanes into vector registers (it may not move a load past a store to an
+array it cannot prove distinct).  With one lane the same text is the scalar kernel's.
+
+Functions (the kernel template calls them; ``S`` is the per-lane solver state, ``G`` the
+observable at each stage, Re g in ``G[i]``, Im g in ``G[STRIDE + i]``):
+
+``_lane_attempt(Y, S, p, K, Yt, Yn, G, obs)``: one step of size S[HH, l] of the model in every
+lane (K[0] = F(Y) on entry, K[s] = F(Yn) on exit: first-same-as-last).
+``_lane_attempt_var(Y, S, p, K, Yt, Yn, G, JW)``: the same for the variational system.
+``_lane_error(Y, Yn, K, S, rtol, atol, err, n)``: scipy's error norm over the first n
+components: the RMS of h E·K / scale, or Hairer's blend of two estimates (DOP853).
+``_lane_quad(G, S, omega, ACC, mask, ct, st, W)``: adds h Σ b_i g_i e^{-iω(t + c_i h)} to the
+masked lanes' ACC, by one cos/sin of ωt and a Taylor series of e^{-iωc_i h} while
+|ωh| <= SMALL_ANGLE, else by ``_quad_direct`` (one cos/sin per stage).
+"""
+
+from __future__ import annotations
+
+from .tableaus import Tableau
+
+SLP_GROUP = 4
+"""Lanes written out together in the quadrature (one 256-bit vector)."""
+
+_DECO = '@njit(cache=True, nogil=True, error_model="numpy")'
+
+
+def _lin(terms: list[tuple[float, str]]) -> str:
+    """A literal linear combination 'c1 * x1 + c2 * x2', zero coefficients left out."""
+    parts = [f"{c!r} * {x}" for c, x in terms if c != 0.0]
+    return " + ".join(parts) if parts else "0.0"
+
+
+def _per_lane(lanes: int, template: str, indent: str = "    ") -> list[str]:
+    """``template`` written out once per lane, ``{l}`` replaced by the lane index."""
+    return [indent + template.replace("{l}", str(lane)) for lane in range(lanes)]
+
+
+def _attempt(tab: Tableau, lanes: int, name: str, call: str, last: str,
+             observe: str) -> list[str]:
+    """``name(Y, S, p, K, Yt, Yn, G, <last>)``: one RK attempt of every lane, the vector field
+    evaluated lane by lane by ``call`` (``{y}``, ``{k}``: the lane's state and stage columns).
+    ``observe`` "variable": G[i, l] is the state variable ``obs`` at stage i; "expression":
+    ``_observe`` writes Re g to G[i, l] and Im g to G[STRIDE + i, l]; "": no observable."""
+    s = tab.n_stages
+    lines = [_DECO, f"def {name}(Y, S, p, K, Yt, Yn, G, {last}):",
+             "    n = Y.shape[0]",
+             *_per_lane(lanes, "h{l} = S[HH, {l}]")]
+    stage_g = {"variable": "G[{i}, l] = {y}[obs, l]",
+               "expression": "_observe({y}[:, l], p, obs, G[:, l], {i})"}.get(observe, "")
+    if stage_g:
+        lines += ["    for l in range(LANES):", "        " + stage_g.format(i=0, y="Y")]
+
+    def combination(target: str, coeffs: list[float]) -> list[str]:
+        out = ["    for k in range(n):"]
+        for lane in range(lanes):
+            combo = _lin([(c, f"K[{j}, k, {lane}]") for j, c in enumerate(coeffs)])
+            out.append(f"        r{lane} = Y[k, {lane}] + h{lane} * ({combo})")
+        return out + _per_lane(lanes, f"{target}[k, {{l}}] = r{{l}}", "        ")
+
+    for i in range(1, s):
+        lines += combination("Yt", [float(tab.A[i, j]) for j in range(i)])
+        lines += ["    for l in range(LANES):"]
+        if stage_g:
+            lines += ["        " + stage_g.format(i=i, y="Yt")]
+        lines += ["        " + call.format(y="Yt[:, l]", k=f"K[{i}, :, l]")]
+    lines += combination("Yn", [float(tab.B[j]) for j in range(s)])
+    lines += ["    for l in range(LANES):",
+              "        " + call.format(y="Yn[:, l]", k=f"K[{s}, :, l]"), "", ""]
+    return lines
+
+
+def _error(tab: Tableau, lanes: int) -> list[str]:
+    e = [float(c) for c in tab.E]
+    e3 = [float(c) for c in tab.E3]
+    lines = [_DECO, "def _lane_error(Y, Yn, K, S, rtol, atol, err, n):",
+             *_per_lane(lanes, "s5_{l} = 0.0"),
+             *_per_lane(lanes, "s3_{l} = 0.0"),
+             "    for k in range(n):"]
+    for lane in range(lanes):
+        lines.append(f"        sc{lane} = atol + rtol * max(abs(Y[k, {lane}]), "
+                     f"abs(Yn[k, {lane}]))")
+        combo = _lin([(c, f"K[{j}, k, {lane}]") for j, c in enumerate(e)])
+        lines.append(f"        a{lane} = {combo}")
+        if tab.blended_error:
+            lines.append(f"        b{lane} = "
+                         f"{_lin([(c, f'K[{j}, k, {lane}]') for j, c in enumerate(e3)])}")
+    if tab.blended_error:  # Hairer's DOP853: |h| Σe5² / sqrt((Σe5² + 0.01 Σe3²) n)
+        lines += _per_lane(lanes, "a{l} /= sc{l}", "        ")
+        lines += _per_lane(lanes, "b{l} /= sc{l}", "        ")
+        lines += _per_lane(lanes, "s5_{l} += a{l} * a{l}", "        ")
+        lines += _per_lane(lanes, "s3_{l} += b{l} * b{l}", "        ")
+        lines += _per_lane(lanes, "v{l} = abs(S[HH, {l}]) * s5_{l} / "
+                                  "math.sqrt((s5_{l} + 0.01 * s3_{l}) * n)")
+        lines += _per_lane(lanes, "err[{l}] = 0.0 if (s5_{l} == 0.0 and s3_{l} == 0.0) "
+                                  "else v{l}")
+    else:  # RMS of h E·K / scale
+        lines += _per_lane(lanes, "a{l} = S[HH, {l}] * a{l} / sc{l}", "        ")
+        lines += _per_lane(lanes, "s5_{l} += a{l} * a{l}", "        ")
+        lines += _per_lane(lanes, "err[{l}] = math.sqrt(s5_{l} / n)")
+    return lines + ["", ""]
+
+
+def _term(b: float, i: int, cos: str, sin: str, complex_observable: bool) -> list[str]:
+    """Lines adding b g_i e^{-iθ} to (re, im), e^{-iθ} = cos - i sin: for real g as
+    b g cos and -b g sin; for complex g = u + iv as b(u cos + v sin) and b(v cos - u sin)."""
+    if not complex_observable:
+        return [f"    re += {b!r} * gst[{i}] * {cos}", f"    im -= {b!r} * gst[{i}] * {sin}"]
+    return [f"    c_, s_ = {cos}, {sin}",
+            f"    re += {b!r} * (gst[{i}] * c_ + gst[STRIDE + {i}] * s_)",
+            f"    im += {b!r} * (gst[STRIDE + {i}] * c_ - gst[{i}] * s_)"]
+
+
+def _quad_direct(tab: Tableau, complex_observable: bool) -> list[str]:
+    """``_quad_direct(gst, t, h, omega, acc)``: one lane's h Σ b_i g_i e^{-iω(t + c_i h)},
+    one cos/sin per stage."""
+    lines = ["@njit(cache=True, nogil=True)", "def _quad_direct(gst, t, h, omega, acc):",
+             "    re = 0.0", "    im = 0.0"]
+    for i in range(tab.n_stages):
+        b, c = float(tab.B[i]), float(tab.C[i])
+        if b != 0.0:
+            lines += [f"    ang = omega * (t + {c!r} * h)",
+                      *_term(b, i, "math.cos(ang)", "math.sin(ang)", complex_observable)]
+    return lines + ["    acc[0] += h * re", "    acc[1] += h * im", "", ""]
+
+
+def _quad(tab: Tableau, lanes: int, complex_observable: bool) -> list[str]:
+    # The sums live in W[0] (real), W[1] (imaginary), ωh in W[2]; each stage is written out
+    # in groups of SLP_GROUP lanes so that its loads and stores stay close enough for the
+    # vectorizer.  cos and sin of every lane's ωt come from one branch-free loop (LLVM fuses
+    # each pair into one sincos call); lanes with nothing to add compute them unused.
+    lines = [_DECO, "def _lane_quad(G, S, omega, ACC, mask, ct, st, W):",
+             "    for l in range(LANES):",
+             "        W[0, l] = omega * S[T, l]",
+             "        W[2, l] = omega * S[HH, l]",
+             "    for l in range(LANES):",
+             "        a = W[0, l]",
+             "        ct[l] = math.cos(a)",
+             "        st[l] = math.sin(a)",
+             "    for l in range(LANES):",
+             "        W[0, l] = 0.0",
+             "        W[1, l] = 0.0",
+             "    for l in range(LANES):",
+             "        if mask[l] != 0.0 and abs(W[2, l]) > SMALL_ANGLE:",
+             "            _quad_direct(G[:, l], S[T, l], S[HH, l], omega, ACC[:, l])",
+             "            mask[l] = 0.0"]
+    groups = [range(g, min(g + SLP_GROUP, lanes)) for g in range(0, lanes, SLP_GROUP)]
+    for i in range(tab.n_stages):
+        b, c = float(tab.B[i]), float(tab.C[i])
+        if b == 0.0:
+            continue
+        for grp in groups:
+            lines += [f"    cs{l}, sn{l} = _cis_small({c!r} * W[2, {l}])" for l in grp]
+            if complex_observable:  # as _term: b(u cos + v sin), b(v cos - u sin)
+                lines += [f"    c{l} = ct[{l}] * cs{l} - st[{l}] * sn{l}" for l in grp]
+                lines += [f"    s{l} = st[{l}] * cs{l} + ct[{l}] * sn{l}" for l in grp]
+                lines += [f"    re{l} = W[0, {l}] + {b!r} * (G[{i}, {l}] * c{l} + "
+                          f"G[STRIDE + {i}, {l}] * s{l})" for l in grp]
+                lines += [f"    im{l} = W[1, {l}] + {b!r} * (G[STRIDE + {i}, {l}] * c{l} - "
+                          f"G[{i}, {l}] * s{l})" for l in grp]
+            else:
+                lines += [f"    re{l} = W[0, {l}] + {b!r} * G[{i}, {l}] * "
+                          f"(ct[{l}] * cs{l} - st[{l}] * sn{l})" for l in grp]
+                lines += [f"    im{l} = W[1, {l}] - {b!r} * G[{i}, {l}] * "
+                          f"(st[{l}] * cs{l} + ct[{l}] * sn{l})" for l in grp]
+            lines += [f"    W[0, {l}] = re{l}" for l in grp]
+            lines += [f"    W[1, {l}] = im{l}" for l in grp]
+    for grp in groups:
+        lines += [f"    a0_{l} = ACC[0, {l}] + S[HH, {l}] * W[0, {l}]" for l in grp]
+        lines += [f"    a1_{l} = ACC[1, {l}] + S[HH, {l}] * W[1, {l}]" for l in grp]
+        lines += [f"    on{l} = mask[{l}] != 0.0" for l in grp]
+        lines += [f"    ACC[0, {l}] = a0_{l} if on{l} else ACC[0, {l}]" for l in grp]
+        lines += [f"    ACC[1, {l}] = a1_{l} if on{l} else ACC[1, {l}]" for l in grp]
+    return lines + [""]
+
+
+def method_source(tab: Tableau, lanes: int, observe: str = "variable",
+                  complex_observable: bool = False) -> str:
+    """The constants and functions of method ``tab`` with ``lanes`` lanes (see the module
+    docstring); ``observe`` as in :func:`_attempt`, ``complex_observable`` for a g with an
+    imaginary part."""
+    constants = [f"METHOD = {tab.name!r}",
+                 f"N_STAGES = {tab.n_stages}",
+                 f"STRIDE = {tab.n_stages}  # G[STRIDE + i]: Im g at stage i",
+                 f"ERROR_EXPONENT = {tab.error_exponent!r}  # step factor err**this",
+                 f"START_EXPONENT = {tab.start_exponent!r}  # Hairer's first-step rule",
+                 "", ""]
+    lines = constants
+    lines += _attempt(tab, lanes, "_lane_attempt", "rhs({y}, p, {k})", "obs", observe)
+    lines += _attempt(tab, lanes, "_lane_attempt_var", "_variational({y}, p, {k}, JW[l])",
+                      "JW", "")
+    lines += _error(tab, lanes)
+    lines += _quad_direct(tab, complex_observable)
+    lines += _quad(tab, lanes, complex_observable)
+    return "\n".join(lines) + "\n"
