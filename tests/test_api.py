@@ -315,6 +315,8 @@ def test_a_cycle_sweep_reproduces_separate_cycle_runs(tmp_path):
         one = fi.cycle({"name": "c", "model": {"name": "vdp", "parameters": {"mu": mu}}})
         assert ds.omega0.sel(mu=mu).item() == one.attrs["omega0"]
         assert ds.period.sel(mu=mu).item() == one.attrs["period"]
+        leading = abs(one.floquet_multipliers.values[1])
+        assert ds.floquet_modulus.sel(mu=mu).item() == leading < 1.0
 
 
 def test_a_phase_sweep_keeps_finished_values_and_resumes(tmp_path):

@@ -24,6 +24,7 @@ from ..integrate import api
 from ..integrate.api import Integrator
 from ..models.base import Model
 from ..models.observable import Observable
+from .floquet import Floquet, FloquetFailed, floquet
 
 TWO_PI = 2.0 * math.pi
 
@@ -40,7 +41,9 @@ class CycleResult:
     the cycle, ``ranges`` (n, 2) min and max of every variable on the cycle,
     ``phases`` (k,) and ``points`` (k, n): states of phase θ_k = 2πk/k_total, ``phase_of_point``
     θ_c, ``returns`` the number of periods averaged, ``return_error`` the relative distance of
-    the last return to the first crossing (a measure of convergence onto the cycle).
+    the last return to the first crossing (a measure of convergence onto the cycle);
+    ``floquet``: the cycle's Floquet multipliers from ``point`` (:mod:`.floquet`; ODEs, when
+    asked for).
     """
 
     period: float
@@ -52,6 +55,7 @@ class CycleResult:
     phase_of_point: float
     returns: int
     return_error: float
+    floquet: Floquet | None = None
 
 
 def _cycle_phase_of(model, params, point, period, omega, observable, integrator, samples):
@@ -133,10 +137,12 @@ def ode_cycle(model: Model, params: np.ndarray, start: np.ndarray, *, period_gue
               observable: Observable | int, integrator: Integrator,
               transient_periods: float = 100.0,
               returns: int = 5, n_points: int = 1000, range_samples: int = 200_000,
-              section_variable: int = 0, return_tol: float = 1e-6) -> CycleResult:
+              section_variable: int = 0, return_tol: float = 1e-6,
+              with_floquet: bool = False) -> CycleResult:
     """Find the attracting cycle reached from ``start``.
 
-    Integrates ``transient_periods`` × ``period_guess``, then measures ``returns`` periods.
+    Integrates ``transient_periods`` × ``period_guess``, then measures ``returns`` periods;
+    ``with_floquet``: also the Floquet multipliers (the variational system over one period).
     Raises CycleNotFound if no return to the first crossing is found.
     """
     params = np.asarray(params, dtype=np.float64)
@@ -155,8 +161,14 @@ def ode_cycle(model: Model, params: np.ndarray, start: np.ndarray, *, period_gue
                                          integrator=integrator)
     points = np.empty((n_points, model.dim))
     points[order] = sampled[0]
+    multipliers = None
+    if with_floquet:
+        try:
+            multipliers = floquet(model, params, point, period, integrator)
+        except FloquetFailed as exc:
+            raise CycleNotFound(str(exc)) from None
     return CycleResult(period, omega0, point, ranges, phases, points, theta_c, ret.turns,
-                       ret.error)
+                       ret.error, multipliers)
 
 
 def ode_cycle_sample(model: Model, params: np.ndarray, start: np.ndarray, *,

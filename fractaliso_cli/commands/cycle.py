@@ -15,7 +15,7 @@ def run(ctx, path):
 
     model, params = resolve_model(ctx.cfg)
     try:
-        return model, find_cycle(ctx.cfg, model, params)
+        return model, find_cycle(ctx.cfg, model, params, with_floquet=model.kind == "ode")
     except (CycleNotFound, ValueError) as exc:
         raise CommandError(f"no cycle found: {exc}", 1) from None
 
@@ -62,6 +62,17 @@ def show(res, ctx):
     for name, (lo, hi) in zip(model.variables, cyc.ranges):
         _echo(f"  {name:>3} range on cycle: [{lo:.8g}, {hi:.8g}]  (length {hi - lo:.8g})")
     _echo(f"  point on cycle: ({', '.join(f'{v:.10g}' for v in cyc.point)})")
+    if cyc.floquet is not None:
+        fl = cyc.floquet
+        _echo(f"  Floquet multipliers ({'stable' if fl.stable else 'UNSTABLE'} cycle; "
+              f"trivial one within {fl.trivial_error:.1e} of 1):")
+        for mu, lam in zip(fl.multipliers, fl.exponents):
+            _echo(f"    mu = {_complex(mu)}   exponent {_complex(lam)}")
+
+
+def _complex(z) -> str:
+    z = complex(z)
+    return f"{z.real:+.10g}" if z.imag == 0.0 else f"{z.real:+.10g} {z.imag:+.6g}i"
 
 
 # The digits the reference values carry (paper.REFERENCE): ω0 to 10 significant digits, ν0 of

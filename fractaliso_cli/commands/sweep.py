@@ -38,6 +38,21 @@ def draw(res, ctx):
     return figure(ctx, ".sweep.png", plot_sweep(res, title=ctx.cfg.plot.title))
 
 
+def stability_changes(res) -> list[tuple[float, float, str]]:
+    """(value before, value after, "loses"/"gains") wherever the leading Floquet multiplier
+    of a cycle sweep crosses the unit circle between neighbouring values."""
+    mu = res.data.get("floquet_modulus")
+    if mu is None:
+        return []
+    out = []
+    for i in range(len(mu) - 1):
+        a, b = mu[i], mu[i + 1]
+        if np.isfinite(a) and np.isfinite(b) and (a < 1.0) != (b < 1.0):
+            out.append((float(res.values[i]), float(res.values[i + 1]),
+                        "loses" if a < 1.0 else "gains"))
+    return out
+
+
 def show(res, ctx):
     p = res.parameter
     _echo(f"{res.model}: {res.of} at {len(res.values)} values of {p} "
@@ -46,14 +61,20 @@ def show(res, ctx):
         if res.status[i] != 0:
             _echo(f"  {p} = {value:.10g}: no result")
         elif res.of == "cycle":
+            mu = res.data.get("floquet_modulus", np.full(len(res.values), np.nan))[i]
             _echo(f"  {p} = {value:.10g}: T0 = {res.data['period'][i]:.12g}, "
-                  f"omega0 = {res.data['omega0'][i]:.12g}")
+                  f"omega0 = {res.data['omega0'][i]:.12g}"
+                  + (f", |mu_1| = {mu:.6g}" if np.isfinite(mu) else ""))
         elif res.of == "psc":
             _echo(f"  {p} = {value:.10g}: beta = {res.data['beta'][i]:.4f} +- "
                   f"{res.data['beta_stderr'][i]:.4f}  [{res.how[i]}]")
         else:
             ok = np.isfinite(res.data["phase"][i])
             _echo(f"  {p} = {value:.10g}: {int(ok.sum())}/{ok.size} phases  [{res.how[i]}]")
+    if res.of == "cycle":
+        for a, b, what in stability_changes(res):
+            _echo(f"  the cycle {what} stability between {p} = {a:.10g} and {b:.10g} "
+                  "(the leading Floquet multiplier crosses the unit circle)")
 
 
 COMMAND = Command(

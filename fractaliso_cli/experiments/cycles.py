@@ -79,8 +79,10 @@ def period_guess(cfg: Config, model: Model, params: np.ndarray, start: np.ndarra
     return rough_period(model, params, start, _section(cfg, model), _cycle_integrator(cfg))
 
 
-def find_cycle(cfg: Config, model: Model, params: np.ndarray) -> CycleResult:
-    """The attracting cycle (ODE) or invariant circle (map) from cfg.cycle's start."""
+def find_cycle(cfg: Config, model: Model, params: np.ndarray,
+               with_floquet: bool = False) -> CycleResult:
+    """The attracting cycle (ODE) or invariant circle (map) from cfg.cycle's start;
+    ``with_floquet``: an ODE cycle's Floquet multipliers too."""
     cy = cfg.cycle
     start = cycle_start(cfg, model)
     observable = observable_of_config(cfg, model)
@@ -91,7 +93,8 @@ def find_cycle(cfg: Config, model: Model, params: np.ndarray) -> CycleResult:
     return ode_cycle(model, params, start, period_guess=period_guess(cfg, model, params, start),
                      observable=observable, integrator=_cycle_integrator(cfg),
                      transient_periods=cy.transient_periods, returns=cy.returns,
-                     n_points=cy.n_points, section_variable=_section(cfg, model))
+                     n_points=cy.n_points, section_variable=_section(cfg, model),
+                     with_floquet=with_floquet)
 
 
 def cycle_sample(cfg: Config, model: Model, params: np.ndarray) -> CycleSample:

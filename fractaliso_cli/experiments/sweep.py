@@ -27,7 +27,10 @@ from .cycles import find_cycle
 from .observable_check import check_observable
 
 CYCLE_FIELDS = {"period": (np.float64, np.nan), "omega0": (np.float64, np.nan),
+                "floquet_modulus": (np.float64, np.nan), "floquet_exponent": (np.float64, np.nan),
                 "status": (np.int8, 1)}
+"""Per value: T0, ω0 and (ODEs) the largest non-trivial Floquet multiplier's modulus and the
+real part of its exponent (the cycle is stable where the modulus is below 1)."""
 
 
 def config_at(cfg: Config, value: float) -> Config:
@@ -38,17 +41,21 @@ def config_at(cfg: Config, value: float) -> Config:
 
 
 def cycle_arrays(config_json: str, rows: np.ndarray) -> dict[str, np.ndarray]:
-    """One chunk of a cycle sweep: T0 and ω0 at each value of ``rows[:, 0]`` (picklable)."""
+    """One chunk of a cycle sweep: T0, ω0 and the leading Floquet multiplier at each value of
+    ``rows[:, 0]`` (picklable)."""
     cfg = Config.model_validate_json(config_json)
     out = {k: np.full(len(rows), fill, dtype=dt) for k, (dt, fill) in CYCLE_FIELDS.items()}
     for i, value in enumerate(rows[:, 0]):
         at = config_at(cfg, value)
         model, params = resolve_model(at)
         try:
-            cyc = find_cycle(at, model, params)
+            cyc = find_cycle(at, model, params, with_floquet=model.kind == "ode")
         except (CycleNotFound, ValueError):
             continue
         out["period"][i], out["omega0"][i], out["status"][i] = cyc.period, cyc.omega0, 0
+        if cyc.floquet is not None and len(cyc.floquet.multipliers) > 1:
+            out["floquet_modulus"][i] = abs(cyc.floquet.multipliers[1])
+            out["floquet_exponent"][i] = cyc.floquet.exponents[1].real
     return out
 
 
@@ -75,7 +82,7 @@ def run(cfg: Config, *, result_path: Path, workers: int | None = None,
                              resolved=json.loads(resolved_json(cfg)), fresh=fresh,
                              label=f"{cfg.name} sweep")
         return SweepResult("cycle", sw.parameter, model.name, values,
-                           {"period": out["period"], "omega0": out["omega0"]},
+                           {k: out[k] for k in CYCLE_FIELDS if k != "status"},
                            out["status"].astype(np.int8), variables=model.variables,
                            wall_s=time.perf_counter() - t0)
     for value in values:  # g on the cycle at every value, before anything is computed

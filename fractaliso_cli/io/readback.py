@@ -32,13 +32,18 @@ def _cycle_points(f: h5py.File):
 def read_cycle(path: Path, model):
     """(model, the cycle) as the cycle command returns them."""
     from ..analysis.cycle import CycleResult
+    from ..analysis.floquet import Floquet
 
     with h5py.File(path, "r") as f:
         a = _attrs(f)
+        floquet = None
+        if "floquet_multipliers" in f:
+            floquet = Floquet(f["floquet_multipliers"][()], f["floquet_exponents"][()],
+                              float(a["floquet_trivial_error"]), f["monodromy"][()])
         cycle = CycleResult(float(a["period"]), float(a["omega0"]), f["cycle/point"][()],
                             f["cycle/ranges"][()], f["cycle_phase"][()], f["points"][()],
                             float(a["phase_of_point"]), int(a["returns"]),
-                            float(a["return_error"]))
+                            float(a["return_error"]), floquet)
     return model, cycle
 
 

@@ -112,6 +112,15 @@ def write_cycle(path: Path, cycle: CycleResult, *, model, omega0_paper: float, c
     coords = {"cycle_phase": cycle.phases, "variable": np.arange(model.dim)}
     data = {"points": (("cycle_phase", "variable"), cycle.points),
             "cycle_time": (("cycle_phase",), np.asarray(cycle.phases) / cycle.omega0)}
+    if cycle.floquet is not None:
+        fl = cycle.floquet
+        coords["floquet"] = np.arange(len(fl.multipliers))
+        data["floquet_multipliers"] = (("floquet",), fl.multipliers)
+        data["floquet_exponents"] = (("floquet",), fl.exponents)
+        coords["column"] = np.arange(model.dim)
+        data["monodromy"] = (("variable", "column"), fl.monodromy)
+        attrs["floquet_trivial_error"] = fl.trivial_error
+        attrs["floquet_stable"] = int(fl.stable)
     group = {k: members[k] for k in ("ranges", "point")}
     return write_result(path, attrs=attrs, coords=coords, data=data, groups={"cycle": group},
                         group_coords={"cycle": {k: gcoords[k] for k in ("variable", "bound")}})

@@ -32,6 +32,12 @@ _KNOWN = {
     "points": ("states on the cycle", "model units"),
     "point": ("a state on the cycle", "model units"),
     "ranges": ("range of each variable on the cycle", "model units"),
+    "floquet": ("index of the Floquet multiplier (0: the trivial one, then by decreasing "
+                "modulus)", "1"),
+    "floquet_multipliers": ("Floquet multipliers: eigenvalues of the monodromy matrix", "1"),
+    "floquet_exponents": ("Floquet exponents log(multiplier) / T0", "1 / model time units"),
+    "monodromy": ("monodromy matrix M(T0) from the cycle point", "1"),
+    "column": ("column of the monodromy matrix: the initial perturbation's variable", "1"),
 }
 
 
