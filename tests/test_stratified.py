@@ -127,3 +127,7 @@ def test_psc_stratified_sampling_on_a_smooth_system(tmp_path):
     with h5py.File(tmp_path / "t_psc.psc.h5") as f:
         assert abs(f.attrs["beta"]) < 0.03
         assert f.attrs["n_total"] == 1900 // 19
+        se, n_eff, mean_f = f["mean_f_stderr"][()], f["n_effective"][()], f["mean_f"][()]
+        assert se.shape == n_eff.shape == mean_f.shape
+        assert np.all(se > 0) and np.all(se < mean_f)  # a smooth system: small errors
+        assert np.all((n_eff > 1) & (n_eff <= 1900 // 19))

@@ -213,6 +213,10 @@ class SensitivityResult:
     n_total: int
     tails: TailDiagnostics | None = None  # how many points ⟨f⟩ rests on, per ε
     resolvable: float = 0.0  # smallest ε that double precision resolves at the points (0: any)
+    # stratified sampling: the standard error of ⟨f⟩ and the effective number of points
+    # (Σ w f̃)² / Σ (w f̃)² per ε (None for a uniform sample: see ``tails``)
+    mean_f_stderr: np.ndarray | None = None
+    n_effective: np.ndarray | None = None
 
     @property
     def alpha(self) -> float:

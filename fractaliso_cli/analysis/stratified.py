@@ -399,6 +399,11 @@ def as_sensitivity(res: StratifiedResult, *, delta_theta=(0.5,),
             fits_m.append(fit_power_law(eps, frac[k], region=region))
     valid = np.any(np.isfinite(f), axis=1)
     slopes = local_slopes(eps, res.mean_f)
+    contribution = np.where(np.isfinite(res.f), res.f, 0.0) * res.weight[:, None]
+    with np.errstate(invalid="ignore", divide="ignore"):
+        n_effective = contribution.sum(axis=0) ** 2 / (contribution ** 2).sum(axis=0)
     return SensitivityResult(eps, f[valid], res.mean_f, dts, frac, res.fit, 0.0, fits_m,
                              1.0 - slopes, np.sqrt(eps[1:] * eps[:-1]), int(valid.sum()),
-                             len(f), None, res.resolvable)
+                             len(f), None, res.resolvable,
+                             mean_f_stderr=np.sqrt(np.clip(np.diag(res.cov), 0.0, None)),
+                             n_effective=n_effective)

@@ -169,6 +169,9 @@ def write_psc(path: Path, res, *, config_text: str, config_json: str,
     }
     attrs.update(tail_attrs(s))
     data.update(tail_data(s))
+    if s.mean_f_stderr is not None:  # a stratified sample
+        data["mean_f_stderr"] = (("epsilon",), s.mean_f_stderr)
+        data["n_effective"] = (("epsilon",), s.n_effective)
     if res.segment is not None:
         attrs["segment"] = json.dumps(res.segment.model_dump(mode="json"), sort_keys=True)
         attrs["segment_placed"] = int(res.placement is not None)

@@ -37,6 +37,7 @@ _KNOWN = {
     "floquet_multipliers": ("Floquet multipliers: eigenvalues of the monodromy matrix", "1"),
     "floquet_exponents": ("Floquet exponents log(multiplier) / T0", "1 / model time units"),
     "monodromy": ("monodromy matrix M(T0) from the cycle point", "1"),
+    "mean_f_stderr": ("standard error of the stratified estimate of ⟨f⟩(ε)", "rad"),
     "column": ("column of the monodromy matrix: the initial perturbation's variable", "1"),
 }
 
