@@ -88,8 +88,7 @@ def measure(config: str, pythonpath: str | None, edit: bool = False) -> dict:
             head, eqs = text.split("[model.equations]", 1)
             line = next(ln for ln in eqs.splitlines() if "=" in ln)
             key, rhs = line.split("=", 1)
-            edited = f"{key}= 1.0000001 * ({rhs.strip().strip(chr(34))})"
-            edited = f'{key}= "{edited.split("= ", 1)[1]}"'
+            edited = f'{key}= "1.0000001 * ({rhs.strip().strip(chr(34))})"'
             path = Path(outs) / f"{config}_edited.toml"
             path.write_text(head + "[model.equations]" + eqs.replace(line, edited, 1))
             result["edit"] = _run(str(path), f"{outs}/3", env)

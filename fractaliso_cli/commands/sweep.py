@@ -57,14 +57,14 @@ def show(res, ctx):
     p = res.parameter
     _echo(f"{res.model}: {res.of} at {len(res.values)} values of {p} "
           f"({int(np.count_nonzero(res.status == 0))} with a result, {res.wall_s:.1f} s)")
+    modulus = res.data.get("floquet_modulus", np.full(len(res.values), np.nan))
     for i, value in enumerate(res.values):
         if res.status[i] != 0:
             _echo(f"  {p} = {value:.10g}: no result")
         elif res.of == "cycle":
-            mu = res.data.get("floquet_modulus", np.full(len(res.values), np.nan))[i]
             _echo(f"  {p} = {value:.10g}: T0 = {res.data['period'][i]:.12g}, "
                   f"omega0 = {res.data['omega0'][i]:.12g}"
-                  + (f", |mu_1| = {mu:.6g}" if np.isfinite(mu) else ""))
+                  + (f", |mu_1| = {modulus[i]:.6g}" if np.isfinite(modulus[i]) else ""))
         elif res.of == "psc":
             _echo(f"  {p} = {value:.10g}: beta = {res.data['beta'][i]:.4f} +- "
                   f"{res.data['beta_stderr'][i]:.4f}  [{res.how[i]}]")
