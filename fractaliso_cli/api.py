@@ -19,10 +19,8 @@ import json
 import tempfile
 from pathlib import Path
 
+from .commands import COMMANDS
 from .io.dataset import open_result
-
-__all__ = ["cycle", "ftle", "network", "open_result", "phase", "place", "prc", "psc", "study",
-           "sweep", "trajectories"]
 
 
 def _config_file(name: str, config, profile: str | None, overrides: dict, folder: Path,
@@ -64,7 +62,7 @@ def run_command(name: str, config, *, profile: str | None = None, out=None,
                 fresh: bool = False, progress: bool = True, force: bool = False,
                 **overrides):
     """Run the command ``name`` on ``config``; its result as an ``xarray.Dataset``."""
-    from .commands import COMMANDS, Context, execute, load
+    from .commands import Context, execute, load
     from .commands.base import QUIET, check_options
     from .config import ConfigError
 
@@ -98,21 +96,13 @@ def _command_function(name: str):
                            scheduler=scheduler, fresh=fresh, progress=progress, force=force,
                            **overrides)
 
-    from .commands import COMMANDS
-
     run.__name__ = run.__qualname__ = name
     run.__doc__ = (COMMANDS[name].help.split("\n\n")[0] + "\n\nReturns the result as an "
                    "xarray.Dataset; see :mod:`fractaliso_cli.api` for the arguments.")
     return run
 
 
-cycle = _command_function("cycle")
-phase = _command_function("phase")
-psc = _command_function("psc")
-place = _command_function("place")
-study = _command_function("study")
-sweep = _command_function("sweep")
-ftle = _command_function("ftle")
-trajectories = _command_function("trajectories")
-prc = _command_function("prc")
-network = _command_function("network")
+for _name in COMMANDS:  # every declared command, as a function of the same name
+    globals()[_name] = _command_function(_name)
+
+__all__ = sorted([*COMMANDS, "open_result"])

@@ -59,6 +59,10 @@ SchedulerOpt = Annotated[str | None, typer.Option(
     "--scheduler", help="send the chunks to the dask.distributed scheduler at this address")]
 FreshOpt = Annotated[bool, typer.Option(
     "--fresh", help="discard an existing checkpoint instead of resuming from it")]
+EstimateOpt = Annotated[bool, typer.Option(
+    "--estimate", help="compute nothing: print what the run will cost (its trajectories, the "
+                       "wall time on this machine, CPU-hours, memory per worker), from the "
+                       "config and a few seconds of its trajectories timed here")]
 ForceOpt = Annotated[bool, typer.Option(
     "--force", help="recompute even when the result in --out is up to date (the same resolved "
                     "config, computed by the same code)")]
@@ -130,14 +134,15 @@ def _run_declared(command: Command, config: Path, quick: bool = False,
                   profile: str | None = None, out: Path = Path("outputs"),
                   workers: int | None = None, scheduler: str | None = None,
                   fresh: bool = False, progress: bool = True, force: bool = False,
-                  **options) -> None:
+                  estimate: bool = False, **options) -> None:
     from .commands import CommandError, Context, Interrupted, execute
     from .commands.base import check_options
 
     check_options(out, scheduler)
     cfg, text, chosen = _load(config, quick, profile, command)
     ctx = Context(config, cfg, text, chosen, out, workers=workers, scheduler=scheduler,
-                  fresh=fresh, progress=progress, options=options, force=force)
+                  fresh=fresh, progress=progress, options=options, force=force,
+                  estimate=estimate)
     try:
         execute(command, ctx)
     except CommandError as exc:
@@ -168,6 +173,8 @@ def _typer_command(command: Command):
                    P("scheduler", P.KEYWORD_ONLY, annotation=SchedulerOpt, default=None),
                    P("fresh", P.KEYWORD_ONLY, annotation=FreshOpt, default=False),
                    P("progress", P.KEYWORD_ONLY, annotation=ProgressOpt, default=True)]
+    if command.estimate is not None:
+        params.append(P("estimate", P.KEYWORD_ONLY, annotation=EstimateOpt, default=False))
     params += [P(o.name, P.KEYWORD_ONLY, annotation=o.annotation, default=o.default)
                for o in command.options]
 
@@ -178,6 +185,10 @@ def _typer_command(command: Command):
     run.__name__ = f"{command.name}_cmd"
     run.__doc__ = command.help
     return run
+
+
+for _command in COMMANDS.values():  # every declared command, in its declared order
+    app.command(_command.name, cls=_Command)(_typer_command(_command))
 
 
 @app.command("models", cls=_Command)
@@ -209,10 +220,6 @@ def models_cmd(
         typer.echo("    parameters: " + ", ".join(f"{k}={v:g}" for k, v in m.parameters.items()))
         typer.echo(f"    observable g = {m.observable}, omega0 (paper) = {m.omega0_paper:.12g}, "
                    f"horizon T = {m.horizon:g}, window = {m.window}, rtol = {m.rtol:g}")
-
-
-for _name in ("cycle", "phase", "psc", "place", "study", "sweep"):
-    app.command(_name, cls=_Command)(_typer_command(COMMANDS[_name]))
 
 
 @app.command("overlay", cls=_Command)
@@ -303,26 +310,6 @@ def init_cmd(kind: Annotated[str, typer.Argument(help="ode, map, psc or study")]
     typer.echo(f"wrote {path}; run it with: fractaliso {command} {path} --quick")
 
 
-for _name in ("ftle", "trajectories"):
-    app.command(_name, cls=_Command)(_typer_command(COMMANDS[_name]))
-
-
-def _project_root(root: Path | None) -> Path:
-    """--root, else the working directory when it holds configs/, else the project folder the
-    package was installed from (an editable install) when that holds configs/, else the
-    configs installed with the package (a wheel carries them: setup.py)."""
-    if root is not None:
-        if not (root / "configs").is_dir():
-            _fail(f"option --root: no configs/ folder in {root.resolve()}", 2)
-        return root.resolve()
-    here = Path(__file__).resolve()
-    for candidate in (Path.cwd(), here.parents[1], here.parent):
-        if (candidate / "configs").is_dir():
-            return candidate
-    _fail("no configs/ folder here, in the project the package was installed from, nor "
-          "installed with the package: run from the project folder (the checkout holding "
-          "configs/) or give --root DIR", 2)
-    raise AssertionError  # unreachable
 
 
 @app.command("reproduce", cls=_Command)
@@ -366,185 +353,22 @@ def reproduce_cmd(
     (report.quick.* with --quick): every quantity beside the paper's value, with the band its
     method allows and the evidence for it; exit 1 if a row is outside its band (or a figure
     fails a check).  Results already in --out for the same config and profile are reused."""
-    import json
-    import signal
-    import time
-    from dataclasses import asdict
+    from .commands import CommandError, Interrupted
+    from .reproduce.session import Request, reproduce
 
-    from .reproduce import evidence, runner
-    from .reproduce import platform as platforms
-    from .reproduce.catalog import JOBS, SECTIONS
-    from .reproduce.ledger import Ledger
-    from .reproduce.report import (
-        SectionCost,
-        judge_all,
-        merge,
-        report_stem,
-        summary,
-        to_html,
-        to_json,
-        to_markdown,
-    )
-
-    if record and not quick:
-        _fail("option --record: expectations are recorded from a --quick run", 2)
-    if accept and not record:
-        _fail("option --accept: only with --record", 2)
-    if measure_spread and (not quick or record or report_only):
-        _fail("option --measure-spread: with --quick, after the expectations are recorded "
-              "(not with --record or --report-only)", 2)
-    root = _project_root(root)
+    request = Request(quick=quick, only=tuple(only) if only else None, out=out, root=root,
+                      record=record, accept=tuple(accept) if accept else None,
+                      measure_spread=measure_spread, report_only=report_only, workers=workers,
+                      scheduler=scheduler)
     try:
-        jobs = runner.select(only)
-    except ValueError as exc:
-        _fail(f"option --only: {exc}", 2)
-    default_out = "reproduce-quick-spread" if measure_spread else \
-        "reproduce-quick" if quick else "reproduce"
-    out = (out or Path("outputs") / default_out).resolve()
-    here, description = platforms.here()
-    spread_settings = platforms.perturbed_environment() if measure_spread else None
-    job_env = {**spread_settings, "FRACTALISO_CACHE_DIR": str(out / "kernels")} \
-        if measure_spread else None
-    stem = report_stem(quick)
-    if report_only and not out.is_dir():
-        _fail(f"--report-only: no folder {out}", 2)
-    out.mkdir(parents=True, exist_ok=True)
-    ledger = Ledger(out)
-    t0 = time.perf_counter()
-    runs, rows, figures, costs = [], [], [], {}
-    for k, job in enumerate(jobs, 1):
-        try:
-            run = runner.run_job(job, out, quick, root, dry=report_only, ledger=ledger,
-                                 on_start=lambda log, k=k, job=job: typer.echo(
-                                     f"[{k}/{len(jobs)}] {job.id}: running (log: {log})",
-                                     err=True), workers=workers, scheduler=scheduler,
-                                 env=job_env)
-        except (KeyboardInterrupt, Terminated, runner.JobInterrupted) as exc:
-            code = 143 if isinstance(exc, Terminated) or \
-                getattr(exc, "returncode", 0) in (143, -signal.SIGTERM) else 130
-            typer.echo(f"\nfractaliso: interrupted in job {k} of {len(jobs)} ({job.id}); the "
-                       f"{k - 1} finished jobs, the finished chunks of this one and their "
-                       f"compute time ({ledger.path}) are kept in {out}; run the same command "
-                       "again to resume", err=True)
-            raise typer.Exit(code) from None
-        runs.append(run)
-        if report_only and run.skipped:
-            continue
-        state = ("reused" if run.reused else "not computed" if run.skipped else
-                 "ok" if run.ok else f"FAILED (log: {run.log})")
-        typer.echo(f"[{k}/{len(jobs)}] {job.id}: {state} {run.seconds:.1f} s", err=True)
-    if report_only and all(r.skipped for r in runs):
-        other = "a quick run (give --quick)" if not quick else "a full-size run (leave out " \
-            "--quick)"
-        hint = f"; it holds the results of {other}" if any(
-            not r.skipped for r in (runner.run_job(j, out, not quick, root, dry=True,
-                                                   ledger=ledger) for j in jobs)) else ""
-        _fail(f"--report-only: {out} holds no {'quick' if quick else 'full-size'} results of "
-              f"the selected jobs{hint}; the reports there are left as they are", 2)
-    for run in runs:
-        job = run.job
-        c = costs.setdefault(job.section, SectionCost(job.section))
-        c.this_run_s += run.seconds
-        c.jobs += 1
-        if run.cost is not None:
-            c.recorded += 1
-            c.wall_s += run.cost.wall_s
-            c.cpu_s += run.cost.cpu_s
-        r, f = runner.rows_for(run)
-        rows += r
-        figures += f
-    overlays = runner.overlay_figures(runs, out)
-    figures += overlays
-    if record:
-        incomplete = [r.job.id for r in runs if r.skipped or not r.ok]
-        if incomplete:
-            _fail(f"not recorded: {len(incomplete)} jobs have no result "
-                  f"({', '.join(incomplete)}); expectations are recorded from a complete run",
-                  1)
-        # before the expectations replace the rows' bands
-        diff, refused = runner.record_expectations(rows, accept=accept,
-                                                   jobs_run={j.id for j in jobs},
-                                                   platform=here)
-        for line in diff:
-            typer.echo(line, err=True)
-        if refused:
-            _fail(f"not recorded: {len(refused)} rows changed beyond their limit (above); "
-                  "check them and name them with --accept ROW (or a pattern) to record", 1)
-        platforms.save_platform(here, description, runner.platforms_path())
-        typer.echo(f"recorded {len(rows)} rows in {runner.EXPECTATIONS} ({len(diff)} changed) "
-                   f"on platform {here}: {platforms.summary(description)}", err=True)
-    if measure_spread:
-        lines = runner.record_spread(rows, here)
-        for line in lines:
-            typer.echo(line, err=True)
-        platforms.save_platform(here, description, runner.platforms_path(),
-                                spread_settings=spread_settings)
-        typer.echo(f"spread stored for the rows of {len(rows)} recorded on {here} "
-                   f"({sum('spread ' in x for x in lines)} nonzero); the rows below are judged "
-                   "with the cross-platform band", err=True)
-    if quick:
-        expected = json.loads(runner.EXPECTATIONS.read_text()) \
-            if runner.EXPECTATIONS.exists() else {}
-        runner.apply_expectations(rows, expected, None if measure_spread else here,
-                                  platforms.load_platforms(runner.platforms_path()))
-    else:
-        evidence.apply(rows, evidence.load())
-    judge_all(rows)
-    previous_json = out / f"{stem}.json"
-    previous = {}
-    if only and previous_json.exists():
-        try:
-            previous = json.loads(previous_json.read_text())
-        except ValueError:
-            previous = {}
-        rows, figures = merge(previous, rows, figures,
-                              {j.id for j in jobs} | {f.job for f in overlays},
-                              [j.id for j in JOBS])
-        for sec, d in (previous.get("section_costs") or {}).items():
-            if sec not in costs:
-                costs[sec] = SectionCost(**d)
-                costs[sec].this_run_s = 0.0
-        costs = {s: costs[s] for s in SECTIONS if s in costs}
-    wall = time.perf_counter() - t0
-    cost_list = list(costs.values())
-    title = "fractaliso: Mauroy & Mezić, \"Extreme phase sensitivity in systems with fractal " \
-            "isochrons\", reproduced" + (" (quick profile)" if quick else "")
-    recorded = sum(c.wall_s for c in cost_list)
-    n_recorded, n_jobs = sum(c.recorded for c in cost_list), sum(c.jobs for c in cost_list)
-    preamble = (f"Generated by `fractaliso reproduce{' --quick' if quick else ''}` in {wall:.0f} s"
-                f" ({', '.join(f'{c.section}: {c.this_run_s:.0f} s' for c in cost_list)}); the "
-                f"results took {recorded:.0f} s to compute"
-                + (" in all" if n_recorded == n_jobs else
-                   f" ({n_recorded} of {n_jobs} jobs have a record)")
-                + " (Compute time, below). "
-                + ("Quick rows are judged against stored expectations "
-                   "(fractaliso_cli/reproduce/quick_expected.json) within the quick tolerance "
-                   "(quick runs are deterministic); the paper's value is shown beside them."
-                   if quick else "Each row is judged against its band: the paper's value or "
-                   "an independent reference within the tolerance the method allows, or where "
-                   "the tool is known to differ from the paper, a stored measurement of the "
-                   "project (evidence.json); the evidence column says which.")
-                + (f" Sections {', '.join(only)} were updated in this run; the other rows "
-                   "are those of the previous report." if only and previous else ""))
-    (out / f"{stem}.md").write_text(to_markdown(rows, figures, title=title, preamble=preamble,
-                                                costs=cost_list, quick=quick))
-    (out / f"{stem}.html").write_text(to_html(rows, figures, title=title, preamble=preamble,
-                                              root=out, costs=cost_list, quick=quick))
-    (out / f"{stem}.json").write_text(to_json(
-        rows, figures, quick=quick, wall_s=wall, sections={c.section: SECTIONS[c.section]
-                                                           for c in cost_list},
-        section_seconds={c.section: c.this_run_s for c in cost_list},
-        section_costs={c.section: asdict(c) for c in cost_list}))
-    failed = [r for r in rows if r.failed]
-    typer.echo(f"{summary(rows)}; wrote {out / (stem + '.md')}, {stem}.html, {stem}.json "
-               f"({wall:.0f} s)")
+        failed = reproduce(request, typer.echo)
+    except CommandError as exc:
+        _fail(exc.message, exc.code)
+    except Interrupted as exc:
+        typer.echo(exc.message, err=True)
+        raise typer.Exit(exc.code) from None
     if failed:
-        typer.echo("outside their band: " + ", ".join(r.id for r in failed), err=True)
         raise typer.Exit(1)
-
-
-for _name in ("prc", "network"):
-    app.command(_name, cls=_Command)(_typer_command(COMMANDS[_name]))
 
 
 def _show_log() -> None:

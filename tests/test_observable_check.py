@@ -90,7 +90,7 @@ def _refused(tmp_path, command: str, observable: str):
     return r.output
 
 
-@pytest.mark.parametrize("command", ["phase", "psc", "trajectories", "prc", "sweep"])
+@pytest.mark.parametrize("command", ["cycle", "phase", "psc", "trajectories", "prc", "sweep"])
 def test_even_observable_on_a_symmetric_cycle_is_refused(tmp_path, no_fourier_average, command):
     """Van der Pol's cycle is symmetric under (x, y) -> (-x, -y), so x**2 has only even
     harmonics: its first Fourier coefficient on the cycle is zero up to round-off."""
@@ -255,4 +255,4 @@ def test_without_a_cycle_the_observable_is_not_checked_once(tmp_path, warnings_s
                             "--no-progress"])
     assert r.exit_code == 0, r.output
     skipped = [w for w in warnings_seen if "not checked on the cycle" in w]
-    assert len(skipped) == 1 and "set cycle.start" in skipped[0]
+    assert len(skipped) == 1 and "give cycle.start" in skipped[0]

@@ -23,6 +23,14 @@ class CommandError(Exception):
         self.message, self.code = message, code
 
 
+class RunRefused(CommandError):
+    """Bad input found while computing (e.g. a set A entirely outside the basin): exit 2, and
+    what the run wrote is removed."""
+
+    def __init__(self, message: str):
+        super().__init__(message, 2)
+
+
 class Interrupted(Exception):
     """The run was stopped by SIGINT (``code`` 130) or SIGTERM (143); finished chunks are
     kept."""
@@ -50,6 +58,7 @@ class Context:
     stem: str | None = None  # the files' name (default: the config's name)
     redirect: dict = field(default_factory=dict)  # suffix → path (`plot -o`)
     shown: str | None = None  # how errors name the config (default: config_path)
+    estimate: bool = False  # print the run's cost instead of running it (`--estimate`)
 
     @property
     def where(self) -> str:
@@ -101,7 +110,11 @@ class Command:
     returns their paths; ``show(res, ctx)`` prints the summary; ``rows(job, result, attrs,
     section)`` gives the report rows of a result file for ``fractaliso reproduce``.
     ``batch``: it integrates batches of trajectories (takes --workers, --scheduler, --fresh,
-    --progress, and its result is checkpointed and resumable).
+    --progress, and its result is checkpointed and resumable).  ``keeps(path, ctx)``: the
+    folders where a run keeps finished work beside ``path`` (default: its checkpoint folder);
+    ``extras(res, ctx)``: files written beside the result and figures (their paths);
+    ``order``: its place in listings (``--help``); ``estimate(ctx)``: the run's cost, a
+    :class:`~fractaliso_cli.experiments.estimate.CostEstimate` (offered as ``--estimate``).
     """
 
     name: str
@@ -119,6 +132,15 @@ class Command:
     figures: tuple[str, ...] = ()  # suffixes of the files ``draw`` writes
     read: Callable | None = None  # (path, ctx) → the result of a file, for redrawing
     resolved: Callable | None = None  # ctx → the resolved config stored (default: the config's)
+    keeps: Callable | None = None
+    extras: Callable | None = None
+    estimate: Callable | None = None
+    order: int = 100
+
+    def kept_folders(self, path: Path, ctx: Context) -> list[Path]:
+        from ..execution.checkpoint import checkpoint_folder
+
+        return self.keeps(path, ctx) if self.keeps is not None else [checkpoint_folder(path)]
 
 
 def check_options(out: Path, scheduler: str | None) -> None:
@@ -150,6 +172,12 @@ def execute(command: Command, ctx: Context) -> Any:
         missing = command.requires(ctx.cfg)
         if missing:
             raise CommandError(f"config error in {ctx.where}: {missing}", 2)
+    if ctx.estimate:
+        cost = _guarded(lambda: command.estimate(ctx), ctx)
+        for line in cost.lines():
+            _echo(line)
+        return cost
+    out_existed = ctx.out.exists()
     path = ctx.out_path(command.suffix)
     if not (ctx.force or ctx.fresh or any(v is not None for v in ctx.options.values())) \
             and up_to_date(command, ctx, path):
@@ -158,15 +186,48 @@ def execute(command: Command, ctx: Context) -> Any:
         _echo(f"up to date: {path} (the same resolved config, computed by the same code: "
               f"fingerprint {code_fingerprint()}; --force recomputes)")
         return None
-    if command.batch:
-        res = _checkpointed(command, ctx, path)
-    else:
-        res = _guarded(lambda: command.run(ctx, path), ctx)
-        command.write(path, res, ctx)
+    before = _present(command, ctx, path) | ({ctx.out} if out_existed else set())
+    try:
+        if command.batch:
+            res = _checkpointed(command, ctx, path)
+        else:
+            res = _guarded(lambda: command.run(ctx, path), ctx)
+            command.write(path, res, ctx)
+    except RunRefused:
+        _remove_new(command, ctx, path, before)
+        raise
     figures = command.draw(res, ctx) if command.draw is not None else []
+    extras = command.extras(res, ctx) if command.extras is not None else []
     command.show(res, ctx)
-    _echo("wrote " + _join([path, *figures]))
+    _echo("wrote " + _join([path, *figures, *extras]))
     return res
+
+
+def _present(command: Command, ctx: Context, path: Path) -> set[Path]:
+    """What of a run's outputs exists before it starts (so that a refused run removes only
+    what it wrote)."""
+    from ..execution.checkpoint import lock_path
+
+    candidates = [path, lock_path(path), *command.kept_folders(path, ctx),
+                  *(ctx.out_path(s) for s in command.figures)]
+    return {p for p in candidates if p.exists()}
+
+
+def _remove_new(command: Command, ctx: Context, path: Path, before: set[Path]) -> None:
+    import shutil
+
+    from ..execution.checkpoint import lock_path
+
+    for p in [path, lock_path(path), *command.kept_folders(path, ctx),
+              *(ctx.out_path(s) for s in command.figures)]:
+        if p in before or not p.exists():
+            continue
+        if p.is_dir():
+            shutil.rmtree(p, ignore_errors=True)
+        else:
+            p.unlink(missing_ok=True)
+    if ctx.out not in before and ctx.out.is_dir() and not any(ctx.out.iterdir()):
+        ctx.out.rmdir()
 
 
 def up_to_date(command: Command, ctx: Context, path: Path) -> bool:
@@ -180,24 +241,19 @@ def up_to_date(command: Command, ctx: Context, path: Path) -> bool:
     figures_there = all(ctx.out_path(s).exists() for s in command.figures)
     if not figures_there and command.read is None:
         return False
-    import h5py
-
+    from ..io.hdf5 import read_attrs, update_attrs
     from ..io.provenance import provenance
 
     resolved = command.resolved(ctx) if command.resolved else ctx.config_json()
-    now = provenance(command.name)
     try:
-        with h5py.File(path, "r") as f:
-            a = f.attrs
-            same = (a.get("config_resolved") == resolved
-                    and a.get("code_fingerprint") == now["code_fingerprint"])
-            stale_text = a.get("config") != ctx.text or a.get("profile") != (
-                ctx.profile or "default")
+        a = read_attrs(path)
     except OSError:
         return False
-    if same and stale_text:
-        with h5py.File(path, "a") as f:
-            f.attrs["config"], f.attrs["profile"] = ctx.text, ctx.profile or "default"
+    same = (a.get("config_resolved") == resolved
+            and a.get("code_fingerprint") == provenance(command.name)["code_fingerprint"])
+    profile = ctx.profile or "default"
+    if same and (a.get("config") != ctx.text or a.get("profile") != profile):
+        update_attrs(path, {"config": ctx.text, "profile": profile})
     if same and not figures_there:
         command.draw(command.read(path, ctx), ctx)
     return same
@@ -239,23 +295,20 @@ def _guarded(compute: Callable, ctx: Context):
     except CheckpointMismatch as exc:
         raise CommandError(f"config error in {ctx.where}: {exc}", 2) from None
     except ConfigError as exc:
-        raise CommandError(str(exc.located(ctx.where)), 2) from None
+        raise RunRefused(str(exc.located(ctx.where))) from None
 
 
 def _checkpointed(command: Command, ctx: Context, path: Path):
     """Compute with finished chunks checkpointed beside ``path``; write the result, which then
     holds the chunks, so the checkpoint is dropped.  Interruptions keep the chunks."""
-    from ..execution.checkpoint import LevelStore, checkpoint_folder, remove_checkpoint
+    from ..execution.checkpoint import remove_checkpoint
     from .signals import Terminated
 
     try:
         res = _guarded(lambda: command.run(ctx, path), ctx)
     except (KeyboardInterrupt, Terminated) as exc:
-        # A study keeps its chunks inside its level store; psc with segment = "auto" keeps the
-        # placement field's beside <name>.place.h5.
-        folders = [checkpoint_folder(path), LevelStore.root(path),
-                   checkpoint_folder(path.with_name(f"{ctx.name}.place.h5"))]
-        folders = [f for f in folders if f.exists()] or folders[:1]
+        kept = command.kept_folders(path, ctx)
+        folders = [f for f in kept if f.exists()] or kept[:1]
         saved = sum(1 for f in folders for p in f.rglob("*.npz") if not p.name.startswith("."))
         folder = ", ".join(str(f) for f in folders)
         raise Interrupted(f"\nfractaliso: interrupted; {saved} finished chunks are kept in "

@@ -10,12 +10,17 @@ from .base import Command, CommandError, _echo, figure
 
 def run(ctx, path):
     from ..analysis.cycle import CycleNotFound
+    from ..config import ConfigError
     from ..experiments.common import resolve_model
     from ..experiments.cycles import find_cycle
+    from ..experiments.observable_check import check_observable
 
     model, params = resolve_model(ctx.cfg)
+    check_observable(ctx.cfg, model, params)  # g places the cycle's phase marks
     try:
         return model, find_cycle(ctx.cfg, model, params, with_floquet=model.kind == "ode")
+    except ConfigError:
+        raise
     except (CycleNotFound, ValueError) as exc:
         raise CommandError(f"no cycle found: {exc}", 1) from None
 
@@ -114,6 +119,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    order=10,
     figures=(".cycle.png",), read=read, draw=draw,
     name="cycle", suffix=".cycle.h5", batch=False, run=run, write=write, show=show, rows=rows,
     help="Find the limit cycle (or invariant circle): T0, omega0, variable ranges, phase "

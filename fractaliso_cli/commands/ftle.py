@@ -112,6 +112,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    order=70,
     figures=(".ftle.png",), read=read,
     name="ftle", suffix=".ftle.h5", requires=requires, run=run, write=write, draw=draw,
     show=show, rows=rows,

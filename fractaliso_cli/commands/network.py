@@ -113,6 +113,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    order=100,
     resolved=_config_json,
     figures=(".network.md", ".network.csv", ".network.png"), read=read,
     name="network", suffix=".network.h5", loader="network", run=run, write=write, draw=draw,

@@ -127,10 +127,17 @@ def _delta_star_row(job, result, attrs, section) -> Row:
                if len(widths) else "fewer than two wraps of Θ through 0 on the line")
 
 
+def estimate(ctx):
+    from ..experiments.estimate import phase_cost
+
+    return phase_cost(ctx.cfg, ctx.workers)
+
+
 COMMAND = Command(
+    order=20,
     figures=(".png",), read=read,
     name="phase", suffix=".h5", requires=requires, run=run, write=write, draw=draw, show=show,
-    rows=rows,
+    rows=rows, estimate=estimate,
     help="Compute the asymptotic phase on a grid; write <name>.h5 and <name>.png.\n\n"
          "Finished chunks are checkpointed beside the result: re-running the same command "
          "after an interruption computes only what is missing.")

@@ -5,11 +5,18 @@ from __future__ import annotations
 from .base import Command, _echo, figure
 
 
-def write_placement(found, ctx, rank: int):
-    """Write <name>.place.h5 and .place.png (also for psc and study with placed sets A)."""
-    h5 = _write_h5(found, ctx)
-    _draw(found, ctx, rank)
-    return h5
+def write_placement(found, ctx, rank: int) -> list:
+    """Write <name>.place.h5 and .place.png (also for psc and study with placed sets A); their
+    paths."""
+    return [_write_h5(found, ctx), *_draw(found, ctx, rank)]
+
+
+def placement_folders(path, ctx) -> list:
+    """Where a run with a placed set A keeps finished work: the checkpoint folders of its
+    result and of <name>.place.h5."""
+    from ..execution.checkpoint import checkpoint_folder
+
+    return [checkpoint_folder(path), checkpoint_folder(ctx.out_path(".place.h5"))]
 
 
 def _write_h5(found, ctx):
@@ -62,6 +69,7 @@ def show(found, ctx):
 
 
 COMMAND = Command(
+    order=40,
     figures=(".place.png",), read=read,
     name="place", suffix=".place.h5", requires=requires, run=run, write=write, draw=draw,
     show=show,

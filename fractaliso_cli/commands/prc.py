@@ -94,6 +94,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    order=90,
     figures=(".prc.png",), read=read,
     name="prc", suffix=".prc.h5", requires=requires, run=run, write=write, draw=draw,
     show=show, rows=rows,

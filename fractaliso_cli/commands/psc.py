@@ -8,7 +8,7 @@ from .. import portable
 from ..paper import paper, source
 from ..results.rows import N_SIGMA, Row, band_around, settings_of
 from .base import Command, _echo, figure, report_check
-from .place import write_placement
+from .place import placement_folders, write_placement
 
 
 def requires(cfg):
@@ -96,6 +96,13 @@ def draw(res, ctx):
     return figure(ctx, ".psc.png", plot_psc(res))
 
 
+def extras(res, ctx):
+    """The placement of an automatically placed set A: <name>.place.h5 and .place.png."""
+    if res.placement is None:
+        return []
+    return write_placement(res.placement, ctx, ctx.cfg.psc.placement.rank)
+
+
 def show(res, ctx):
     cfg = ctx.cfg
     s = res.sensitivity
@@ -116,7 +123,6 @@ def show(res, ctx):
     if res.placement is not None:
         placed = res.placement.proposals[cfg.psc.placement.rank - 1]
         _echo(f"set A placed automatically: {placed.describe()}")
-        write_placement(res.placement, ctx, cfg.psc.placement.rank)
     for w in s.fit.warnings + (s.tails.warnings if s.tails else []):
         _echo(f"warning: {w}; the estimate may not be trustworthy", err=True)
 
@@ -200,10 +206,17 @@ def rows(job, result, attrs, section):
     return out
 
 
+def estimate(ctx):
+    from ..experiments.estimate import psc_cost
+
+    return psc_cost(ctx.cfg, ctx.workers)
+
+
 COMMAND = Command(
+    order=30,
     figures=(".psc.png",), read=read,
     name="psc", suffix=".psc.h5", requires=requires, run=run, write=write, draw=draw,
-    show=show, rows=rows,
+    show=show, rows=rows, estimate=estimate, keeps=placement_folders, extras=extras,
     help="Phase sensitivity coefficient beta = 1 - alpha on the set A of the config's psc "
          "table; write <name>.psc.h5 and <name>.psc.png (checkpointed and resumable like "
          "phase).")

@@ -42,19 +42,16 @@ def redraw(result: Path, output: Path | None = None, *, cmap: str | None = None,
 
 def _command_of(result: Path) -> tuple[str, dict]:
     """The command that wrote ``result`` and the file's root attributes."""
-    import h5py
+    from ..io.hdf5 import read_attrs
 
     if not result.is_file():
         raise CommandError(f"argument RESULT: no file {result}", 2)
     try:
-        with h5py.File(result, "r") as f:
-            attrs = dict(f.attrs)
+        attrs = read_attrs(result)
     except OSError:
         raise CommandError(f"{result} is not a fractaliso result file (not an HDF5 file); "
                            "give a .h5 file written by a fractaliso command", 2) from None
     name = attrs.get("command")
-    if isinstance(name, bytes):
-        name = name.decode()
     if not name or "config" not in attrs:
         raise CommandError(f"{result} is not a fractaliso result file (an HDF5 file without "
                            "the command and config attributes every result carries); give a "

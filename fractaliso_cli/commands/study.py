@@ -42,6 +42,22 @@ def draw(res, ctx):
     return figure(ctx, ".study.png", plot_study(res))
 
 
+def extras(res, ctx):
+    """The placement of automatically placed sets A: <name>.place.h5 and .place.png."""
+    if res.placement is None:
+        return []
+    return write_placement(res.placement, ctx,
+                           1 if res.kind == "segments" else ctx.cfg.psc.placement.rank)
+
+
+def keeps(path, ctx):
+    """A study keeps its chunks inside its level store (and a placed set A's field beside
+    <name>.place.h5)."""
+    from ..execution.checkpoint import LevelStore, checkpoint_folder
+
+    return [LevelStore.root(path), checkpoint_folder(ctx.out_path(".place.h5"))]
+
+
 def _cost(level) -> str:
     """A level's wall time as shown: when computed, or that nothing was integrated."""
     if level.how.startswith("reused from"):
@@ -69,9 +85,6 @@ def show(res, ctx):
               f"(std {res.spread['std']:.4f})")
     for note in res.notes:
         _echo(f"note: {note}", err=True)
-    if res.placement is not None:
-        write_placement(res.placement, ctx,
-                        1 if res.kind == "segments" else cfg.psc.placement.rank)
     _echo(f"study wall time {res.wall_s:.1f} s")
 
 
@@ -121,9 +134,10 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    order=50,
     figures=(".study.png",), read=read,
     name="study", suffix=".study.h5", requires=requires, run=run, write=write, draw=draw,
-    show=show, rows=rows,
+    show=show, rows=rows, keeps=keeps, extras=extras,
     help="beta at several settings (the config's study table: horizon, rtol, sample_size or "
          "segments) with a verdict; write <name>.study.h5 and .png.  Finished levels are kept "
          "and reused: a longer horizon continues the stored trajectories, each nested n_pt "

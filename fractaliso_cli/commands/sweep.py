@@ -78,6 +78,7 @@ def show(res, ctx):
 
 
 COMMAND = Command(
+    order=60,
     figures=(".sweep.png",), read=read,
     name="sweep", suffix=".sweep.h5", requires=requires, run=run, write=write, draw=draw,
     show=show,

@@ -71,6 +71,7 @@ def rows(job, result, attrs, section):
 
 
 COMMAND = Command(
+    order=80,
     figures=(".traj.png",), read=read,
     name="trajectories", suffix=".traj.h5", batch=False, requires=requires, run=run,
     write=write, draw=draw, show=show, rows=rows,

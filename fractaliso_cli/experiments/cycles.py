@@ -15,7 +15,7 @@ from ..analysis.cycle import (
     ode_cycle,
     ode_cycle_sample,
 )
-from ..config import Config
+from ..config import Config, ConfigError
 from ..integrate.api import STATUS_NAMES, Integrator, sample_trajectories
 from ..models import Model
 from ..models.observable import Observable, configured_observable
@@ -34,8 +34,8 @@ def configured_omega0(cfg: Config, model: Model) -> tuple[float | None, str]:
     ph = cfg.phase
     if ph.omega0 == "paper":
         if not math.isfinite(model.omega0_paper):
-            raise ValueError(f"model '{model.name}' has no omega0: use phase.omega0 = "
-                             "\"computed\" or a number")
+            raise ConfigError("phase.omega0", f"model '{model.name}' has no paper value of "
+                              "omega0: give \"computed\" (from the cycle) or a number")
         # a user-defined model's omega0 is the config's (model.omega0), not the paper's
         return model.omega0_paper, "paper" if cfg.model.kind is None else "model.omega0"
     if ph.omega0 == "computed":
@@ -43,16 +43,24 @@ def configured_omega0(cfg: Config, model: Model) -> tuple[float | None, str]:
     return float(ph.omega0), "config"
 
 
+def has_cycle_start(cfg: Config, model: Model) -> bool:
+    """Whether the cycle search has a place to start (:func:`cycle_start`)."""
+    return (cfg.cycle.start is not None or getattr(model, "start", None) is not None
+            or model.reference is not None)
+
+
 def cycle_start(cfg: Config, model: Model) -> np.ndarray:
     """Where the cycle search starts: cycle.start, a user-defined model's start, or the
-    model's reference point (ValueError if it has none)."""
+    model's reference point (ConfigError naming cycle.start if it has none)."""
     if cfg.cycle.start is not None:
         return np.array(cfg.cycle.start, dtype=np.float64)
     if getattr(model, "start", None) is not None:  # a user-defined model's start
         return np.array(model.start, dtype=np.float64)
     if model.reference is not None:
         return np.array(model.reference.point, dtype=np.float64)
-    raise ValueError(f"model '{model.name}' has no reference point: set cycle.start")
+    raise ConfigError("cycle.start", f"model '{model.name}' has no reference point on a "
+                      "cycle to start the cycle search from: give cycle.start, a point on or "
+                      "near the cycle (a list of one value per variable)")
 
 
 def angle_variable(model: Model, observable: Observable) -> int:

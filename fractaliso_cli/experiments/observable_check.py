@@ -40,7 +40,8 @@ def check_observable(cfg: Config, model: Model, params: np.ndarray) -> None:
     except (CycleNotFound, ValueError) as exc:
         # No cycle to check g on (a map without an invariant circle, a model without a start
         # point): the run goes on, and says itself what fails.
-        LOG.warning(f"warning: the observable is not checked on the cycle ({exc})")
+        why = f"{exc.field}: {exc.message}" if isinstance(exc, ConfigError) else str(exc)
+        LOG.warning(f"warning: the observable is not checked on the cycle ({why})")
         _DONE.add(key)
         return
     _judge(cfg, model, params, sample)

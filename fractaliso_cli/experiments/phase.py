@@ -10,7 +10,7 @@ from ..execution.phases import run_phases
 from ..results import PhaseResult
 from .check import convergence_check
 from .common import execution_of, grid_points, phase_problem, resolve_model
-from .cycles import find_cycle
+from .cycles import find_cycle, has_cycle_start
 from .observable_check import check_observable
 
 
@@ -24,7 +24,8 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     model, params = resolve_model(cfg)
     check_observable(cfg, model, params)
     cycle = None
-    if cfg.plot.show_cycle or cfg.phase.omega0 == "computed":
+    # plot.show_cycle (on by default) draws the cycle only where a search can start
+    if cfg.phase.omega0 == "computed" or (cfg.plot.show_cycle and has_cycle_start(cfg, model)):
         cycle = find_cycle(cfg, model, params)
     problem, source = phase_problem(cfg, model, params, cycle)
     coords, x0 = grid_points(cfg, model)

@@ -92,6 +92,13 @@ def read_attrs(path: str | Path) -> dict:
         return {k: (v.decode() if isinstance(v, bytes) else v) for k, v in f.attrs.items()}
 
 
+def update_attrs(path: str | Path, attrs: dict) -> None:
+    """Set root attributes of an existing result file in place (its numbers untouched)."""
+    with h5py.File(path, "a") as f:
+        for key, value in attrs.items():
+            f.attrs[key] = value
+
+
 def read_datasets(path: str | Path, *names: str) -> dict[str, np.ndarray]:
     """The named root datasets of a result file, as arrays."""
     with h5py.File(path, "r") as f:

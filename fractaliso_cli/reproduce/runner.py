@@ -13,8 +13,6 @@ import time
 from dataclasses import dataclass
 from pathlib import Path
 
-import h5py
-
 from ..commands import COMMANDS, load
 from ..io.hdf5 import read_attrs
 from .catalog import BY_ID, JOBS, OVERLAYS, SECTIONS, Job
@@ -76,12 +74,11 @@ def _reusable(path: Path, config_text: str, profile: str | None,
     if any(not p.exists() or p.stat().st_mtime > path.stat().st_mtime for p in inputs):
         return False
     try:
-        with h5py.File(path, "r") as f:
-            return (f.attrs.get("config") == config_text
-                    and f.attrs.get("profile") == (profile or "default")
-                    and f.attrs.get("code_fingerprint") == code_fingerprint())
+        a = read_attrs(path)
     except OSError:
         return False
+    return (a.get("config") == config_text and a.get("profile") == (profile or "default")
+            and a.get("code_fingerprint") == code_fingerprint())
 
 
 def _command(job: Job, out: Path, quick: bool, workers: int | None = None,
