@@ -92,7 +92,7 @@ def _datasets(path):
 
 def _finished(folder):
     """Whole chunk files (a kill during a save can leave a hidden temporary beside them)."""
-    return [p for p in folder.glob("*.npz") if p.stem.isdigit()]
+    return [p for p in folder.glob("*.npz") if not p.name.startswith(".")]
 
 
 def test_killed_run_resumes_and_equals_uninterrupted(tmp_path):
@@ -140,8 +140,7 @@ def test_resume_with_changed_config_is_refused(tmp_path):
     folder.mkdir(parents=True)
     # A checkpoint left by an interrupted run with another horizon.
     cfg_other, _ = load_config(_write(tmp_path, horizon=6.0, num=8))
-    Checkpoint.open(out / "ckpt.h5", json.loads(resolved_json(cfg_other)), n_items=8,
-                    chunk_size=4)
+    Checkpoint.open(out / "ckpt.h5", json.loads(resolved_json(cfg_other)), n_items=8)
     cfg = _write(tmp_path, horizon=5.0, num=8)
     r = runner.invoke(app, ["phase", str(cfg), "--out", str(out), "--no-progress"])
     assert r.exit_code == 2

@@ -57,24 +57,24 @@ def test_corrupted_truncated_empty_and_foreign_chunks_are_recomputed(tmp_path, c
     path = tmp_path / "r.h5"
     x0 = _partial_run(path, stop_after=4)
     folder = checkpoint_folder(path)
-    assert sorted(p.name for p in folder.glob("*.npz")) == ["0.npz", "1.npz", "2.npz",
-                                                           "3.npz"]
-    data = (folder / "1.npz").read_bytes()
-    (folder / "1.npz").write_bytes(data[: len(data) // 2])  # truncated
-    (folder / "2.npz").write_bytes(b"")  # empty
-    (folder / "3.npz").write_bytes((folder / "0.npz").read_bytes())  # another index's chunk
-    other = Checkpoint.open(tmp_path / "other.h5", {"name": "other"}, n_items=40, chunk_size=8)
-    other.save(0, _compute(x0[:8]))
+    names = [f"{8 * k}-{8 * k + 8}.npz" for k in range(4)]
+    assert sorted(p.name for p in folder.glob("*.npz")) == sorted(names)
+    data = (folder / names[1]).read_bytes()
+    (folder / names[1]).write_bytes(data[: len(data) // 2])  # truncated
+    (folder / names[2]).write_bytes(b"")  # empty
+    (folder / names[3]).write_bytes((folder / names[0]).read_bytes())  # other rows' chunk
+    other = Checkpoint.open(tmp_path / "other.h5", {"name": "other"}, n_items=40)
+    other.save(0, 8, _compute(x0[:8]))
     other.close()
-    (folder / "0.npz").write_bytes((checkpoint_folder(tmp_path / "other.h5") / "0.npz")
-                                   .read_bytes())  # same index, another config
+    (folder / names[0]).write_bytes((checkpoint_folder(tmp_path / "other.h5") / names[0])
+                                    .read_bytes())  # same rows, another config
     capsys.readouterr()
     out, stats = run_chunked(_compute, x0, FIELDS, workers=1, chunk_size=8,
                              checkpoint_for=path, resolved=RESOLVED, progress=False)
     err = capsys.readouterr().err
-    for k in range(4):
-        assert str(folder / f"{k}.npz") in err, err
-    assert "another config" in err and "holds chunk 0, not 3" in err
+    for name in names:
+        assert str(folder / name) in err, err
+    assert "another config" in err and "holds rows 0-8, not 24-32" in err
     assert stats.chunks_resumed == 0 and stats.chunks_computed == 5
     np.testing.assert_array_equal(out["y"], x0[:, 0] ** 2)
 
@@ -91,7 +91,7 @@ def test_resume_keeps_good_chunks_and_manifest_is_clean(tmp_path):
     assert stats.chunks_resumed == 2 and stats.chunks_computed == 3
     changed = dict(RESOLVED, phase={"horizon": 6.0})
     with pytest.raises(CheckpointMismatch, match="phase.horizon"):
-        Checkpoint.open(path, changed, n_items=40, chunk_size=8)
+        Checkpoint.open(path, changed, n_items=40)
 
 
 def test_chunks_of_other_code_are_never_resumed(tmp_path):
@@ -128,12 +128,12 @@ def test_a_live_lock_refuses_and_a_stale_one_is_taken_over(tmp_path, capsys):
         lock.write_text(json.dumps({"pid": other.pid, "host": socket.gethostname(),
                                     "started": "2026-01-01T00:00:00+00:00"}))
         with pytest.raises(CheckpointLocked) as info:
-            Checkpoint.open(path, RESOLVED, n_items=8, chunk_size=4)
+            Checkpoint.open(path, RESOLVED, n_items=8)
         assert str(other.pid) in str(info.value) and str(lock) in str(info.value)
     finally:
         other.kill()
         other.wait()
-    ck = Checkpoint.open(path, RESOLVED, n_items=8, chunk_size=4)  # the owner is dead now
+    ck = Checkpoint.open(path, RESOLVED, n_items=8)  # the owner is dead now
     assert f"process {other.pid}" in capsys.readouterr().err
     assert json.loads(lock.read_text())["pid"] == os.getpid()
     ck.close()

@@ -145,7 +145,8 @@ class Command:
 
 def check_options(out: Path, scheduler: str | None) -> None:
     """``--out`` and ``--scheduler`` checked before the config is loaded or anything computed
-    (OptionError, exit 2); the Dask client itself would wait 30 s, then raise a traceback."""
+    (OptionError, exit 2): a scheduler that accepts connections but sends no Dask handshake
+    would leave the Dask client waiting for ever."""
     from ..config.options import check_out_dir, check_scheduler
 
     check_out_dir(out)
@@ -294,6 +295,9 @@ def _guarded(compute: Callable, ctx: Context):
         raise CommandError(str(exc), 2) from None
     except CheckpointMismatch as exc:
         raise CommandError(f"config error in {ctx.where}: {exc}", 2) from None
+    except ConnectionError as exc:  # a Dask scheduler that stopped answering during the run
+        raise CommandError(f"lost the Dask scheduler: {exc}; the finished chunks are kept: "
+                           "run the same command again to resume", 1) from None
     except ConfigError as exc:
         raise RunRefused(str(exc.located(ctx.where))) from None
 

@@ -1,5 +1,5 @@
 """Checks of command-line options made before any computation: ``--out`` (a folder that can
-be created and written) and ``--scheduler`` (a Dask scheduler that answers).
+be created and written) and ``--scheduler`` (a Dask scheduler that answers its handshake).
 
 Each raises :class:`OptionError`, a ``typer.BadParameter``: raised inside a command it ends
 the run with exit code 2 and one paragraph naming the option, without a traceback.
@@ -14,6 +14,8 @@ from pathlib import Path
 from urllib.parse import urlparse
 
 import typer
+
+from ..execution.scheduler import CONNECT_TIMEOUT_S, SchedulerSilent, handshake
 
 
 class OptionError(typer.BadParameter, ValueError):
@@ -57,31 +59,43 @@ def _writable(folder: Path) -> bool:
     return True
 
 
-def scheduler_address(address: str) -> tuple[str, int]:
+def scheduler_address(address: str, option: str = "--scheduler") -> tuple[str, int]:
     """(host, port) of a Dask scheduler address such as tcp://10.0.0.5:8786 or host:8786."""
     text = address.strip()
     parsed = urlparse(text if "://" in text else f"tcp://{text}")
     if parsed.scheme not in ("tcp", "tls", "ws", "wss") or not parsed.hostname:
-        raise OptionError("--scheduler", f"{address!r} is not a scheduler address; give "
+        raise OptionError(option, f"{address!r} is not a scheduler address; give "
                           "tcp://HOST:PORT (e.g. tcp://10.0.0.5:8786)")
     try:
         port = parsed.port or 8786
     except ValueError:
-        raise OptionError("--scheduler", f"{address!r} has an invalid port; give "
+        raise OptionError(option, f"{address!r} has an invalid port; give "
                           "tcp://HOST:PORT with PORT from 1 to 65535") from None
     return parsed.hostname, port
 
 
-def check_scheduler(address: str, timeout: float = 5.0) -> str:
-    """Refuse a scheduler that does not accept a connection within ``timeout`` seconds
-    (the Dask client itself would wait 30 s and then raise a traceback)."""
-    host, port = scheduler_address(address)
+def check_scheduler(address: str, timeout: float = CONNECT_TIMEOUT_S,
+                    option: str = "--scheduler") -> str:
+    """Refuse a scheduler that does not accept a connection, or accepts one and sends no
+    Dask handshake, within ``timeout`` seconds each (the Dask client itself would wait much
+    longer, then raise a traceback).  ``option`` names the setting in the message."""
+    host, port = scheduler_address(address, option)
     try:
         with socket.create_connection((host, port), timeout=timeout):
             pass
     except OSError as exc:
         why = "no answer" if isinstance(exc, TimeoutError) else (exc.strerror or str(exc))
-        raise OptionError("--scheduler", f"no Dask scheduler reachable at {address} ({why} "
+        raise OptionError(option, f"no Dask scheduler reachable at {address} ({why} "
                           f"within {timeout:g} s); start one with `dask scheduler` or give "
                           "the address it prints (tcp://HOST:PORT)") from None
+    try:
+        handshake(address.strip(), timeout)
+    except OSError as exc:
+        silent = isinstance(exc, SchedulerSilent)
+        why = (f"it accepts connections but sent no Dask handshake within {timeout:g} s"
+               if silent else f"its Dask handshake failed ({exc})")
+        raise OptionError(option, f"no Dask scheduler answers at {address}: {why}; the "
+                          "scheduler there is stopped or overloaded, or another service "
+                          "listens on that port; give the address of a running scheduler "
+                          "(tcp://HOST:PORT, as `dask scheduler` prints it)") from None
     return address

@@ -427,7 +427,12 @@ class ClusterSpec(_Strict):
 
 
 class ExecutionSpec(_Strict):
-    chunk_size: int = Field(0, ge=0, le=100_000_000, description="0 chooses automatically")
+    chunk_size: int = Field(0, ge=0, le=100_000_000, description="trajectories per chunk; 0 "
+                            "sizes chunks by time (chunk_seconds)")
+    chunk_seconds: float = Field(20.0, ge=0.5, le=3600.0, description="with chunk_size = 0: "
+                                 "the wall time one chunk should take (the first chunks are "
+                                 "small, later ones sized from the measured rate), so that an "
+                                 "interrupt loses at most about this much work")
     workers: int = Field(0, ge=0, le=100_000, description="0 uses every core")
     max_points: int = Field(DEFAULT_MAX_POINTS, ge=1, description="the most trajectories one "
                             "run may integrate (a bound against typos in sizes); raise it for "

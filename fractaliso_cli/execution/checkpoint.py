@@ -1,18 +1,20 @@
-"""Checkpoints: finished chunks saved as they arrive, so an interrupted run loses nothing.
+"""Checkpoints: finished chunks saved as they arrive, so an interrupted run keeps them.
 
 The checkpoint of ``outputs/<name>.h5`` is the folder ``outputs/.<name>.h5.chunks/``: a
-``manifest.json`` (the resolved config, its fingerprint, the chunking, the package version,
-the fingerprint of the code: chunks of other code are never resumed)
-and one ``<index>.npz`` per finished chunk, each written to a temporary name and renamed, so a
-kill at any moment leaves only whole chunks.  The final result write folds the chunks in and
-removes the folder.
+``manifest.json`` (the resolved config, its fingerprint, the number of rows, the package
+version, the fingerprint of the code: chunks of other code are never resumed) and one
+``<start>-<stop>.npz`` per finished chunk of rows [start, stop), each written to a temporary
+name and renamed, so a kill at any moment leaves only whole chunks.  No chunk size is pinned:
+a resumed run loads the finished ranges and computes the missing rows in chunks of its own
+sizes.  The final result write folds the chunks in and removes the folder.
 
-Each chunk carries its index, the config fingerprint, the package version and a SHA-256 of its
-arrays: a truncated, corrupted or foreign chunk (another index, another config) is recomputed,
+Each chunk carries its rows, the config fingerprint, the package version and a SHA-256 of its
+arrays: a truncated, corrupted or foreign chunk (other rows, another config) is recomputed,
 with a warning naming the file.  The fingerprint covers what changes the numbers: ``plot`` and
-``description`` may change between an interrupted run and its resume.  ``outputs/.<name>.h5
-.lock`` (pid, host) keeps a second run from writing the same checkpoint concurrently; a lock
-left by a process that no longer runs is taken over.
+``description`` may change between an interrupted run and its resume.  A checkpoint of an
+older format (chunks named by index) is refused; ``--fresh`` discards it.  ``outputs/.<name>
+.h5.lock`` (pid, host) keeps a second run from writing the same checkpoint concurrently; a
+lock left by a process that no longer runs is taken over.
 """
 
 from __future__ import annotations
@@ -32,7 +34,9 @@ from .. import __version__
 from ..fingerprint import code_fingerprint
 
 MANIFEST = "manifest.json"
-FORMAT = 2  # chunks with __meta__ (index, fingerprint, version, checksum); 1: bare arrays
+# 3: chunks named <start>-<stop>.npz with __meta__ (rows, fingerprint, version, checksum);
+# 2: named by chunk index, one chunk size per checkpoint; 1: bare arrays.  Only 3 is resumed.
+FORMAT = 3
 META = "__meta__"
 # Tables that do not change the numbers: a resume accepts edits to them.
 PRESENTATION = ("plot", "description")
@@ -60,6 +64,17 @@ class CheckpointOfOtherCode(CheckpointMismatch):
             self, f"the checkpoint in {folder} was computed {made}; its chunks cannot be "
             f"mixed with this code's: run with --fresh to discard the checkpoint, or resume "
             f"with the code that made it")
+
+
+class CheckpointOfOldFormat(CheckpointOfOtherCode):
+    """The checkpoint was written by an older version of the tool, in another format."""
+
+    def __init__(self, found, folder: Path):
+        self.field = "code"
+        ValueError.__init__(
+            self, f"the checkpoint in {folder} was written by an older version of fractaliso "
+            f"(checkpoint format {found}; this version reads format {FORMAT}, chunks named by "
+            f"their rows); it cannot be resumed: run with --fresh to discard it and start over")
 
 
 class CheckpointLocked(CheckpointMismatch):
@@ -203,72 +218,42 @@ class Checkpoint:
         self.lock = lock
 
     @property
-    def chunk_size(self) -> int:
-        return int(self.manifest["chunk_size"])
-
-    @property
     def fingerprint(self) -> str:
         return self.manifest["fingerprint"]
 
+    @property
+    def n_items(self) -> int:
+        return int(self.manifest["n_items"])
+
     @classmethod
-    def open(cls, result_path: Path, resolved: dict, *, n_items: int, chunk_size: int,
+    def open(cls, result_path: Path, resolved: dict, *, n_items: int,
              fresh: bool = False) -> Checkpoint:
         """Open the checkpoint of ``result_path`` for this run, or start a new one.
 
         An existing checkpoint for another config raises CheckpointMismatch (unless
-        ``fresh``); an existing one for this config keeps its chunk size, so its finished
-        chunks stay valid.  Another live run on the same result raises CheckpointLocked.
+        ``fresh``), one of an older format CheckpointOfOldFormat; its finished chunks stay
+        valid whatever the chunking of this run.  Another live run on the same result raises
+        CheckpointLocked.
         """
         lock = RunLock(lock_path(Path(result_path))).acquire()
         try:
-            return cls._open(result_path, resolved, n_items, chunk_size, fresh, lock)
+            return cls._open(result_path, resolved, n_items, fresh, lock)
         except BaseException:
             lock.release()
             raise
 
     @classmethod
-    def _open(cls, result_path, resolved, n_items, chunk_size, fresh, lock) -> Checkpoint:
+    def _open(cls, result_path, resolved, n_items, fresh, lock) -> Checkpoint:
         folder = checkpoint_folder(Path(result_path))
-        manifest_path = folder / MANIFEST
         if fresh and folder.exists():
             shutil.rmtree(folder)
         part = computed_part(resolved)
-        fp = fingerprint(part)
-        manifest = None
-        if manifest_path.exists():
-            try:
-                manifest = json.loads(manifest_path.read_text())
-                manifest["fingerprint"], manifest["n_items"], manifest["chunk_size"]
-            except (OSError, ValueError, KeyError, TypeError):
-                _warn(f"the checkpoint manifest {manifest_path} is unreadable; starting the "
-                      "checkpoint afresh")
-                shutil.rmtree(folder, ignore_errors=True)
-                manifest = None
-        if manifest is not None:
-            legacy = manifest.get("format", 1) < FORMAT
-            same = (manifest["fingerprint"] == fingerprint(resolved) if legacy
-                    else manifest["fingerprint"] == fp)
-            if not same:
-                field, old, new = first_difference(computed_part(manifest["config"]), part)
-                if field == "(unknown)" and legacy:
-                    same = True  # only unset fields or plot settings differ
-                else:
-                    raise CheckpointMismatch(field, old, new, folder)
-            if manifest.get("code_fingerprint") != code_fingerprint():
-                raise CheckpointOfOtherCode(manifest.get("code_fingerprint"),
-                                            code_fingerprint(), folder)
-            if manifest["n_items"] != n_items:
-                raise CheckpointMismatch("n_items", manifest["n_items"], n_items, folder)
-            for stale in folder.glob(".*.tmp.npz"):  # a save cut short by a kill
-                stale.unlink(missing_ok=True)
-            return cls(folder, manifest, lock)
-        folder.mkdir(parents=True, exist_ok=True)
-        manifest = {"format": FORMAT, "fingerprint": fp, "config": part, "n_items": n_items,
-                    "chunk_size": chunk_size, "version": __version__,
-                    "code_fingerprint": code_fingerprint()}
-        tmp = folder / f".{MANIFEST}.{os.getpid()}.tmp"
-        tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True))
-        os.replace(tmp, manifest_path)
+        manifest = _read_manifest(folder)
+        if manifest is None:
+            return cls(folder, _new_manifest(folder, part, n_items), lock)
+        _check_resumable(manifest, part, n_items, folder)
+        for stale in folder.glob(".*.tmp.npz"):  # a save cut short by a kill
+            stale.unlink(missing_ok=True)
         return cls(folder, manifest, lock)
 
     def close(self) -> None:
@@ -276,50 +261,123 @@ class Checkpoint:
         if self.lock is not None:
             self.lock.release()
 
-    def done(self) -> set[int]:
-        return {int(p.stem) for p in self.folder.glob("*.npz") if p.stem.isdigit()}
+    def done(self) -> list[tuple[int, int]]:
+        """The row ranges [start, stop) of the chunk files there, in order of start."""
+        return sorted(rows for p in self.folder.glob("*.npz")
+                      if (rows := _rows_of(p.stem)) is not None)
 
-    def save(self, index: int, arrays: dict[str, np.ndarray]) -> None:
-        meta = {"index": index, "fingerprint": self.fingerprint, "version": __version__,
-                "sha256": _checksum(arrays)}
-        tmp = self.folder / f".{index}.{os.getpid()}.tmp.npz"
+    def path(self, start: int, stop: int) -> Path:
+        return self.folder / f"{start}-{stop}.npz"
+
+    def save(self, start: int, stop: int, arrays: dict[str, np.ndarray]) -> None:
+        """Write the chunk of rows [start, stop) (to a temporary name, then renamed)."""
+        meta = {"start": start, "stop": stop, "fingerprint": self.fingerprint,
+                "version": __version__, "sha256": _checksum(arrays)}
+        tmp = self.folder / f".{start}-{stop}.{os.getpid()}.tmp.npz"
         np.savez(tmp, **arrays, **{META: np.array(json.dumps(meta))})
-        os.replace(tmp, self.folder / f"{index}.npz")
+        os.replace(tmp, self.path(start, stop))
 
-    def load(self, index: int) -> dict[str, np.ndarray]:
-        with np.load(self.folder / f"{index}.npz") as data:
+    def load(self, start: int, stop: int) -> dict[str, np.ndarray]:
+        with np.load(self.path(start, stop)) as data:
             return {k: data[k] for k in data.files if k != META}
 
-    def load_valid(self, index: int, rows: int, fields) -> dict[str, np.ndarray] | None:
-        """The chunk's arrays if the file is whole and belongs to this index and config;
+    def load_finished(self, fields) -> list[tuple[int, int, dict[str, np.ndarray]]]:
+        """(start, stop, arrays) of every usable chunk, in row order and without overlaps: a
+        chunk that is not usable (:meth:`load_valid`), lies outside the run's rows or
+        overlaps an earlier one is removed, after a warning naming it, and recomputed."""
+        found, covered = [], 0
+        for start, stop in self.done():
+            if start < covered or stop > self.n_items:
+                _warn(f"checkpoint chunk {self.path(start, stop)} overlaps another or lies "
+                      f"outside the run's {self.n_items} rows; recomputing its rows")
+                self.path(start, stop).unlink(missing_ok=True)
+                continue
+            arrays = self.load_valid(start, stop, fields)
+            if arrays is not None:
+                found.append((start, stop, arrays))
+                covered = stop
+        return found
+
+    def load_valid(self, start: int, stop: int, fields) -> dict[str, np.ndarray] | None:
+        """The chunk's arrays if the file is whole and belongs to these rows and config;
         otherwise None, after a warning naming the file, which is removed (to recompute)."""
-        path = self.folder / f"{index}.npz"
-        why = None
+        path = self.path(start, stop)
         try:
             with np.load(path, allow_pickle=False) as data:
                 arrays = {k: data[k] for k in data.files if k != META}
                 meta = json.loads(str(data[META])) if META in data.files else None
         except Exception as exc:  # truncated, empty, bad zip or CRC, not an npz at all
-            arrays, meta = None, None
-            why = f"unreadable ({type(exc).__name__}: {exc})"
-        if why is None:
-            legacy = self.manifest.get("format", 1) < FORMAT
-            if meta is None and not legacy:
-                why = "it carries no index, fingerprint or checksum"
-            elif meta is not None and meta.get("index") != index:
-                why = f"it holds chunk {meta.get('index')}, not {index}"
-            elif meta is not None and meta.get("fingerprint") != self.fingerprint:
-                why = "it was computed for another config"
-            elif meta is not None and meta.get("sha256") != _checksum(arrays):
-                why = "its checksum does not match (corrupted)"
-            elif any(name not in arrays or arrays[name].shape[:1] != (rows,)
-                     for name in fields):
-                why = "its arrays do not match the chunk's rows or fields"
+            arrays, why = None, f"unreadable ({type(exc).__name__}: {exc})"
+        else:
+            why = self._unusable(meta, arrays, start, stop, fields)
         if why is None:
             return arrays
         _warn(f"checkpoint chunk {path} is not usable ({why}); recomputing it")
         path.unlink(missing_ok=True)
         return None
+
+    def _unusable(self, meta, arrays, start, stop, fields) -> str | None:
+        """Why a chunk file read whole cannot be used, or None."""
+        if meta is None:
+            return "it carries no rows, fingerprint or checksum"
+        if (meta.get("start"), meta.get("stop")) != (start, stop):
+            return f"it holds rows {meta.get('start')}-{meta.get('stop')}, not {start}-{stop}"
+        if meta.get("fingerprint") != self.fingerprint:
+            return "it was computed for another config"
+        if meta.get("sha256") != _checksum(arrays):
+            return "its checksum does not match (corrupted)"
+        if any(name not in arrays or arrays[name].shape[:1] != (stop - start,)
+               for name in fields):
+            return "its arrays do not match the chunk's rows or fields"
+        return None
+
+
+def _rows_of(stem: str) -> tuple[int, int] | None:
+    """(start, stop) of a chunk file named ``<start>-<stop>.npz``; None for other names."""
+    start, dash, stop = stem.partition("-")
+    if dash and start.isdigit() and stop.isdigit() and int(start) < int(stop):
+        return int(start), int(stop)
+    return None
+
+
+def _read_manifest(folder: Path) -> dict | None:
+    """The manifest there, or None: none yet, or unreadable (then the folder is cleared)."""
+    path = folder / MANIFEST
+    if not path.exists():
+        return None
+    try:
+        manifest = json.loads(path.read_text())
+        manifest["fingerprint"], manifest["n_items"], manifest["config"]
+    except (OSError, ValueError, KeyError, TypeError):
+        _warn(f"the checkpoint manifest {path} is unreadable; starting the checkpoint afresh")
+        shutil.rmtree(folder, ignore_errors=True)
+        return None
+    return manifest
+
+
+def _check_resumable(manifest: dict, part: dict, n_items: int, folder: Path) -> None:
+    """Raise unless the checkpoint's chunks can be resumed by this run."""
+    if manifest.get("format", 1) != FORMAT:
+        raise CheckpointOfOldFormat(manifest.get("format", 1), folder)
+    if manifest["fingerprint"] != fingerprint(part):
+        field, old, new = first_difference(computed_part(manifest["config"]), part)
+        raise CheckpointMismatch(field, old, new, folder)
+    if manifest.get("code_fingerprint") != code_fingerprint():
+        raise CheckpointOfOtherCode(manifest.get("code_fingerprint"), code_fingerprint(),
+                                    folder)
+    if manifest["n_items"] != n_items:
+        raise CheckpointMismatch("n_items", manifest["n_items"], n_items, folder)
+
+
+def _new_manifest(folder: Path, part: dict, n_items: int) -> dict:
+    folder.mkdir(parents=True, exist_ok=True)
+    manifest = {"format": FORMAT, "fingerprint": fingerprint(part), "config": part,
+                "n_items": n_items, "version": __version__,
+                "code_fingerprint": code_fingerprint()}
+    tmp = folder / f".{MANIFEST}.{os.getpid()}.tmp"
+    tmp.write_text(json.dumps(manifest, indent=1, sort_keys=True))
+    os.replace(tmp, folder / MANIFEST)
+    return manifest
 
 
 class LevelStore:

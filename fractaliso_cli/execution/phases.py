@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 from functools import partial
-from pathlib import Path
 
 import numpy as np
 
@@ -30,16 +29,12 @@ def phase_arrays(problem: PhaseProblem, x0: np.ndarray) -> dict[str, np.ndarray]
             "converged": res.converged, "lanes": res.lanes}
 
 
-def run_phases(problem: PhaseProblem, x0: np.ndarray, *, workers: int = 0, chunk_size: int = 0,
-               scheduler: str | None = None, cluster: dict | None = None,
-               checkpoint_for: Path | None = None, resolved: dict | None = None,
-               fresh: bool = False, progress: bool = True,
-               label: str = "phase") -> tuple[PhaseChunk, RunStats]:
-    """Θ for every row of x0, chunk by chunk (see :func:`engine.run_chunked`)."""
-    out, stats = run_chunked(partial(phase_arrays, problem), x0, PHASE_FIELDS, workers=workers,
-                             chunk_size=chunk_size, scheduler=scheduler, cluster=cluster,
-                             checkpoint_for=checkpoint_for, resolved=resolved, fresh=fresh,
-                             progress=progress, label=label)
+def run_phases(problem: PhaseProblem, x0: np.ndarray, *, label: str = "phase",
+               **run_options) -> tuple[PhaseChunk, RunStats]:
+    """Θ for every row of x0, chunk by chunk; ``run_options`` are those of
+    :func:`engine.run_chunked` (workers, chunk_size, chunk_seconds, scheduler, checkpoint)."""
+    out, stats = run_chunked(partial(phase_arrays, problem), x0, PHASE_FIELDS, label=label,
+                             **run_options)
     return PhaseChunk(out["phase"], out["status"], out["nfev"], out["horizon"],
                       out["converged"], out["lanes"]), stats
 

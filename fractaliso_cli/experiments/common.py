@@ -29,9 +29,20 @@ def resolve_model(cfg: Config) -> tuple[Model, np.ndarray]:
 def execution_of(spec: ExecutionSpec, workers: int | None = None, scheduler: str | None = None,
                  progress: bool = True) -> Execution:
     """The config's [execution] with the command line's choices over it (``workers`` None:
-    the config's; ``progress`` False wins)."""
+    the config's; ``progress`` False wins).  A scheduler given only by the config is checked
+    here (the command line's is checked before the config is loaded): ConfigError if it does
+    not answer."""
+    if spec.scheduler and not scheduler:
+        from ..config import ConfigError
+        from ..config.options import OptionError, check_scheduler
+
+        try:
+            check_scheduler(spec.scheduler, option="execution.scheduler")
+        except OptionError as exc:
+            raise ConfigError("execution.scheduler", exc.message) from None
     return Execution(workers=spec.workers if workers is None else workers,
-                     chunk_size=spec.chunk_size, scheduler=scheduler or spec.scheduler,
+                     chunk_size=spec.chunk_size, chunk_seconds=spec.chunk_seconds,
+                     scheduler=scheduler or spec.scheduler,
                      cluster=spec.cluster.model_dump() if spec.cluster else None,
                      progress=progress and spec.progress)
 

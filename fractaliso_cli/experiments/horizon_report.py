@@ -81,6 +81,7 @@ def report(config: Path, out: Path, *, profile: str | None = None, per_period: b
                                             np.zeros_like(prev.acc), prev.status, prev.nfev)
                 nxt, _ = run_continued(pb, start, pb.horizon, pb.window_start,
                                        workers=workers, chunk_size=cfg.execution.chunk_size,
+                                       chunk_seconds=cfg.execution.chunk_seconds,
                                        progress=False, label=f"T = {T:g} + T0")
                 later = nxt["phase"]
                 if cached is not None:
