@@ -9,7 +9,8 @@ with d the geodesic distance on the circle (eq. geo_dist).  Estimators:
      by more than δθ, whose slope gives α by the second method.
 
 The slope is fitted over the longest run of ε on which the local slope stays constant within a
-tolerance (a linear-region detector, as in FractalDimensions.jl), with a bootstrap error over
+tolerance (a linear-region detector, as in FractalDimensions.jl), or over the run that reaches
+the smallest ε (α is the limit ε → 0 of eq. phase_uncert_coeff), with a bootstrap error over
 the sample points.  Pure numpy: arrays in, small dataclasses out.
 """
 
@@ -122,6 +123,39 @@ class LargestLinearRegion:
         return best[0], best[1] + 1
 
 
+MIN_FLAT_INTERVALS = MIN_FIT_POINTS - 1  # intervals of ε a small-ε region needs
+
+
+@dataclass(frozen=True)
+class SmallestEpsilonRegion:
+    """Choose the run of ε reaching the smallest ε over which the local slope stays within
+    ``tol`` of the run's median, as long as it goes (α = lim_{ε→0} ln⟨f⟩ / ln ε, Sec. IV.A):
+    the first ε (from ``start`` on) that begins a run of at least MIN_FLAT_INTERVALS such
+    intervals.  Where no such run exists, the largest linear region."""
+
+    tol: float = 0.15
+
+    def find(self, eps: np.ndarray, values: np.ndarray, start: int = 0) -> tuple[int, int]:
+        """Indices [i, j] (inclusive, i >= start) of the fit range in ``eps``."""
+        slopes = local_slopes(eps, values)
+        m = len(slopes)
+        for i in range(start, m):
+            end = None
+            for j in range(i, m):
+                seg = slopes[i:j + 1]
+                if not np.all(np.isfinite(seg)):
+                    break
+                if np.max(np.abs(seg - np.median(seg))) > self.tol:
+                    break
+                end = j
+            if end is not None and end - i + 1 >= MIN_FLAT_INTERVALS:
+                return i, end + 1
+        return LargestLinearRegion(self.tol).find(eps, values, start)
+
+
+Region = LargestLinearRegion | SmallestEpsilonRegion
+
+
 @dataclass
 class SlopeFit:
     """A power law values ~ ε^slope fitted on eps[lo:hi+1]."""
@@ -138,7 +172,7 @@ class SlopeFit:
 
 
 def fit_power_law(eps: np.ndarray, values: np.ndarray, *, lo: int | None = None,
-                  hi: int | None = None, region: LargestLinearRegion | None = None,
+                  hi: int | None = None, region: Region | None = None,
                   floor: float = 0.0, first: int = 0) -> SlopeFit:
     """Least-squares slope of ln(values) against ln(eps) over [lo, hi] or an automatic range
     (from index ``first`` on, and starting above ``FLOOR_MARGIN`` × ``floor``)."""
@@ -217,10 +251,18 @@ class SensitivityResult:
     # (Σ w f̃)² / Σ (w f̃)² per ε (None for a uniform sample: see ``tails``)
     mean_f_stderr: np.ndarray | None = None
     n_effective: np.ndarray | None = None
+    # the fit over the smallest-ε flat region where an automatic fit range leaves out smaller
+    # resolved ε (the local slope is not constant over them), else None
+    small_epsilon: SlopeFit | None = None
 
     @property
     def alpha(self) -> float:
         return self.fit.slope
+
+    @property
+    def local_slopes(self) -> np.ndarray:
+        """d ln⟨f⟩ / d ln ε per interval of ε, (m - 1,) (1 − ``infinitesimal``)."""
+        return local_slopes(self.epsilon, self.mean_f)
 
     @property
     def beta(self) -> float:
@@ -229,15 +271,17 @@ class SensitivityResult:
 
 def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray,
                          eps: np.ndarray, *, delta_theta=(0.5,), fit_range=None,
-                         region: LargestLinearRegion | None = None, n_boot: int = 200,
+                         region: Region | None = None, n_boot: int = 200,
                          rng: np.random.Generator | None = None,
                          resolvable: float = 0.0) -> SensitivityResult:
     """Both estimators of Sec. IV from the phases of the sample points and their neighbours.
 
-    ``fit_range`` = (ε_min, ε_max) fixes the scaling range; None finds it automatically on
-    ⟨f⟩ and uses the same range for the M_δθ fits.  ε below ``resolvable`` (see
-    :func:`resolvable_epsilon`) are kept out of automatic fits; a fixed range that includes
-    them gets a warning.
+    ``fit_range`` = (ε_min, ε_max) fixes the scaling range for both estimators; None finds it
+    with ``region`` (default the largest linear region), on ⟨f⟩ and on each μ(M_δθ) apart.
+    ε below ``resolvable`` (see :func:`resolvable_epsilon`) are kept out of automatic fits; a
+    fixed range that includes them gets a warning.  Where the largest linear region leaves
+    out smaller resolved ε, ``small_epsilon`` holds the fit over the smallest-ε flat region
+    (its bootstrap drawn after every other, so the other numbers do not depend on it).
     """
     eps = np.asarray(eps, dtype=float)
     order = np.argsort(eps)
@@ -286,9 +330,28 @@ def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray
     tails = tail_diagnostics(f, eps, dts, fit.lo, fit.hi) if f.shape[0] else None
     if floor and tails is not None:
         _name_the_plateau(fit, tails, floor)
+    small = None
+    if fit_range is None and not isinstance(region, SmallestEpsilonRegion):
+        small = small_epsilon_alternative(eps, mf, fit, region, floor=floor, first=first)
+        if small is not None and n_boot > 0 and f.shape[0] > 1:
+            boots = bootstrap_slope(f, eps, small.lo, small.hi, mean_sensitivity, n_boot, rng)
+            small.stderr = float(np.nanstd(boots, ddof=1))
     return SensitivityResult(eps, f, mf, dts, frac, fit, floor, fits_m, 1.0 - slopes,
                              np.sqrt(eps[1:] * eps[:-1]), int(valid_rows.sum()), len(center),
-                             tails, float(resolvable))
+                             tails, float(resolvable), small_epsilon=small)
+
+
+def small_epsilon_alternative(eps, values, fit: SlopeFit, region: Region | None, *,
+                              floor: float = 0.0, first: int = 0) -> SlopeFit | None:
+    """The fit over the smallest-ε flat region (:class:`SmallestEpsilonRegion` with the
+    tolerance of ``region``, from the same first ε), where it starts below ``fit``'s range;
+    else None.  Its stderr is the regression's until a caller bootstraps it."""
+    tol = region.tol if region is not None else LargestLinearRegion().tol
+    small = fit_power_law(eps, values, region=SmallestEpsilonRegion(tol), floor=floor,
+                          first=first)
+    if small.lo >= fit.lo or not np.isfinite(small.slope):
+        return None
+    return small
 
 
 RESOLUTION_ULPS = 1e3

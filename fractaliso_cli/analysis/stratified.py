@@ -38,7 +38,14 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import portable
-from .sensitivity import LargestLinearRegion, SlopeFit, fit_power_law, unresolved_warning
+from .sensitivity import (
+    Region,
+    SlopeFit,
+    SmallestEpsilonRegion,
+    fit_power_law,
+    small_epsilon_alternative,
+    unresolved_warning,
+)
 
 DEFAULT_ROUNDS = (0.1, 0.15, 0.3, 0.45)  # budget fractions; round 0 is the uniform pass
 PRIOR_WEIGHT = 0.2  # pseudo-points at the parent stratum's score in a leaf's score
@@ -62,6 +69,8 @@ class StratifiedResult:
     n_evaluations: int  # phase evaluations spent (points × evals_per_point)
     boot_alpha: np.ndarray  # (n_boot,)
     resolvable: float = 0.0  # smallest ε that double precision resolves at A (0: any)
+    # as SensitivityResult.small_epsilon (bootstrap within strata, seed + 2)
+    small_epsilon: SlopeFit | None = None
 
     @property
     def alpha(self) -> float:
@@ -266,7 +275,7 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
                            rounds=DEFAULT_ROUNDS, defensive: float = 0.25,
                            center_phase: Callable[[np.ndarray], np.ndarray] | None = None,
                            jump_tol: float = 0.5, fit_range=None,
-                           region: LargestLinearRegion | None = None,
+                           region: Region | None = None,
                            n_boot: int = 200, resolvable: float = 0.0) -> StratifiedResult:
     """⟨f⟩(ε) on A = [a, b] by adaptive stratified sampling, and α with its errors.
 
@@ -275,8 +284,9 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
     two neighbours per ε), and ``budget`` phase evaluations are spent in all.
     ``center_phase(points)``, if given, returns Θ of the points (free when ``phase_pairs``
     computed it) for the neighbouring-jump test; ``fit_range`` = (ε_min, ε_max) fixes the
-    scaling range, None finds it on ⟨f⟩ as :func:`estimate_sensitivity` does, above the ε
-    that double precision resolves (``resolvable``, as there).
+    scaling range, None finds it on ⟨f⟩ with ``region`` as :func:`estimate_sensitivity` does,
+    above the ε that double precision resolves (``resolvable``, as there); the allocation
+    aims at the slope over every resolved ε whatever the region.
     """
     eps = np.asarray(eps, dtype=float)
     if np.any(np.diff(eps) <= 0):
@@ -356,30 +366,43 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
     finite = np.all(np.isfinite(g))
     delta_se = float(np.sqrt(max(portable.quadratic_form(g, covs), 0.0))) if finite else np.nan
     # bootstrap within strata: resample each round's points inside their stratum
-    boot = np.full(n_boot, np.nan)
-    if n_boot > 0 and np.isfinite(fit.slope):
-        groups = []
-        for r in range(len(sizes)):
-            gr = _groups(leaves[r])
-            order = np.argsort(gr, kind="stable")
-            _, start, cnt = np.unique(gr[order], return_index=True, return_counts=True)
-            gi = np.searchsorted(np.unique(gr), gr)
-            groups.append((order, start[gi], cnt[gi]))
-        brng = np.random.default_rng(seed + 1)
-        offs = np.concatenate([[0], np.cumsum(sizes)])
-        log_eps = portable.log(eps[fit.lo:fit.hi + 1])
+    groups = []
+    for r in range(len(sizes)):
+        gr = _groups(leaves[r])
+        order = np.argsort(gr, kind="stable")
+        _, start, cnt = np.unique(gr[order], return_index=True, return_counts=True)
+        gi = np.searchsorted(np.unique(gr), gr)
+        groups.append((order, start[gi], cnt[gi]))
+    offs = np.concatenate([[0], np.cumsum(sizes)])
+
+    def boot_slopes(lo, hi, brng):
+        out = np.empty(n_boot)
+        log_eps = portable.log(eps[lo:hi + 1])
         for k in range(n_boot):
             idx = np.concatenate([offs[r] + order[st + (brng.random(len(st)) * ct).astype(int)]
                                   for r, (order, st, ct) in enumerate(groups)])
             mf = _combine(f_all[idx], weight[idx])
-            boot[k] = portable.log_slope(log_eps, mf[fit.lo:fit.hi + 1])
+            out[k] = portable.log_slope(log_eps, mf[lo:hi + 1])
+        return out
+
+    boot = np.full(n_boot, np.nan)
+    if n_boot > 0 and np.isfinite(fit.slope):
+        boot = boot_slopes(fit.lo, fit.hi, np.random.default_rng(seed + 1))
         fit.stderr = float(np.nanstd(boot, ddof=1))
+    small = None
+    if fit_range is None and not isinstance(region, SmallestEpsilonRegion):
+        small = small_epsilon_alternative(eps, mean_f, fit, region, first=first)
+        if small is not None and n_boot > 0:
+            small.stderr = float(np.nanstd(boot_slopes(small.lo, small.hi,
+                                                       np.random.default_rng(seed + 2)),
+                                           ddof=1))
     return StratifiedResult(eps, mean_f, covs, fit, delta_se, points, f_all, weight, round_of,
-                            edges, int(len(points) * epp), boot, float(resolvable))
+                            edges, int(len(points) * epp), boot, float(resolvable),
+                            small_epsilon=small)
 
 
 def as_sensitivity(res: StratifiedResult, *, delta_theta=(0.5,),
-                   region: LargestLinearRegion | None = None, fit_range=None):
+                   region: Region | None = None, fit_range=None):
     """The stratified result as a :class:`SensitivityResult` (points sorted along A): ⟨f⟩,
     μ(M_δθ(ε)) and the local slopes are the stratified (weighted) estimates; no tail
     diagnostics (they assume equal weights)."""
@@ -406,4 +429,4 @@ def as_sensitivity(res: StratifiedResult, *, delta_theta=(0.5,),
                              1.0 - slopes, np.sqrt(eps[1:] * eps[:-1]), int(valid.sum()),
                              len(f), None, res.resolvable,
                              mean_f_stderr=np.sqrt(np.clip(np.diag(res.cov), 0.0, None)),
-                             n_effective=n_effective)
+                             n_effective=n_effective, small_epsilon=res.small_epsilon)

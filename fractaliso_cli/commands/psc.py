@@ -42,6 +42,7 @@ def read(path, ctx):
 
     from ..analysis.sensitivity import SensitivityResult
     from ..experiments.common import resolve_model
+    from ..experiments.psc import fit_settings
     from ..io.hdf5 import read_attrs, read_datasets
 
     a = read_attrs(path)
@@ -52,8 +53,9 @@ def read(path, ctx):
     fit = _stored_fit(eps, d["mean_f"], float(a["alpha"]), float(a["alpha_stderr"]),
                       (np.searchsorted(eps, lo * (1 - 1e-9)),
                        np.searchsorted(eps, hi * (1 + 1e-9), side="right") - 1))
+    fixed, region = fit_settings(ps)
     fits_m = [_stored_fit(eps, frac, float(slope), float(se),
-                          (fit.lo, fit.hi) if ps.fit_range != "auto" else ps.fit_tolerance)
+                          (fit.lo, fit.hi) if fixed is not None else region)
               for frac, slope, se in zip(d["frac_above"], np.atleast_1d(a["alpha_mdelta"]),
                                          np.atleast_1d(a["alpha_mdelta_stderr"]))]
     f = d["f"][np.any(np.isfinite(d["f"]), axis=1)]
@@ -69,17 +71,17 @@ def read(path, ctx):
 
 
 def _stored_fit(eps, values, slope, stderr, where):
-    """The fit of ``values`` over ``where`` ((lo, hi) indices, or the tolerance of the largest
-    linear region) with the stored ``slope`` and ``stderr``, its line through the centroid of
-    the fitted points."""
+    """The fit of ``values`` over ``where`` ((lo, hi) indices, or the region that chooses
+    them) with the stored ``slope`` and ``stderr``, its line through the centroid of the
+    fitted points."""
     import numpy as np
 
-    from ..analysis.sensitivity import LargestLinearRegion, fit_power_law
+    from ..analysis.sensitivity import fit_power_law
 
-    if isinstance(where, float):
-        fm = fit_power_law(eps, values, region=LargestLinearRegion(where))
-    else:
+    if isinstance(where, tuple):
         fm = fit_power_law(eps, values, lo=int(where[0]), hi=int(where[1]))
+    else:
+        fm = fit_power_law(eps, values, region=where)
     x = portable.log(eps[fm.lo:fm.hi + 1])
     with np.errstate(divide="ignore", invalid="ignore"):
         y = portable.log(values[fm.lo:fm.hi + 1])
@@ -104,6 +106,8 @@ def extras(res, ctx):
 
 
 def show(res, ctx):
+    from ..experiments.psc import slope_summary
+
     cfg = ctx.cfg
     s = res.sensitivity
     _echo(res.stats.summary, err=True)
@@ -116,6 +120,8 @@ def show(res, ctx):
     for d, fm in zip(s.delta_theta, s.fits_mdelta):
         _echo(f"alpha = {fm.slope:.5f} +- {fm.stderr:.4f} (second estimator, "
               f"delta_theta = {d:g})")
+    for line in slope_summary(s):
+        _echo(line)
     _echo(f"{s.n_valid}/{s.n_total} sample points in the basin")
     if s.tails is not None:
         _echo(f"alpha error from 4 interleaved subsets of A: "
@@ -143,22 +149,26 @@ def _paper_row(row_id, section, quantity, value, stderr, key, tol, settings) -> 
 def counted_points(result, attrs) -> int:
     """Points with f > δθ (the first δθ) summed over the ε of the second estimator's fit."""
     import json
+    import types
 
     import numpy as np
 
-    from ..analysis.sensitivity import LargestLinearRegion, fit_power_law
+    from ..analysis.sensitivity import fit_power_law
+    from ..experiments.psc import fit_settings
     from ..io.hdf5 import read_datasets
 
     d = read_datasets(result, "epsilon", "frac_above")
     eps, frac = np.asarray(d["epsilon"], float), np.asarray(d["frac_above"][0], float)
     counts = np.rint(np.nan_to_num(frac) * int(attrs["n_valid"])).astype(int)
     cfg = json.loads(attrs["config_resolved"]).get("psc", {})
-    if cfg.get("fit_range", "auto") == "auto":
-        fm = fit_power_law(eps, frac, region=LargestLinearRegion(cfg.get("fit_tolerance", 0.15)))
+    fixed, region = fit_settings(types.SimpleNamespace(
+        fit_range=cfg.get("fit_range", "auto"), fit_tolerance=cfg.get("fit_tolerance", 0.15)))
+    if fixed is None:
+        fm = fit_power_law(eps, frac, region=region)
         lo, hi = fm.lo, fm.hi
     else:
-        lo = int(np.searchsorted(eps, cfg["fit_range"][0] * (1 - 1e-9)))
-        hi = int(np.searchsorted(eps, cfg["fit_range"][1] * (1 + 1e-9), side="right") - 1)
+        lo = int(np.searchsorted(eps, fixed[0] * (1 - 1e-9)))
+        hi = int(np.searchsorted(eps, fixed[1] * (1 + 1e-9), side="right") - 1)
     return int(counts[lo:hi + 1].sum())
 
 

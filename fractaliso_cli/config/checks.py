@@ -294,7 +294,8 @@ def _check_psc(cfg: Config, model, path: str) -> None:
             min(eps) * (1 - 1e-9) <= ps.fit_range[0] and ps.fit_range[1] <= max(eps) * (1 + 1e-9)):
         raise ConfigError("psc.fit_range", f"[{ps.fit_range[0]:g}, {ps.fit_range[1]:g}] is not "
                           f"inside the epsilon range [{min(eps):g}, {max(eps):g}]; allowed: "
-                          "\"auto\" or two increasing values within the epsilon range", path)
+                          "\"auto\", \"small_epsilon\" or two increasing values within the "
+                          "epsilon range", path)
     if isinstance(ps.direction, str):
         if ps.direction not in model.variables:
             raise ConfigError("psc.direction", f"unknown variable {ps.direction!r}; give one of "

@@ -76,7 +76,8 @@ MEANINGS = {
     "PscSpec": {"placement": "automatic placement of A (with `segment = \"auto\"`)",
                 "epsilon": "ε values: a list or a log-spaced range",
                 "delta_theta": "δθ of the second estimator (fraction of jumps above it)",
-                "fit_range": "`auto` (largest linear region) or [ε_min, ε_max]"},
+                "fit_range": "`auto` (largest linear region), `small_epsilon` (the flat run "
+                             "reaching the smallest resolved ε: β as ε → 0) or [ε_min, ε_max]"},
     "PlacementSpec": {"grid": "the coarse 2-D grid", "delta_theta": "rad: a jump between "
                       "neighbours marks the phaseless set"},
     "StudySpec": {"kind": "what varies: `horizon`, `rtol`, `sample_size` or `segments`",

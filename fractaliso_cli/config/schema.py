@@ -215,7 +215,11 @@ class PscSpec(_Strict):
     direction: str | list[float] = Field(description="a variable name or a vector")
     epsilon: list[PositiveFloat] | EpsilonRange = EpsilonRange(start=1e-9, stop=1e-1, num=17)
     delta_theta: list[PositiveFloat] = Field(default_factory=lambda: [0.5])
-    fit_range: Literal["auto"] | list[PositiveFloat] = "auto"
+    fit_range: Literal["auto", "small_epsilon"] | list[PositiveFloat] = Field(
+        "auto", description="`auto`: the largest linear region (the longest run of ε whose "
+        "local slope of ln⟨f⟩ stays within fit_tolerance); `small_epsilon`: the run that "
+        "reaches the smallest resolved ε (at least 3 values) with its local slope within "
+        "fit_tolerance, for β as the limit ε → 0 (Sec. IV); or [ε_min, ε_max]")
     fit_tolerance: PositiveFloat = Field(0.15, description="max spread of the local slope "
                                                            "within the automatic fit range")
     bootstrap: int = Field(200, ge=0, le=MAX_BOOTSTRAP,
@@ -249,7 +253,8 @@ class PscSpec(_Strict):
     @classmethod
     def _fit_pair(cls, fr):
         if isinstance(fr, list) and (len(fr) != 2 or not fr[1] > fr[0]):
-            raise ValueError("fit_range is \"auto\" or [epsilon_min, epsilon_max] increasing")
+            raise ValueError("fit_range is \"auto\", \"small_epsilon\" or [epsilon_min, "
+                             "epsilon_max] increasing")
         return fr
 
     @property

@@ -16,7 +16,9 @@ import numpy as np
 from .. import portable
 from ..analysis.sensitivity import (
     LargestLinearRegion,
+    Region,
     SensitivityResult,
+    SmallestEpsilonRegion,
     estimate_sensitivity,
     resolvable_epsilon,
 )
@@ -69,21 +71,64 @@ def split_phases(phase: np.ndarray, n: int, m: int):
     return phase[:n], phase[n:n + n * m].reshape(n, m), phase[n + n * m:].reshape(n, m)
 
 
-def estimate(cfg: Config, center, minus, plus, eps, points=None) -> SensitivityResult:
-    """Both estimators with the config's fit settings and seed; ε that double precision does
-    not resolve at ``points`` (default: the config's set A) stay out of automatic fits."""
-    ps = cfg.psc
+def fit_settings(ps) -> tuple[tuple[float, float] | None, Region]:
+    """(fixed fit range or None, region) of ``psc.fit_range``: `auto` the largest linear
+    region, `small_epsilon` the flat run reaching the smallest ε, a pair a fixed range."""
+    if ps.fit_range == "small_epsilon":
+        return None, SmallestEpsilonRegion(ps.fit_tolerance)
     fit_range = None if ps.fit_range == "auto" else tuple(ps.fit_range)
+    return fit_range, LargestLinearRegion(ps.fit_tolerance)
+
+
+def estimate(cfg: Config, center, minus, plus, eps, points=None, *,
+             model: Model | None = None) -> SensitivityResult:
+    """Both estimators with the config's fit settings and seed; ε that double precision does
+    not resolve at ``points`` (default: the config's set A) stay out of automatic fits.
+    ``model``: the config's, when the caller has resolved it."""
+    ps = cfg.psc
+    fit_range, region = fit_settings(ps)
     return estimate_sensitivity(center, minus, plus, eps, delta_theta=ps.delta_theta,
-                                fit_range=fit_range, region=LargestLinearRegion(ps.fit_tolerance),
+                                fit_range=fit_range, region=region,
                                 n_boot=ps.bootstrap, rng=np.random.default_rng(cfg.seed),
-                                resolvable=resolvable_at(cfg, points))
+                                resolvable=resolvable_at(cfg, points, model=model))
 
 
-def resolvable_at(cfg: Config, points=None) -> float:
+def slope_summary(s: SensitivityResult) -> list[str]:
+    """Lines for the run summary: the local slopes d ln⟨f⟩ / d ln ε per interval of ε (the
+    fitted intervals in brackets, those starting below the ε double precision resolves in
+    parentheses); where an automatic range leaves out smaller resolved ε whose slope
+    differs, a second line with β fitted over the smallest-ε flat region (what
+    ``psc.fit_range = "small_epsilon"`` fits)."""
+    slopes = s.local_slopes
+    unresolved = s.epsilon[:-1] < s.resolvable
+    words = []
+    for k, v in enumerate(slopes):
+        text = f"({v:.3f})" if unresolved[k] else f"{v:.3f}"
+        if k == s.fit.lo:
+            text = "[" + text
+        if k == s.fit.hi - 1:
+            text += "]"
+        words.append(text)
+    marks = "fitted in brackets" + (", unresolved in parentheses" if unresolved.any() else "")
+    lines = [f"local slope d ln<f>/d ln epsilon per interval of epsilon from "
+             f"{s.epsilon[0]:.2e} to {s.epsilon[-1]:.2e} ({marks}): " + " ".join(words)]
+    alt = s.small_epsilon
+    if alt is not None:
+        lines.append(
+            f"the local slope of <f> is not constant over the resolved epsilon: the fit "
+            f"range [{s.fit.eps_range[0]:.2e}, {s.fit.eps_range[1]:.2e}] leaves out smaller "
+            f"epsilon; over the smallest-epsilon flat range [{alt.eps_range[0]:.2e}, "
+            f"{alt.eps_range[1]:.2e}] (psc.fit_range = \"small_epsilon\") beta = "
+            f"{1.0 - alt.slope:.4f} +- {alt.stderr:.4f}")
+    return lines
+
+
+def resolvable_at(cfg: Config, points=None, *, model: Model | None = None) -> float:
     """:func:`~..analysis.sensitivity.resolvable_epsilon` of ``points`` (default: the set A
-    of cfg) and of the model's reference point on the cycle, where it has one."""
-    model, _ = resolve_model(cfg)
+    of cfg) and of the model's reference point on the cycle, where it has one.  ``model``:
+    the config's, when the caller has resolved it."""
+    if model is None:
+        model, _ = resolve_model(cfg)
     if points is None:
         if not isinstance(cfg.psc.segment, SegmentSpec):  # placed automatically, or none
             return 0.0
@@ -135,7 +180,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                              label=cfg.name)
     center, minus, plus = split_phases(res.phase, len(coord), len(eps))
     require_basin(center)
-    sens = estimate(cfg, center, minus, plus, eps, x)
+    sens = estimate(cfg, center, minus, plus, eps, x, model=model)
     check = None
     if cfg.check.sample:
         check = convergence_check(problem, batch, res.phase, cfg.check, cfg.seed,
@@ -173,13 +218,12 @@ def _run_stratified(cfg: Config, problem, source, model, segment, e, eps, ex, fo
         idx = order[np.searchsorted(xs[order], coord)]
         return np.concatenate(seen["center"])[idx]
 
-    fit_range = None if ps.fit_range == "auto" else tuple(ps.fit_range)
-    region = LargestLinearRegion(ps.fit_tolerance)
+    fit_range, region = fit_settings(ps)
+    resolvable = resolvable_at(cfg, segment_points(segment, model)[1], model=model)
     strat = stratified_sensitivity(phase_pairs, (segment.start, segment.stop), eps, budget,
                                    seed=cfg.seed, center_phase=center_phase,
                                    fit_range=fit_range, region=region, n_boot=ps.bootstrap,
-                                   resolvable=resolvable_at(cfg, segment_points(segment,
-                                                                                model)[1]))
+                                   resolvable=resolvable)
     coord = np.concatenate(seen["coord"])
     order = np.argsort(coord)
     center = np.concatenate(seen["center"])[order]

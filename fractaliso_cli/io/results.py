@@ -129,8 +129,11 @@ def write_cycle(path: Path, cycle: CycleResult, *, model, omega0_paper: float, c
 def write_psc(path: Path, res, *, config_text: str, config_json: str,
               profile: str | None) -> Path:
     """The psc result contract (extends the phase one): datasets epsilon, mean_f, frac_above
-    (one row per δθ), phase_center, valid, f; attributes alpha, alpha_stderr, beta, fit_range,
-    alpha_mdelta (per δθ), n_valid, n_total."""
+    (one row per δθ), phase_center, valid, f, infinitesimal_coefficient on epsilon_mid (1 −
+    the local slope d ln⟨f⟩/d ln ε between successive ε); attributes alpha, alpha_stderr,
+    beta, fit_range, alpha_mdelta (per δθ), n_valid, n_total, and where an automatic fit
+    range leaves out smaller resolved ε, beta_small_epsilon, alpha_small_epsilon_stderr and
+    fit_range_small_epsilon (the fit over the smallest-ε flat region)."""
     pb = res.problem
     s = res.sensitivity
     attrs = base_attrs("psc", config_text, config_json, profile, pb.model.name)
@@ -151,6 +154,11 @@ def write_psc(path: Path, res, *, config_text: str, config_json: str,
     })
     if res.reference_beta is not None:
         attrs["beta_paper"] = res.reference_beta
+    small = getattr(s, "small_epsilon", None)
+    if small is not None:
+        attrs.update({"beta_small_epsilon": 1.0 - small.slope,
+                      "alpha_small_epsilon_stderr": small.stderr,
+                      "fit_range_small_epsilon": np.array(small.eps_range)})
     valid = np.isfinite(res.phase_center)
     coords = {res.variable: res.samples, "epsilon": s.epsilon, "delta_theta": s.delta_theta,
               "epsilon_mid": s.eps_mid}

@@ -33,9 +33,13 @@ def plot_psc(res, *, title: str | None = None):
     ax.legend(fontsize=8, loc="upper left")
 
     ax = axes[1]
+    empty = []
     for k, d in enumerate(s.delta_theta):
         frac = s.frac_above[k]
         ok = frac > 0
+        if not ok.any():
+            empty.append(d)
+            continue
         line, = ax.loglog(s.epsilon[ok], frac[ok], "s", ms=4,
                           label=fr"$\delta\theta$ = {d:g}")
         fm = s.fits_mdelta[k]
@@ -43,10 +47,19 @@ def plot_psc(res, *, title: str | None = None):
             e = s.epsilon[fm.lo:fm.hi + 1]
             ax.loglog(e, np.exp(fm.intercept) * e ** fm.slope, "-", color=line.get_color(),
                       lw=1.0, label=fr"slope {fm.slope:.3f} ± {fm.stderr:.3f}")
+    if empty:
+        ax.text(0.5, 0.5 if len(empty) == len(s.delta_theta) else 0.08,
+                no_point_moved(empty), transform=ax.transAxes, ha="center", va="center",
+                fontsize=9, wrap=True)
+    if len(empty) == len(s.delta_theta):
+        ax.set_xscale("log")
+        ax.set_xlim(s.epsilon[0], s.epsilon[-1])
+        ax.set_yticks([])
+    else:
+        ax.legend(fontsize=8, loc="upper left")
     ax.set_xlabel(r"$\epsilon$")
     ax.set_ylabel(r"$\mu(M_{\delta\theta}(\epsilon))$ (fraction of A)")
     ax.set_title("second estimator (eq. sensitivity)", fontsize=10)
-    ax.legend(fontsize=8, loc="upper left")
 
     ax = axes[2]
     ax.semilogx(s.eps_mid, s.infinitesimal, "o-", color="tab:blue", ms=3)
@@ -58,6 +71,13 @@ def plot_psc(res, *, title: str | None = None):
                  f"(n_pt = {s.n_total}, {s.n_valid} in the basin)", fontsize=11)
     fig.tight_layout()
     return fig
+
+
+def no_point_moved(delta_theta) -> str:
+    """What the second estimator's panel says when no sample point's phase moved by more
+    than δθ (μ(M_δθ(ε)) = 0 at every ε of the run)."""
+    values = ", ".join(f"{d:g}" for d in delta_theta)
+    return f"no point moved by more than δθ = {values} rad\nat these ε"
 
 
 def _short_labels(labels: list[str]) -> tuple[list[str], str]:
