@@ -63,6 +63,18 @@ def test_lanes_equal_scalar_on_every_builtin_ode(name, rng):
             _assert_same(got, ref)
 
 
+def test_sixteen_lanes_equal_scalar(rng):
+    """lanes = 16 (two AVX-512 registers per step), on 37 rows: two full groups and a partly
+    filled third, bitwise the scalar kernels."""
+    model = get_model("vdp")
+    x0, params, omega, period = _setup(model, rng, m=37)
+    integ = Integrator("DOP853", model.rtol, model.atol)
+    ref = _run(model, x0, params, omega, 2.0 * period, 0.0, integ, 1)
+    got = _run(model, x0, params, omega, 2.0 * period, 0.0, integ, 16)
+    assert got.lanes == 16 and np.all(ref.status == 0)
+    _assert_same(got, ref)
+
+
 def test_lanes_equal_scalar_on_a_user_model(rng):
     cfg, _ = load_config(CONFIGS / "user_vdp.toml")
     model, params = resolve_model(cfg)

@@ -445,11 +445,13 @@ class ExecutionSpec(_Strict):
     progress: bool = True
     scheduler: str | None = Field(None, description="address of a running dask scheduler")
     cluster: ClusterSpec | None = None
-    lanes: Literal["auto", 1, 4, 8] = Field(
+    lanes: Literal["auto", 1, 4, 8, 16] = Field(
         "auto", description="trajectories advanced in lockstep per vector register by the "
                             "phase kernels (ODEs with a fixed or adaptive horizon, maps; any "
                             "observable), the FTLE and trajectory-sampling kernels (1: one at "
-                            "a time; the numbers are the same); auto: 8 with AVX-512, else 4")
+                            "a time; the numbers are the same for every count); auto: 8 "
+                            "with AVX-512, else 4; more (16, or 8 on AVX2) can run faster "
+                            "per core but compiles each kernel module more slowly")
 
 
 class SweepSpec(_Strict):

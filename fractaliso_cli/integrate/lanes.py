@@ -11,11 +11,11 @@ import os
 import threading
 from contextlib import contextmanager
 
-LANE_CHOICES = (1, 4, 8)
+LANE_CHOICES = (1, 4, 8, 16)
 """Allowed lane counts; 1 is the scalar kernels."""
 
 ENV_VAR = "FRACTALISO_LANES"
-"""Environment override of ``lanes="auto"``: auto, 1, 4 or 8."""
+"""Environment override of ``lanes="auto"``: auto, 1, 4, 8 or 16."""
 
 AVX512_LANES = 8  # float64 per 512-bit register
 AVX2_LANES = 4  # float64 per 256-bit register; also the default without either
@@ -48,7 +48,10 @@ def slp_vectorized():
 
 @functools.cache
 def host_lanes() -> int:
-    """Lane count for this CPU: 8 with AVX-512F, else 4."""
+    """Lane count for this CPU: 8 with AVX-512F, else 4 (one register of float64).  More lanes
+    can run faster (16 on AVX-512: 1.00x VdP, 1.25x Lorenz, 1.16x FR over 8 per core), but
+    each doubling of the lanes makes every kernel module slower to compile, and a first run
+    compiles several: ``lanes = 16`` (or 8 on AVX2) is the user's choice."""
     import llvmlite.binding as llvm
 
     features = llvm.get_host_cpu_features()
