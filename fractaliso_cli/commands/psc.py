@@ -28,9 +28,22 @@ def run(ctx, path):
 
 
 def write(path, res, ctx):
+    import shutil
+
+    from ..experiments.psc import round_folders
     from ..io.results import write_psc
 
     write_psc(path, res, **ctx.provenance())
+    for folder in round_folders(path):  # a stratified run's rounds: the result holds them
+        shutil.rmtree(folder, ignore_errors=True)
+
+
+def keeps(path, ctx):
+    """Where a psc run keeps finished work: its checkpoint, a placed set A's field and the
+    rounds of a stratified run."""
+    from ..experiments.psc import round_folders
+
+    return [*placement_folders(path, ctx), *round_folders(path)]
 
 
 def read(path, ctx):
@@ -226,7 +239,7 @@ COMMAND = Command(
     order=30,
     figures=(".psc.png",), read=read,
     name="psc", suffix=".psc.h5", requires=requires, run=run, write=write, draw=draw,
-    show=show, rows=rows, estimate=estimate, keeps=placement_folders, extras=extras,
+    show=show, rows=rows, estimate=estimate, keeps=keeps, extras=extras,
     help="Phase sensitivity coefficient beta = 1 - alpha on the set A of the config's psc "
          "table; write <name>.psc.h5 and <name>.psc.png (checkpointed and resumable like "
          "phase).")

@@ -152,6 +152,17 @@ def placement_path(result_path: Path | None) -> Path | None:
     return result_path.with_name(result_path.name.removesuffix(".psc.h5") + ".place.h5")
 
 
+def round_path(result_path: Path, k: int) -> Path:
+    """Where round ``k`` of a stratified run is checkpointed: beside the result, as the
+    checkpoint of a result named <name>.psc.h5.round<k>."""
+    return result_path.with_name(f"{result_path.name}.round{k}")
+
+
+def round_folders(result_path: Path) -> list[Path]:
+    """The checkpoint folders of a stratified run's rounds beside ``result_path``."""
+    return sorted(result_path.parent.glob(f".{result_path.name}.round*.chunks"))
+
+
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
         checkpoint_for: Path | None = None, fresh: bool = False,
         progress: bool = True) -> PscResult:
@@ -171,7 +182,8 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     eps = np.asarray(ps.epsilons, dtype=float)
     ex = execution_of(cfg.execution, workers, scheduler, progress)
     if ps.sampling == "stratified":
-        return _run_stratified(cfg, problem, source, model, segment, e, eps, ex, found)
+        return _run_stratified(cfg, problem, source, model, segment, e, eps, ex, found,
+                               checkpoint_for, fresh)
     coord, x = segment_points(segment, model)
     batch = neighbour_batch(x, e, eps)
     res, stats = run_phases(problem, batch, **ex.chunked(),
@@ -189,10 +201,13 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                      ps.reference, stats, check, segment, found)
 
 
-def _run_stratified(cfg: Config, problem, source, model, segment, e, eps, ex, found):
+def _run_stratified(cfg: Config, problem, source, model, segment, e, eps, ex, found,
+                    checkpoint_for: Path | None = None, fresh: bool = False):
     """``sampling = "stratified"``: the points of A chosen round by round by
-    :func:`analysis.stratified.stratified_sensitivity`, each round one batch of phases (not
-    checkpointed); the budget defaults to the cost of the uniform grid."""
+    :func:`analysis.stratified.stratified_sensitivity`, each round one batch of phases,
+    checkpointed beside ``checkpoint_for`` (:func:`round_path`: a round's points follow from
+    the config and the rounds before it, so a resumed run asks for the same ones); the budget
+    defaults to the cost of the uniform grid."""
     from ..analysis.sensitivity import two_point_sensitivity
     from ..analysis.stratified import as_sensitivity, stratified_sensitivity
 
@@ -202,10 +217,16 @@ def _run_stratified(cfg: Config, problem, source, model, segment, e, eps, ex, fo
     seen = {"coord": [], "center": [], "minus": [], "plus": []}
     rounds = []
 
+    resolved = json.loads(resolved_json(cfg))
+
     def phase_pairs(coord):
         _, x = segment_points(segment, model, coord)
+        k = len(rounds)
+        where = round_path(checkpoint_for, k) if checkpoint_for is not None else None
         res, stats = run_phases(problem, neighbour_batch(x, e, eps), **ex.chunked(),
-                                label=cfg.name)
+                                checkpoint_for=where,
+                                resolved={**resolved, "stratified_round": k}, fresh=fresh,
+                                label=f"{cfg.name} (round {k + 1})")
         c, lo, hi = split_phases(res.phase, len(coord), m)
         for k, v in zip(("coord", "center", "minus", "plus"), (coord, c, lo, hi)):
             seen[k].append(v)
@@ -234,7 +255,8 @@ def _run_stratified(cfg: Config, problem, source, model, segment, e, eps, ex, fo
     n = sum(r.n_items for r in rounds)
     wall = sum(r.wall_s for r in rounds)
     stats = replace(rounds[-1], n_items=n, chunks_total=sum(r.chunks_total for r in rounds),
-                    chunks_computed=sum(r.chunks_computed for r in rounds), chunks_resumed=0,
+                    chunks_computed=sum(r.chunks_computed for r in rounds),
+                    chunks_resumed=sum(r.chunks_resumed for r in rounds),
                     wall_s=wall, lanes=tuple(sorted(set().union(*(r.lanes for r in rounds)))),
                     summary=f"{n} phases in {len(rounds)} stratified rounds, "
                                          f"{wall:.1f} s")
