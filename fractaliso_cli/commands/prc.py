@@ -1,4 +1,5 @@
-"""`fractaliso prc`: the finite phase response curve and its box-counting dimension (Fig. 12)."""
+"""`fractaliso prc`: the finite phase response curve and its box-counting dimension (Fig. 12),
+or (``prc.kind = "infinitesimal"``) the infinitesimal PRC ∇Θ on the cycle by two methods."""
 
 from __future__ import annotations
 
@@ -12,7 +13,8 @@ from .base import Command, _echo, figure, report_check
 def requires(cfg):
     if cfg.prc is None:
         return ("field 'prc': the prc command needs a [prc] table with direction (and "
-                "amplitude, points, optionally [prc.closeup])")
+                "amplitude, points, optionally [prc.closeup]), or kind = \"infinitesimal\" "
+                "(and points)")
     return None
 
 
@@ -23,10 +25,16 @@ def run(ctx, path):
                    out=ctx.out, **ctx.run_options())
 
 
-def write(path, res, ctx):
-    from ..io.prc import write_prc
+def _infinitesimal(res) -> bool:
+    from ..analysis.iprc import IprcResult
 
-    write_prc(path, res, **ctx.provenance())
+    return isinstance(res, IprcResult)
+
+
+def write(path, res, ctx):
+    from ..io.prc import write_iprc, write_prc
+
+    (write_iprc if _infinitesimal(res) else write_prc)(path, res, **ctx.provenance())
 
 
 def read(path, ctx):
@@ -37,12 +45,30 @@ def read(path, ctx):
 
 
 def draw(res, ctx):
-    from ..plots.prc import plot_prc
+    from ..plots.prc import plot_iprc, plot_prc
 
-    return figure(ctx, ".prc.png", plot_prc(res, title=ctx.cfg.plot.title))
+    plot = plot_iprc if _infinitesimal(res) else plot_prc
+    return figure(ctx, ".prc.png", plot(res, title=ctx.cfg.plot.title))
+
+
+def show_infinitesimal(res) -> None:
+    for w in res.warnings:
+        _echo(f"warning: {w}", err=True)
+    failed = int((res.gradient.status != 0).sum())
+    _echo(f"infinitesimal PRC Z = grad Theta at {len(res.theta)} phases on the cycle "
+          f"(omega0 = {res.problem.omega0:.10g}, {res.omega0_source}; cycle period "
+          f"{res.cycle.period:.10g})")
+    _echo(f"adjoint method: largest normalisation correction |omega0 / (Z . F) - 1| = "
+          f"{res.adjoint.correction:.2e}")
+    _echo(f"gradient of the Fourier average: {len(res.theta) - failed}/{len(res.theta)} "
+          f"phases; max |Z_adjoint - Z_gradient| = {res.max_difference:.2e} over theta and "
+          "components")
 
 
 def show(res, ctx):
+    if _infinitesimal(res):
+        show_infinitesimal(res)
+        return
     _echo(res.stats.summary, err=True)
     for w in res.warnings:
         _echo(f"warning: {w}", err=True)
@@ -80,6 +106,8 @@ def rows(job, result, attrs, section):
     """The box-counting dimension against 1 + β, β from the psc result this run read (the
     paper's 1 + β shown beside it)."""
     a = attrs
+    if str(a.get("prc_kind", "finite")) == "infinitesimal":
+        return []
     dim, se = float(a["box_dimension"][0]), float(a["box_dimension_stderr"][0])
     target = float(a["one_plus_beta"]) if "one_plus_beta" in a else None
     row = Row(job.id, section, "Fig. 12: box-counting dimension of the PRC graph, ML (E)", dim,
@@ -99,5 +127,7 @@ COMMAND = Command(
     name="prc", suffix=".prc.h5", requires=requires, run=run, write=write, draw=draw,
     show=show, rows=rows,
     help="Finite phase response curve Z_e(theta) = Theta(x(theta) + e) - theta on the cycle "
-         "(Fig. 12) and the box-counting dimension of its graph; write <name>.prc.h5 and "
-         "<name>.prc.png (checkpointed and resumable like phase).")
+         "(Fig. 12) and the box-counting dimension of its graph, or with prc.kind = "
+         "\"infinitesimal\" Z(theta) = grad Theta on the cycle by the adjoint equation and by "
+         "the gradient of the Fourier average; write <name>.prc.h5 and <name>.prc.png "
+         "(checkpointed and resumable like phase).")

@@ -196,7 +196,13 @@ def check_sizes(cfg: Config, model, path: str) -> None:
                        "samples x initial conditions x variables"))
     if cfg.prc is not None:
         pr = cfg.prc
-        counts.append(("prc.points", pr.points * len(pr.amplitudes), "points x amplitudes"))
+        if pr.kind == "infinitesimal":
+            counts.append(("prc.points", pr.points * (model.dim + 1) * (model.dim + 1),
+                           f"points x {model.dim + 1} averages x {model.dim + 1} (state and "
+                           "tangents)"))
+        else:
+            counts.append(("prc.points", pr.points * len(pr.amplitudes),
+                           "points x amplitudes"))
         if pr.closeup is not None:
             counts.append(("prc.closeup.points", pr.closeup.points * len(pr.amplitudes),
                            "points x amplitudes"))
@@ -370,8 +376,14 @@ def _check_sweep(cfg: Config, model, path: str) -> None:
 
 def _check_prc_network(cfg: Config, model, path: str) -> None:
     allowed = ", ".join(model.variables)
-    if cfg.prc is not None:
+    if cfg.prc is not None and cfg.prc.kind == "infinitesimal":
+        _check_iprc(cfg, model, path)
+    elif cfg.prc is not None:
         d = cfg.prc.direction
+        if d is None:
+            raise ConfigError("prc.direction", "the finite PRC (prc.kind = \"finite\") needs "
+                              f"the pulse's direction: a variable ({allowed}) or a vector of "
+                              f"{model.dim} numbers", path)
         if isinstance(d, str):
             if d not in model.variables:
                 raise ConfigError("prc.direction", f"unknown variable {d!r}; give one of "
@@ -386,6 +398,31 @@ def _check_prc_network(cfg: Config, model, path: str) -> None:
         if d is not None and d not in model.variables:
             raise ConfigError("network.direction", f"unknown variable {d!r}; allowed: "
                               f"{allowed}", path)
+
+
+def _check_iprc(cfg: Config, model, path: str) -> None:
+    """kind = "infinitesimal": an ODE with a cycle to start from, g a state variable, no
+    close-up."""
+    from ..models.observable import configured_observable
+
+    if model.kind != "ode":
+        raise ConfigError("prc.kind", f"the infinitesimal PRC ∇Θ is for ODEs; model "
+                          f"'{model.name}' is a map: use kind = \"finite\" (the default)",
+                          path)
+    if (cfg.cycle.start is None and getattr(model, "start", None) is None
+            and model.reference is None):
+        raise ConfigError("cycle.start", f"the infinitesimal PRC needs the limit cycle, and "
+                          f"model '{model.name}' has no point on or near a cycle to start the "
+                          "cycle search from: give cycle.start (one value per variable: "
+                          f"{', '.join(model.variables)})", path)
+    if not configured_observable(model, cfg.phase.observable).is_variable:
+        raise ConfigError("phase.observable", "the infinitesimal PRC differentiates the "
+                          "Fourier average of g through the variational system, which needs g "
+                          f"to be a state variable ({', '.join(model.variables)}), not an "
+                          "expression", path)
+    if cfg.prc.closeup is not None:
+        raise ConfigError("prc.closeup", "only the finite PRC has a close-up; remove it "
+                          "(or use kind = \"finite\")", path)
 
 
 def _check_observable(cfg: Config, model, path: str) -> None:

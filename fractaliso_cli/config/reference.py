@@ -36,7 +36,7 @@ MEANINGS = {
         "description": "one line shown in reports", "seed": "seed of every random draw",
         "model": "the system", "phase": "how Θ is computed", "grid": "initial conditions "
         "of `phase` and `ftle`", "psc": "the phase sensitivity coefficient (`psc`, `study`)",
-        "study": "β at several settings (`study`)", "prc": "finite PRC (`prc`)",
+        "study": "β at several settings (`study`)", "prc": "finite or infinitesimal PRC (`prc`)",
         "network": "network reliability (`network`)", "ftle": "finite-time Lyapunov "
         "exponents (`ftle`)", "trajectories": "a few trajectories (`trajectories`)",
         "cycle": "the search for the limit cycle / invariant circle", "check": "convergence "
@@ -87,7 +87,8 @@ MEANINGS = {
                   "segments": "the sets A (`segments`)"},
     "PrcWindow": {"start": "first phase (rad)", "stop": "last phase (rad)",
                   "points": "phases in the window"},
-    "PrcSpec": {"closeup": "a window of phases drawn at a higher resolution (Fig. 12(b))"},
+    "PrcSpec": {"closeup": "a window of phases drawn at a higher resolution (Fig. 12(b); "
+                           "finite PRC only)"},
     "NetworkSpec": {"neurons": "neurons per network", "thresholds": "Δθ thresholds of the "
                     "fractions (Fig. 13(b))", "sort": "order of the neurons in the figure"},
     "FtleSpec": {"horizon": "T of the exponent", "rtol": "relative tolerance (default: "

@@ -342,9 +342,15 @@ class PrcWindow(_Strict):
 
 
 class PrcSpec(_Strict):
-    """Finite phase response curve Z_e(θ) = Θ(x^γ(θ) + e) − θ (eq. PRC, Fig. 12)."""
+    """Finite phase response curve Z_e(θ) = Θ(x^γ(θ) + e) − θ (eq. PRC, Fig. 12), or the
+    infinitesimal one Z(θ) = ∇Θ(x^γ(θ)) (``kind = "infinitesimal"``)."""
 
-    direction: str | list[float] = Field(description="a variable name or a vector")
+    kind: Literal["finite", "infinitesimal"] = Field(
+        "finite", description="`finite`: Z_e(θ) for the pulses e = amplitude × direction; "
+                              "`infinitesimal`: ∇Θ on the cycle by the adjoint equation and by "
+                              "the gradient of the Fourier average (ODEs)")
+    direction: str | list[float] | None = Field(
+        None, description="a variable name or a vector (the finite PRC needs it)")
     amplitude: PositiveFloat | list[PositiveFloat] = Field(
         1.0, description="‖e‖ in the state's units (the paper: 1 mV along V); a list gives "
                          "one curve per value")

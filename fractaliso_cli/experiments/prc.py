@@ -1,4 +1,5 @@
-"""`fractaliso prc`: finite phase response curves Z_e(θ) (eq. PRC, Fig. 12).
+"""`fractaliso prc`: finite phase response curves Z_e(θ) (eq. PRC, Fig. 12), and with
+``kind = "infinitesimal"`` the infinitesimal one Z(θ) = ∇Θ(x^γ(θ)) (:func:`run_infinitesimal`).
 
 For θ_k = 2πk/n on the cycle (and optionally a close-up window), Θ(x^γ(θ_k) + e) is computed
 for every amplitude ‖e‖ in one batch through the execution layer (chunked, parallel,
@@ -14,15 +15,20 @@ from __future__ import annotations
 
 import json
 import math
+import time
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
+from ..analysis.floquet import floquet_of
+from ..analysis.iprc import GradientPrc, IprcResult, adjoint_prc, gradient_prc
 from ..analysis.phase import geodesic_distance
 from ..analysis.prc import BoxCount, cycle_states, finite_prc, graph_box_dimension
 from ..config import Config, ConfigError, resolved_json
+from ..execution.engine import run_chunked
 from ..execution.phases import run_phases
-from ..integrate.api import Integrator
+from ..integrate.api import Integrator, failures
 from ..results import PrcCurve, PrcResult
 from .check import convergence_check
 from .common import execution_of, phase_problem, resolve_model
@@ -31,6 +37,8 @@ from .observable_check import check_observable
 from .psc import direction_vector
 
 TWO_PI = 2.0 * math.pi
+TRANSIENT_TOL = 1e-8
+"""Above this, the variational transient left at the last period's start is warned about."""
 
 
 def _box(theta, z, window) -> BoxCount | None:
@@ -79,12 +87,91 @@ def resolve_beta(cfg: Config, model_name: str, base: Path | None = None,
                           f"file ({exc})") from None
 
 
+def _gradient_rows(model, params, omega, variable, t_end, t_window, integrator, lanes,
+                   rows: np.ndarray) -> dict[str, np.ndarray]:
+    """One chunk of :func:`gradient_prc` as the execution layer's arrays (picklable)."""
+    g = gradient_prc(model, params, rows, omega=omega, variable=variable, t_end=t_end,
+                     t_window=t_window, integrator=integrator, lanes=lanes)
+    return {"z": g.z, "average": g.average, "status": g.status}
+
+
+def _chunked_gradient(model, params, problem, states, ex) -> GradientPrc:
+    """∇Θ at the cycle states, chunked over cores (or a Dask cluster) like every batch."""
+    n = model.dim
+    compute = partial(_gradient_rows, model, params, problem.omega0,
+                      problem.observable.index, problem.horizon, problem.window_start,
+                      problem.integrator, problem.lanes)
+    fields = {"z": (np.float64, np.nan, n), "average": (np.complex128, np.nan),
+              "status": (np.int64, 0)}
+    out, _ = run_chunked(compute, np.ascontiguousarray(states), fields,
+                         **{**ex.chunked(), "progress": False}, label="gradient")
+    return GradientPrc(out["z"], out["average"], out["status"])
+
+
+def run_infinitesimal(cfg: Config, workers: int | None = None,
+                      scheduler: str | None = None) -> IprcResult:
+    """Z(θ) = ∇Θ(x^γ(θ)) at θ_k = 2πk/points by the adjoint method (the cycle search's
+    integrator) and by the gradient of the Fourier average (the phase problem's horizon,
+    window and integrator); see :mod:`fractaliso_cli.analysis.iprc`."""
+    pr = cfg.prc
+    model, params = resolve_model(cfg)
+    if model.kind != "ode":
+        raise ConfigError("prc.kind", "the infinitesimal PRC is for ODEs")
+    check_observable(cfg, model, params)
+    cycle = find_cycle(cfg, model, params)
+    problem, source = phase_problem(cfg, model, params, cycle)
+    if not problem.observable.is_variable:
+        raise ConfigError("phase.observable", "the infinitesimal PRC needs g to be a state "
+                          "variable")
+    notes = []
+    if abs(problem.omega0 - cycle.omega0) > 1e-12 * cycle.omega0:
+        notes.append(f"phase.omega0 is {source} ({problem.omega0:.10g}), not the cycle's "
+                     f"({cycle.omega0:.10g}): the gradient of the Fourier average is not that "
+                     "of the cycle's phase; set phase.omega0 = \"computed\"")
+    if problem.window == "full":
+        notes.append("the gradient of a full-window Fourier average carries an O(1/T) bias "
+                     "from the decaying transient of the variational system; set "
+                     "phase.window = \"last_period\"")
+    if problem.adaptive:
+        notes.append(f"the gradient uses the fixed horizon T = {problem.horizon:g} "
+                     "(phase.adaptive applies to phases only)")
+    cy = cfg.cycle
+    tight = Integrator(cy.method, cy.rtol, cy.atol)
+    theta, states = cycle_states(model, params, cycle, TWO_PI * np.arange(pr.points) / pr.points,
+                                 tight)
+    t0 = time.perf_counter()
+    adjoint = adjoint_prc(model, params, states, cycle.period, tight, lanes=problem.lanes)
+    t1 = time.perf_counter()
+    gradient = _chunked_gradient(model, params, problem, states,
+                                 execution_of(cfg.execution, workers, scheduler))
+    t2 = time.perf_counter()
+    multipliers = floquet_of(adjoint.monodromy, cycle.period).multipliers
+    slowest = float(np.abs(multipliers[1])) if len(multipliers) > 1 else 0.0
+    transient = slowest ** (problem.window_start / cycle.period)
+    if problem.window == "last_period" and transient > TRANSIENT_TOL:
+        notes.append(f"the slowest Floquet multiplier |mu_2| = {slowest:.6g} has decayed only "
+                     f"to |mu_2|^((T - T0)/T0) = {transient:.3e} by the window's start, which "
+                     "bounds the gradient's relative accuracy; raise phase.horizon")
+    failed = int(np.count_nonzero(gradient.status))
+    if failed:
+        notes.append(f"the gradient failed at {failed} of {pr.points} phases "
+                     f"({failures(gradient.status)})")
+    if failed == pr.points:
+        raise ConfigError("phase.horizon", "the Fourier averages of the variational system "
+                          "failed at every phase: check phase.horizon, phase.rtol and "
+                          "phase.max_steps")
+    return IprcResult(problem, source, cycle, theta, states, adjoint, gradient, notes,
+                      {"adjoint": t1 - t0, "gradient": t2 - t1}, transient)
+
+
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
         checkpoint_for: Path | None = None, fresh: bool = False, progress: bool = True,
-        config_dir: Path | None = None, out: Path | None = None) -> PrcResult:
+        config_dir: Path | None = None, out: Path | None = None) -> PrcResult | IprcResult:
     pr = cfg.prc
     if pr is None:
         raise ValueError("the prc command needs a [prc] table")
+    if pr.kind == "infinitesimal":
+        return run_infinitesimal(cfg, workers, scheduler)
     model, params = resolve_model(cfg)
     beta, beta_source = resolve_beta(cfg, model.name, config_dir, out)
     check_observable(cfg, model, params)

@@ -1,4 +1,5 @@
-"""The result file of `fractaliso prc` (the HDF5 contract of :mod:`.hdf5`)."""
+"""The result files of `fractaliso prc`, finite and infinitesimal (the HDF5 contract of
+:mod:`.hdf5`)."""
 
 from __future__ import annotations
 
@@ -21,7 +22,7 @@ def write_prc(path: Path, res, *, config_text: str, config_json: str,
     attrs.update(problem_attrs(pb, res.stats))
     full = res.full
     attrs.update({
-        "omega0_source": res.omega0_source, "direction": res.direction,
+        "prc_kind": "finite", "omega0_source": res.omega0_source, "direction": res.direction,
         "direction_label": res.direction_label, "amplitudes": res.amplitudes,
         "reference": res.reference_kind, "check_error": res.check_error,
         "n_points": len(full.theta), "n_failed": int(np.count_nonzero(full.status)),
@@ -66,3 +67,61 @@ def write_prc(path: Path, res, *, config_text: str, config_json: str,
         groups["convergence_check"], gattrs["convergence_check"] = _check_group(res.check)
     return write_result(path, attrs=attrs, coords=coords, data=data, groups=groups,
                         group_attrs=gattrs, group_coords=gcoords)
+
+
+IPRC_VARIABLES = {
+    "iprc_adjoint": ("infinitesimal PRC Z(θ) = ∇Θ on the cycle, by the adjoint equation",
+                     "rad / model units"),
+    "iprc_gradient": ("infinitesimal PRC Z(θ) = ∇Θ on the cycle, by the gradient of the "
+                      "Fourier average", "rad / model units"),
+    "states": ("state on the cycle at phase θ", "model units"),
+    "status": ("integration status of the gradient's Fourier averages", "1"),
+}
+"""long_name and units of the datasets of an infinitesimal PRC file."""
+
+
+def write_iprc(path: Path, res, *, config_text: str, config_json: str,
+               profile: str | None) -> Path:
+    """An infinitesimal PRC (``prc_kind`` = "infinitesimal"): datasets ``theta``, ``states``
+    (theta, variable), ``iprc_adjoint`` and ``iprc_gradient`` (theta, variable), ``status``
+    of the gradient, ``monodromy``; attributes ``max_difference`` (max |a − b| over θ and
+    components), ``adjoint_correction`` (largest |ω0 / (Z · F) − 1| removed), ``adjoint_closure``
+    and ``adjoint_trivial_error``, ``gradient_transient`` (|μ_2|^(t_window / T0))."""
+    import h5py
+
+    pb = res.problem
+    attrs = base_attrs("prc", config_text, config_json, profile, pb.model.name)
+    attrs.update({
+        "prc_kind": "infinitesimal", "omega0": pb.omega0, "omega0_source": res.omega0_source,
+        "omega0_paper": pb.model.omega0_paper, "observable": pb.observable.text,
+        "horizon": pb.horizon, "window": pb.window, "window_start": pb.window_start,
+        "method": pb.integrator.method, "rtol": pb.integrator.rtol, "atol": pb.integrator.atol,
+        "lanes": str(pb.lanes), "variables": ",".join(pb.model.variables),
+        "parameters": ",".join(f"{k}={v!r}" for k, v in zip(pb.model.parameters, pb.params)),
+        "cycle_omega0": res.cycle.omega0, "period": res.cycle.period,
+        "n_points": len(res.theta), "n_failed": int(np.count_nonzero(res.gradient.status)),
+        "max_difference": res.max_difference,
+        "adjoint_correction": res.adjoint.correction,
+        "adjoint_closure": res.adjoint.closure,
+        "adjoint_trivial_error": res.adjoint.trivial_error,
+        "gradient_transient": res.transient,
+        "seconds_adjoint": float(res.seconds.get("adjoint", np.nan)),
+        "seconds_gradient": float(res.seconds.get("gradient", np.nan)),
+        "warnings": "; ".join(res.warnings),
+    })
+    n = pb.model.dim
+    coords = {"theta": res.theta, "variable": np.arange(n), "column": np.arange(n)}
+    data = {"states": (("theta", "variable"), res.states),
+            "iprc_adjoint": (("theta", "variable"), res.adjoint.z),
+            "iprc_gradient": (("theta", "variable"), res.gradient.z),
+            "status": (("theta",), res.gradient.status),
+            "monodromy": (("variable", "column"), res.adjoint.monodromy)}
+    groups, gattrs, gcoords = {}, {}, {}
+    groups["cycle"], gattrs["cycle"], gcoords["cycle"] = _cycle_group(res.cycle,
+                                                                      pb.model.variables)
+    write_result(path, attrs=attrs, coords=coords, data=data, groups=groups,
+                 group_attrs=gattrs, group_coords=gcoords)
+    with h5py.File(path, "a") as f:
+        for name, (long_name, units) in IPRC_VARIABLES.items():
+            f[name].attrs.update({"long_name": long_name, "units": units})
+    return path

@@ -143,12 +143,40 @@ def read_study(path: Path, model):
                        horizon=json.loads(a.get("horizon_summary", "{}") or "{}"))
 
 
+def read_iprc(path: Path, model):
+    """An infinitesimal prc result: both curves and the accuracy figures as stored."""
+    from ..analysis.iprc import AdjointPrc, GradientPrc, IprcResult
+
+    with h5py.File(path, "r") as f:
+        a = _attrs(f)
+        d = {k: f[k][()] for k in f if isinstance(f[k], h5py.Dataset)}
+        cycle = types.SimpleNamespace(points=f["cycle/points"][()], omega0=float(a["cycle_omega0"]),
+                                      period=float(a["period"]))
+    problem = types.SimpleNamespace(model=model, omega0=float(a["omega0"]),
+                                    observable=types.SimpleNamespace(text=str(a["observable"])))
+    adjoint = AdjointPrc(d["iprc_adjoint"], float(a["adjoint_correction"]),
+                         float(a["adjoint_closure"]), float(a["adjoint_trivial_error"]),
+                         d["monodromy"])
+    gradient = GradientPrc(d["iprc_gradient"], np.full(len(d["theta"]), np.nan + 0j),
+                           d["status"])
+    return IprcResult(problem, str(a.get("omega0_source", "")), cycle, d["theta"], d["states"],
+                      adjoint, gradient,
+                      list(filter(None, str(a.get("warnings", "")).split("; "))),
+                      {"adjoint": float(a.get("seconds_adjoint", np.nan)),
+                       "gradient": float(a.get("seconds_gradient", np.nan))},
+                      float(a.get("gradient_transient", np.nan)))
+
+
 def read_prc(path: Path, model):
     """A prc result: both curves as stored, their box counts counted again from the stored
-    Z (a count of boxes, nothing integrated)."""
+    Z (a count of boxes, nothing integrated); an infinitesimal one by :func:`read_iprc`."""
     from ..analysis.prc import graph_box_dimension
     from ..results.prc import PrcCurve, PrcResult
 
+    with h5py.File(path, "r") as f:
+        kind = f.attrs.get("prc_kind", "finite")
+    if (kind.decode() if isinstance(kind, bytes) else str(kind)) == "infinitesimal":
+        return read_iprc(path, model)
     with h5py.File(path, "r") as f:
         a = _attrs(f)
         d = {k: f[k][()] for k in f if isinstance(f[k], h5py.Dataset)}

@@ -109,3 +109,42 @@ def plot_prc(res, *, title: str | None = None):
                  f"({len(full.theta)} phases; ω0 {res.omega0_source}; on-cycle check "
                  f"max |Θ − θ| = {res.check_error:.1e})", fontsize=10)
     return fig
+
+
+def plot_iprc(res, *, title: str | None = None):
+    """The infinitesimal PRC: per state variable, Z_k(θ) by the adjoint equation (line) and by
+    the gradient of the Fourier average (dots), the cycle variable beneath; last, |a − b|."""
+    pb = res.problem
+    names = pb.model.variables
+    n = len(names)
+    fig, axes = plt.subplots(n + 1, 1, figsize=(7.5, 2.1 * (n + 1) + 0.6), sharex=True,
+                             squeeze=False)
+    axes = axes[:, 0]
+    th = res.theta
+    step = max(1, len(th) // 200)
+    for k, ax in enumerate(axes[:n]):
+        ax.plot(th, res.adjoint.z[:, k], "-", lw=1.2, color="tab:blue", label="adjoint")
+        ax.plot(th[::step], res.gradient.z[::step, k], ".", ms=3.5, color="tab:orange",
+                label="gradient of the Fourier average")
+        ax.set_ylabel(rf"$Z_{{{names[k]}}}(\theta)$", fontsize=9)
+        twin = ax.twinx()
+        twin.plot(th, res.states[:, k], color="0.6", lw=0.7)
+        twin.set_ylabel(f"{names[k]} on the cycle", fontsize=7, color="0.45")
+        twin.tick_params(labelsize=7, colors="0.45")
+    axes[0].legend(fontsize=7, loc="best")
+    diff = res.difference
+    ax = axes[n]
+    for k in range(n):
+        d = np.where(diff[:, k] > 0, diff[:, k], np.nan)
+        if np.any(np.isfinite(d)):
+            ax.semilogy(th, d, lw=0.8, label=names[k])
+    ax.set_ylabel("|adjoint − gradient|", fontsize=8)
+    ax.set_xlabel(r"$\theta$ [rad]")
+    ax.set_xlim(0, 2 * np.pi)
+    if n > 1:
+        ax.legend(fontsize=7, loc="upper right", ncol=n)
+    fig.suptitle(title or f"{pb.model.title or pb.model.name}: infinitesimal PRC ∇Θ "
+                 f"({len(th)} phases; max |a − b| = {res.max_difference:.1e}; adjoint "
+                 f"normalisation {res.adjoint.correction:.1e})", fontsize=9)
+    fig.tight_layout()
+    return fig
