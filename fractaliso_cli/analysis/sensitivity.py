@@ -108,19 +108,24 @@ class LargestLinearRegion:
     def find(self, eps: np.ndarray, values: np.ndarray, start: int = 0) -> tuple[int, int]:
         """Indices [i, j] (inclusive, i >= start) of the fit range in ``eps``."""
         slopes = local_slopes(eps, values)
-        m = len(slopes)
         best = (start, start)
-        for i in range(start, m):
-            for j in range(i, m):
-                seg = slopes[i:j + 1]
-                if not np.all(np.isfinite(seg)):
-                    break
-                if np.max(np.abs(seg - np.median(seg))) > self.tol:
-                    break
-                if j - i > best[1] - best[0] or (j - i == best[1] - best[0] and
-                                                 best == (start, start)):
-                    best = (i, j)
+        for i in range(start, len(slopes)):
+            j = flat_run_end(slopes, i, self.tol)
+            if j is not None and (j - i > best[1] - best[0] or best == (start, start)):
+                best = (i, j)
         return best[0], best[1] + 1
+
+
+def flat_run_end(slopes: np.ndarray, i: int, tol: float) -> int | None:
+    """The last j with slopes[i..j] finite and within ``tol`` of their median (None if
+    slopes[i] itself is not finite)."""
+    end = None
+    for j in range(i, len(slopes)):
+        seg = slopes[i:j + 1]
+        if not np.all(np.isfinite(seg)) or np.max(np.abs(seg - np.median(seg))) > tol:
+            break
+        end = j
+    return end
 
 
 MIN_FLAT_INTERVALS = MIN_FIT_POINTS - 1  # intervals of ε a small-ε region needs
@@ -138,16 +143,8 @@ class SmallestEpsilonRegion:
     def find(self, eps: np.ndarray, values: np.ndarray, start: int = 0) -> tuple[int, int]:
         """Indices [i, j] (inclusive, i >= start) of the fit range in ``eps``."""
         slopes = local_slopes(eps, values)
-        m = len(slopes)
-        for i in range(start, m):
-            end = None
-            for j in range(i, m):
-                seg = slopes[i:j + 1]
-                if not np.all(np.isfinite(seg)):
-                    break
-                if np.max(np.abs(seg - np.median(seg))) > self.tol:
-                    break
-                end = j
+        for i in range(start, len(slopes)):
+            end = flat_run_end(slopes, i, self.tol)
             if end is not None and end - i + 1 >= MIN_FLAT_INTERVALS:
                 return i, end + 1
         return LargestLinearRegion(self.tol).find(eps, values, start)
