@@ -23,9 +23,20 @@ def run(ctx, path):
 
 
 def write(path, res, ctx):
+    from ..execution.checkpoint import remove_checkpoint
+    from ..experiments.phase import gradient_path
     from ..io.results import write_phase
 
     write_phase(path, res, **ctx.provenance())
+    remove_checkpoint(gradient_path(path))  # the result holds the gradient's chunks
+
+
+def keeps(path, ctx):
+    """Where a phase run keeps finished work: the phases' checkpoint and the gradient's."""
+    from ..execution.checkpoint import checkpoint_folder
+    from ..experiments.phase import gradient_path
+
+    return [checkpoint_folder(path), checkpoint_folder(gradient_path(path))]
 
 
 def read(path, ctx):
@@ -65,6 +76,27 @@ def show(res, ctx):
     failed = failures(res.status)
     _echo(f"omega0 = {res.problem.omega0:.10g} ({res.omega0_source}); "
           f"{n - res.n_failed}/{n} phases" + (f": {failed}" if failed else ""))
+    if res.gradient is not None:
+        _echo(gradient_line(res))
+
+
+def gradient_line(res) -> str:
+    """The summary's line about ∇Θ: the range of |∇Θ| and the points where it failed."""
+    import numpy as np
+
+    from ..integrate.api import failures
+
+    norm = res.gradient_norm
+    ok = np.isfinite(norm)
+    n = norm.size
+    line = f"phase gradient: {int(ok.sum())}/{n} points"
+    if ok.any():
+        line += (f", |grad Theta| from {norm[ok].min():.6g} to {norm[ok].max():.6g} "
+                 f"(median {np.median(norm[ok]):.6g}) rad per model unit")
+    failed = failures(res.gradient_status)
+    if failed:
+        line += f"; {failed}"
+    return line + f" ({res.gradient_seconds:.3g} s)"
 
 
 def figure_checks(result, png, min_share: float) -> tuple[float, list[Check]]:
@@ -137,7 +169,7 @@ COMMAND = Command(
     order=20,
     figures=(".png",), read=read,
     name="phase", suffix=".h5", requires=requires, run=run, write=write, draw=draw, show=show,
-    rows=rows, estimate=estimate,
+    rows=rows, estimate=estimate, keeps=keeps,
     help="Compute the asymptotic phase on a grid; write <name>.h5 and <name>.png.\n\n"
          "Finished chunks are checkpointed beside the result: re-running the same command "
          "after an interruption computes only what is missing.")

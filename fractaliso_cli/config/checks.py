@@ -46,6 +46,8 @@ def check_against_model(cfg: Config, path: str) -> None:
                                != "last_period"):
         raise ConfigError("phase.adaptive", "the adaptive horizon needs an ODE model and "
                           "window = \"last_period\"", path)
+    if cfg.phase.gradient:
+        _check_phase_gradient(cfg, model, path)
     if cfg.psc is not None:
         _check_psc(cfg, model, path)
     if cfg.prc is not None or cfg.network is not None:
@@ -190,6 +192,11 @@ def check_sizes(cfg: Config, model, path: str) -> None:
         field, n, _ = _grid_count(cfg.grid, model)
         counts.append((field, n * (model.dim + 1),
                        f"grid points x {model.dim + 1} (state and tangents)"))
+    if cfg.phase.gradient and cfg.grid is not None:
+        field, n, _ = _grid_count(cfg.grid, model)
+        counts.append((field, n * (model.dim + 1) * (model.dim + 1),
+                       f"grid points x {model.dim + 1} averages x {model.dim + 1} (state and "
+                       "tangents) for phase.gradient"))
     if cfg.trajectories is not None:
         tr = cfg.trajectories
         counts.append(("trajectories.samples", tr.samples * len(tr.initial) * model.dim,
@@ -423,6 +430,30 @@ def _check_iprc(cfg: Config, model, path: str) -> None:
     if cfg.prc.closeup is not None:
         raise ConfigError("prc.closeup", "only the finite PRC has a close-up; remove it "
                           "(or use kind = \"finite\")", path)
+
+
+def _check_phase_gradient(cfg: Config, model, path: str) -> None:
+    """phase.gradient: an ODE, g a state variable, the fixed horizon."""
+    from ..models.observable import configured_observable
+
+    if model.kind != "ode":
+        raise ConfigError("phase.gradient", f"the phase gradient ∇Θ integrates the variational "
+                          f"system of an ODE; model '{model.name}' is a map: set gradient = "
+                          "false (allowed: true for ODE models only)", path)
+    if not configured_observable(model, cfg.phase.observable).is_variable:
+        raise ConfigError("phase.observable", "phase.gradient = true differentiates the "
+                          "Fourier average of g through the variational system, which needs g "
+                          f"to be a state variable ({', '.join(model.variables)}), not an "
+                          "expression; give a variable or set gradient = false", path)
+    if cfg.phase.adaptive:
+        raise ConfigError("phase.gradient", "the phase gradient averages over one fixed "
+                          "horizon for every point, and phase.adaptive = true stops each "
+                          "trajectory at its own: set adaptive = false (with the horizon "
+                          "wanted in phase.horizon) or gradient = false", path)
+    if cfg.sweep is not None and cfg.sweep.of == "phase":
+        raise ConfigError("phase.gradient", "a sweep of phase keeps Θ only, so the gradient "
+                          "would be computed and dropped: set gradient = false (allowed: true "
+                          "for `fractaliso phase` runs)", path)
 
 
 def _check_observable(cfg: Config, model, path: str) -> None:

@@ -109,6 +109,10 @@ class PhaseSpec(_Strict):
     settle_tol: PositiveFloat = 1e-8
     settle_periods: int = Field(2, ge=1, le=10_000)
     min_horizon: NonNegativeFloat = 0.0
+    gradient: bool = Field(False, description="`fractaliso phase` on an ODE: also ∇Θ at every "
+                           "grid point, Im(∇A / A) from the Fourier averages of the variational "
+                           "system over the same fixed horizon and window (g a state variable; "
+                           "not with adaptive)")
 
 
 class CheckSpec(_Strict):

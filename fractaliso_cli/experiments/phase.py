@@ -1,17 +1,56 @@
-"""`fractaliso phase`: Θ on a uniform 1-D line or 2-D cross-section (Figs. 1, 2, 5, 6)."""
+"""`fractaliso phase`: Θ on a uniform 1-D line or 2-D cross-section (Figs. 1, 2, 5, 6), and with
+``phase.gradient`` ∇Θ at every point (:func:`phase_gradient`)."""
 
 from __future__ import annotations
 
 import json
+import time
+from functools import partial
 from pathlib import Path
 
-from ..config import Config, resolved_json
+import numpy as np
+
+from ..analysis.iprc import GradientPrc, gradient_prc
+from ..analysis.phase import PhaseProblem, phase_status
+from ..config import Config, ConfigError, resolved_json
+from ..execution.engine import run_chunked
 from ..execution.phases import run_phases
+from ..integrate.status import NONFINITE_AVERAGE
 from ..results import PhaseResult
 from .check import convergence_check
 from .common import execution_of, grid_points, phase_problem, resolve_model
 from .cycles import find_cycle, has_cycle_start
 from .observable_check import check_observable
+
+
+def gradient_path(result_path: Path) -> Path:
+    """Where the gradient's chunks are checkpointed: beside the result, as the checkpoint of a
+    result named <name>.h5.gradient (the phases keep the result's own)."""
+    return result_path.with_name(f"{result_path.name}.gradient")
+
+
+def _gradient_rows(problem: PhaseProblem, rows: np.ndarray) -> dict[str, np.ndarray]:
+    """One chunk of :func:`gradient_prc` as the execution layer's arrays (picklable), with
+    the reasons of a NaN gradient that the kernels leave at status 0 (a zero or non-finite
+    A, a non-finite derivative) set as a phase's."""
+    g = gradient_prc(problem.model, np.asarray(problem.params), rows, omega=problem.omega0,
+                     variable=problem.observable.index, t_end=problem.horizon,
+                     t_window=problem.window_start, integrator=problem.integrator,
+                     lanes=problem.lanes)
+    status = phase_status(g.average, g.status, rows)
+    status[(status == 0) & ~np.isfinite(g.z).all(axis=1)] = NONFINITE_AVERAGE
+    return {"z": g.z, "status": status}
+
+
+def phase_gradient(problem: PhaseProblem, x0: np.ndarray, **run_options) -> GradientPrc:
+    """∇Θ = Im(∇A / A) at every row of ``x0`` (N, n), A the Fourier average of g = x_j over
+    the problem's fixed window and ∂A/∂x_k that of Φ_jk (n + 1 averages of the variational
+    system per point), chunked like the phases; ``run_options`` those of
+    :func:`~fractaliso_cli.execution.engine.run_chunked`.  ``average`` is left NaN."""
+    fields = {"z": (np.float64, np.nan, problem.model.dim), "status": (np.int64, 0)}
+    out, _ = run_chunked(partial(_gradient_rows, problem), np.ascontiguousarray(x0), fields,
+                         label="gradient", **run_options)
+    return GradientPrc(out["z"], np.full(len(x0), np.nan + 0j), out["status"])
 
 
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
@@ -35,11 +74,27 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                             checkpoint_for=checkpoint_for,
                             resolved=json.loads(resolved_json(cfg)), fresh=fresh,
                              label=cfg.name)
+    gradient = None
+    if cfg.phase.gradient:
+        if not problem.observable.is_variable:  # the config checks refuse it before this
+            raise ConfigError("phase.observable", "phase.gradient needs g to be a state "
+                              "variable")
+        t0 = time.perf_counter()
+        gradient = phase_gradient(
+            problem, x0, **ex.chunked(),
+            checkpoint_for=None if checkpoint_for is None else gradient_path(checkpoint_for),
+            resolved=json.loads(resolved_json(cfg)), fresh=fresh)
+        seconds = time.perf_counter() - t0
     check = None
     if cfg.check.sample:
         check = convergence_check(problem, x0, res.phase, cfg.check, cfg.seed,
                                   workers=ex.workers)
-    return PhaseResult(problem, source, coords, dict(cfg.grid.fixed), res.phase.reshape(shape),
-                       res.status.reshape(shape), res.nfev.reshape(shape),
-                       res.horizon.reshape(shape), res.converged.reshape(shape), cycle, stats,
-                       check, initial=None if cfg.grid.axes else x0)
+    out = PhaseResult(problem, source, coords, dict(cfg.grid.fixed), res.phase.reshape(shape),
+                      res.status.reshape(shape), res.nfev.reshape(shape),
+                      res.horizon.reshape(shape), res.converged.reshape(shape), cycle, stats,
+                      check, initial=None if cfg.grid.axes else x0)
+    if gradient is not None:
+        out.gradient = gradient.z.reshape(*shape, model.dim)
+        out.gradient_status = gradient.status.reshape(shape)
+        out.gradient_seconds = seconds
+    return out

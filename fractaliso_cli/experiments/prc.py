@@ -16,17 +16,15 @@ from __future__ import annotations
 import json
 import math
 import time
-from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from ..analysis.floquet import floquet_of
-from ..analysis.iprc import GradientPrc, IprcResult, adjoint_prc, gradient_prc
+from ..analysis.iprc import IprcResult, adjoint_prc
 from ..analysis.phase import geodesic_distance
 from ..analysis.prc import BoxCount, cycle_states, finite_prc, graph_box_dimension
 from ..config import Config, ConfigError, resolved_json
-from ..execution.engine import run_chunked
 from ..execution.phases import run_phases
 from ..integrate.api import Integrator, failures
 from ..results import PrcCurve, PrcResult
@@ -34,6 +32,7 @@ from .check import convergence_check
 from .common import execution_of, phase_problem, resolve_model
 from .cycles import find_cycle
 from .observable_check import check_observable
+from .phase import phase_gradient
 from .psc import direction_vector
 
 TWO_PI = 2.0 * math.pi
@@ -87,27 +86,6 @@ def resolve_beta(cfg: Config, model_name: str, base: Path | None = None,
                           f"file ({exc})") from None
 
 
-def _gradient_rows(model, params, omega, variable, t_end, t_window, integrator, lanes,
-                   rows: np.ndarray) -> dict[str, np.ndarray]:
-    """One chunk of :func:`gradient_prc` as the execution layer's arrays (picklable)."""
-    g = gradient_prc(model, params, rows, omega=omega, variable=variable, t_end=t_end,
-                     t_window=t_window, integrator=integrator, lanes=lanes)
-    return {"z": g.z, "average": g.average, "status": g.status}
-
-
-def _chunked_gradient(model, params, problem, states, ex) -> GradientPrc:
-    """∇Θ at the cycle states, chunked over cores (or a Dask cluster) like every batch."""
-    n = model.dim
-    compute = partial(_gradient_rows, model, params, problem.omega0,
-                      problem.observable.index, problem.horizon, problem.window_start,
-                      problem.integrator, problem.lanes)
-    fields = {"z": (np.float64, np.nan, n), "average": (np.complex128, np.nan),
-              "status": (np.int64, 0)}
-    out, _ = run_chunked(compute, np.ascontiguousarray(states), fields,
-                         **{**ex.chunked(), "progress": False}, label="gradient")
-    return GradientPrc(out["z"], out["average"], out["status"])
-
-
 def run_infinitesimal(cfg: Config, workers: int | None = None,
                       scheduler: str | None = None) -> IprcResult:
     """Z(θ) = ∇Θ(x^γ(θ)) at θ_k = 2πk/points by the adjoint method (the cycle search's
@@ -142,8 +120,8 @@ def run_infinitesimal(cfg: Config, workers: int | None = None,
     t0 = time.perf_counter()
     adjoint = adjoint_prc(model, params, states, cycle.period, tight, lanes=problem.lanes)
     t1 = time.perf_counter()
-    gradient = _chunked_gradient(model, params, problem, states,
-                                 execution_of(cfg.execution, workers, scheduler))
+    ex = execution_of(cfg.execution, workers, scheduler)
+    gradient = phase_gradient(problem, states, **{**ex.chunked(), "progress": False})
     t2 = time.perf_counter()
     multipliers = floquet_of(adjoint.monodromy, cycle.period).multipliers
     slowest = float(np.abs(multipliers[1])) if len(multipliers) > 1 else 0.0

@@ -1,7 +1,8 @@
 """Any result file as an ``xarray.Dataset``: :func:`open_result`.
 
 Root datasets become variables with their dimension scales as named coordinates; fields on a
-cross-section end in (second axis, first axis), so ``ds.phase.plot()`` draws the first axis
+cross-section end in (second axis, first axis) (a vector per point, such as ``gradient``:
+(second axis, first axis, variable)), so ``ds.phase.plot()`` draws the first axis
 across as the figures do; the variables held fixed are scalar coordinates (in files written
 before they were scalar datasets: from the ``fixed`` attribute); every group (the cycle, the
 convergence check, ...) becomes variables and coordinates ``<group>.<name>`` on dimensions
@@ -91,4 +92,7 @@ def open_result(path: str | Path):
         dims = ds[v].dims
         if len(dims) >= 2 and dims[-2] in state and dims[-1] in state and "." not in v:
             ds[v] = ds[v].transpose(*dims[:-2], dims[-1], dims[-2])
+        elif len(dims) >= 3 and dims[-1] == "variable" and dims[-3] in state \
+                and dims[-2] in state and "." not in v:  # a vector per point (gradient)
+            ds[v] = ds[v].transpose(*dims[:-3], dims[-2], dims[-3], "variable")
     return ds

@@ -96,6 +96,16 @@ def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: 
     if res.initial is not None:  # explicit points: their states, one row per point
         coords["variable"] = np.arange(pb.model.dim)
         data["initial"] = (("point", "variable"), res.initial)
+    if res.gradient is not None:
+        coords["variable"] = np.arange(pb.model.dim)
+        data["gradient"] = ((*dims, "variable"), res.gradient)
+        data["gradient_status"] = (dims, res.gradient_status)
+        norm = res.gradient_norm
+        ok = np.isfinite(norm)
+        attrs.update({"gradient_failed": int(np.count_nonzero(~ok)),
+                      "gradient_norm_min": float(norm[ok].min()) if ok.any() else np.nan,
+                      "gradient_norm_max": float(norm[ok].max()) if ok.any() else np.nan,
+                      "seconds_gradient": res.gradient_seconds})
     return write_result(path, attrs=attrs, coords=coords, data=data, groups=groups,
                         group_attrs=gattrs, group_coords=gcoords, fixed=res.fixed)
 
@@ -319,6 +329,8 @@ def read_phase(path: Path, model):
         arrays = {k: f[k][()] for k in ("phase", "status", "nfev", "horizon_used", "converged")}
         cycle = types.SimpleNamespace(points=f["cycle/points"][()]) if "cycle" in f else None
         initial = f["initial"][()] if "initial" in f else None
+        gradient = f["gradient"][()] if "gradient" in f else None
+        gradient_status = f["gradient_status"][()] if "gradient_status" in f else None
         fixed = read_fixed(f)
     problem = types.SimpleNamespace(model=model, adaptive=bool(int(a.get("adaptive", 0))),
                                     settle_tol=float(a.get("settle_tol", 0.0) or 0.0),
@@ -326,4 +338,6 @@ def read_phase(path: Path, model):
     stats = types.SimpleNamespace(summary=str(a.get("summary", "")))
     return PhaseResult(problem, str(a.get("omega0_source", "")), coords, fixed,
                        arrays["phase"], arrays["status"], arrays["nfev"], arrays["horizon_used"],
-                       arrays["converged"], cycle, stats, None, initial=initial)
+                       arrays["converged"], cycle, stats, None, initial=initial,
+                       gradient=gradient, gradient_status=gradient_status,
+                       gradient_seconds=float(a.get("seconds_gradient", np.nan)))

@@ -38,6 +38,11 @@ _KNOWN = {
     "floquet_exponents": ("Floquet exponents log(multiplier) / T0", "1 / model time units"),
     "monodromy": ("monodromy matrix M(T0) from the cycle point", "1"),
     "mean_f_stderr": ("standard error of the stratified estimate of ⟨f⟩(ε)", "rad"),
+    "gradient": ("phase gradient ∂Θ/∂x_k along each state variable: Im(∂A/∂x_k / A) from the "
+                 "Fourier averages of the variational system over the phase's fixed window "
+                 "(NaN where it failed)", "rad / model units"),
+    "gradient_status": ("integration status of the phase gradient (the first non-zero of its "
+                        "n + 1 averages)", "1"),
     "column": ("column of the monodromy matrix: the initial perturbation's variable", "1"),
 }
 
@@ -51,7 +56,7 @@ def describe(name: str, attrs: dict) -> dict:
         variables = str(attrs.get("variables", "")).split(",")
         what = "state variable" if name in variables else name.replace("_", " ")
         out = {"long_name": f"{what} {name}" if name in variables else what, "units": "1"}
-    if name == "status":
+    if name in ("status", "gradient_status"):
         from ..integrate.api import STATUS_NAMES
 
         out["flag_values"] = list(STATUS_NAMES)

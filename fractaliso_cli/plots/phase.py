@@ -80,11 +80,17 @@ def plot_phase(res: PhaseResult, *, title: str | None = None, isochrons: int = 5
                show_cycle: bool = True, cmap: str = "hsv", markers=(), closeups=(), ax=None):
     """Θ with a cyclic colormap, ``isochrons`` equally spaced level sets (black), the cycle or
     attractor Γ (dashed black, named in a legend) and a rectangle per region of ``closeups``
-    (items with ``x`` = (low, high), ``y`` = (low, high) and an optional ``label``)."""
+    (items with ``x`` = (low, high), ``y`` = (low, high) and an optional ``label``).  A result
+    with a ``gradient`` gets |∇Θ| on a log colour scale in a second panel (beside a
+    cross-section, below a line), unless ``ax`` is given."""
     model = res.problem.model
     names = list(res.coords)
-    fig = None
-    if ax is None:
+    gradient = getattr(res, "gradient", None)
+    fig, gax = None, None
+    if ax is None and gradient is not None:
+        fig, (ax, gax) = plt.subplots(1, 2, figsize=(12.8, 5.2)) if len(names) == 2 else \
+            plt.subplots(2, 1, figsize=(8.0, 6.4), sharex=True)
+    elif ax is None:
         fig, ax = plt.subplots(figsize=(6.4, 5.2) if len(names) == 2 else (8.0, 3.6))
     else:
         fig = ax.figure
@@ -123,8 +129,52 @@ def plot_phase(res: PhaseResult, *, title: str | None = None, isochrons: int = 5
         ax.set_ylabel("Θ")
     where = f" ({fixed})" if fixed else ""
     ax.set_title(title or f"{model.title}: asymptotic phase{where}", fontsize=10)
+    if gax is not None:
+        _gradient_panel(res, gradient, gax, isochrons, show_cycle)
+        if len(names) != 2:
+            ax.set_xlabel("")  # the shared axis is named below
     fig.tight_layout()
     return fig
+
+
+def _gradient_panel(res, gradient: np.ndarray, ax, isochrons: int, show_cycle: bool) -> None:
+    """|∇Θ| (log colour scale) where the isochrons crowd, with the same isochrons and cycle."""
+    from matplotlib.colors import LogNorm
+
+    model = res.problem.model
+    names = list(res.coords)
+    mag = np.sqrt(np.sum(gradient * gradient, axis=-1))
+    ok = np.isfinite(mag) & (mag > 0)
+    mag = np.where(ok, mag, np.nan)
+    low, high = (float(np.nanmin(mag)), float(np.nanmax(mag))) if ok.any() else (1.0, 10.0)
+    if high <= low:
+        low, high = low / 2.0, high * 2.0
+    label = "|∇Θ| (rad per model unit)"
+    if len(names) == 2:
+        xs, ys = res.coords[names[0]], res.coords[names[1]]
+        img = ax.pcolormesh(xs, ys, mag.T, cmap="viridis", norm=LogNorm(low, high),
+                            shading="nearest", rasterized=True)
+        ax.figure.colorbar(img, ax=ax, label=label)
+        for k in range(isochrons):
+            ax.contour(xs, ys, _isochron_field(res.phase, TWO_PI * k / isochrons).T,
+                       levels=[0.0], colors="white", linewidths=0.5)
+        if show_cycle and res.cycle is not None:
+            i, j = model.index(names[0]), model.index(names[1])
+            curve = _cycle_curve(res.cycle.points[:, [i, j]], wraps=False)
+            ax.plot(curve[:, 0], curve[:, 1], **CYCLE_STYLE)
+        ax.set_xlim(xs[0], xs[-1])
+        ax.set_ylim(ys[0], ys[-1])
+        ax.set_xlabel(names[0])
+        ax.set_ylabel(names[1])
+    else:
+        xs = res.coords[names[0]]
+        ax.plot(xs, mag, ".", color="black", ms=1.5)
+        ax.set_yscale("log")
+        ax.set_xlabel(names[0])
+        ax.set_ylabel(label)
+    if not ok.any():
+        ax.text(0.5, 0.5, "no point has a gradient", transform=ax.transAxes, ha="center")
+    ax.set_title(f"{model.title}: phase sensitivity |∇Θ|", fontsize=10)
 
 
 def plot_horizon_map(res, *, title: str | None = None):

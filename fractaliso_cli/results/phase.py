@@ -14,7 +14,9 @@ from .check import ConvergenceCheck
 
 @dataclass
 class PhaseResult:
-    """Θ on a grid: ``phase`` has shape (num of axis 1[, num of axis 2]), NaN off the basin."""
+    """Θ on a grid: ``phase`` has shape (num of axis 1[, num of axis 2]), NaN off the basin.
+    With ``phase.gradient``: ``gradient`` (grid shape + (n,)) ∂Θ/∂x_k, NaN where it failed,
+    ``gradient_status`` (grid shape) the first non-zero status of its n + 1 averages."""
 
     problem: PhaseProblem
     omega0_source: str
@@ -29,6 +31,9 @@ class PhaseResult:
     stats: RunStats
     check: ConvergenceCheck | None = None
     initial: np.ndarray | None = None  # (n, dim) the explicit initial states (grid.points)
+    gradient: np.ndarray | None = None
+    gradient_status: np.ndarray | None = None
+    gradient_seconds: float = float("nan")
 
     @property
     def summary(self) -> str:
@@ -37,3 +42,10 @@ class PhaseResult:
     @property
     def n_failed(self) -> int:
         return int(np.count_nonzero(self.status))
+
+    @property
+    def gradient_norm(self) -> np.ndarray | None:
+        """|∇Θ| (grid shape), NaN where the gradient failed; None without a gradient."""
+        if self.gradient is None:
+            return None
+        return np.sqrt(np.sum(self.gradient * self.gradient, axis=-1))

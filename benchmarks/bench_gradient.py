@@ -1,0 +1,73 @@
+"""What `phase.gradient = true` costs: a Van der Pol grid's phases with and without ∇Θ (warm
+kernels, the best of a few runs each), their ratio beside the design target n + 1 (one phase
+field's time per Fourier average of the variational system), with the CPU flags.
+
+    python benchmarks/bench_gradient.py                   # 40 x 40, 1 worker
+    python benchmarks/bench_gradient.py --num 80 --workers 2 --repeat 3
+
+The gradient integrates the variational system (n + n² components) n + 1 times, each at the
+phase's tolerance with its error norm over every component, so a ratio above n + 1 is the
+price of the larger system's steps.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def cpu_flags() -> str:
+    try:
+        flags = next(line for line in Path("/proc/cpuinfo").read_text().splitlines()
+                     if line.startswith("flags")).split()
+    except (OSError, StopIteration):
+        return "unknown"
+    return " ".join(f for f in ("sse4_2", "avx", "avx2", "fma", "avx512f") if f in flags)
+
+
+def config(num: int, gradient: bool):
+    from fractaliso_cli.config import validate_config
+
+    return validate_config({
+        "name": "bench_gradient", "model": {"name": "vdp"},
+        "phase": {"omega0": "computed", "window": "last_period", "horizon": 60.0,
+                  "rtol": 1e-10, "gradient": gradient},
+        "plot": {"show_cycle": False},
+        "grid": {"axes": {"x": {"start": -3.0, "stop": 3.0, "num": num},
+                          "y": {"start": -3.0, "stop": 3.0, "num": num}}}})
+
+
+def best(num: int, gradient: bool, workers: int, repeat: int) -> tuple[float, float, float]:
+    """The best of ``repeat`` runs: (whole run, the phases' batch, the gradient's) seconds."""
+    from fractaliso_cli.experiments import phase
+
+    runs = []
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        res = phase.run(config(num, gradient), workers=workers, progress=False)
+        runs.append((time.perf_counter() - t0, res.stats.wall_s, res.gradient_seconds))
+    return min(runs)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--num", type=int, default=40, help="points per axis")
+    ap.add_argument("--workers", type=int, default=1)
+    ap.add_argument("--repeat", type=int, default=2)
+    args = ap.parse_args()
+    best(4, True, args.workers, 1)  # compile or load every kernel first
+    plain, phases, _ = best(args.num, False, args.workers, args.repeat)
+    both, _, grad = best(args.num, True, args.workers, args.repeat)
+    n = 2
+    print(f"CPU flags: {cpu_flags()}; {args.workers} worker(s); VdP {args.num} x {args.num}, "
+          f"T = 60, last-period window, rtol 1e-10")
+    print(f"without gradient: {plain:8.3f} s (the phases' batch {phases:.3f} s)")
+    print(f"with gradient:    {both:8.3f} s (the gradient's batch {grad:.3f} s)")
+    print(f"gradient / phases: {grad / phases:.2f} phase fields' time (design target "
+          f"<= n + 1 = {n + 1}); whole runs {both / plain:.2f}")
+
+if __name__ == "__main__":
+    main()
