@@ -13,19 +13,14 @@ price of the larger system's steps.
 from __future__ import annotations
 
 import argparse
+import sys
 import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT / "benchmarks"))
 
-
-def cpu_flags() -> str:
-    try:
-        flags = next(line for line in Path("/proc/cpuinfo").read_text().splitlines()
-                     if line.startswith("flags")).split()
-    except (OSError, StopIteration):
-        return "unknown"
-    return " ".join(f for f in ("sse4_2", "avx", "avx2", "fma", "avx512f") if f in flags)
+from bench_estimate import cpu_flags  # noqa: E402
 
 
 def config(num: int, gradient: bool):
