@@ -210,9 +210,11 @@ def test_sigterm_loses_about_one_chunk_per_worker_and_resume_is_bitwise(tmp_path
     """A real `fractaliso phase` run with chunks of about 1 s on 2 workers: SIGTERM once a
     few chunks are saved ends it with 143, the work it abandons is at most about one
     chunk_seconds per worker, and the same command resumes to the uninterrupted result."""
-    seconds, workers = 1.0, 2
+    # enough rows that the run cannot finish between the sixth saved chunk and the signal
+    # (a quiet machine does 240 of them in about 3 s)
+    seconds, workers, rows = 1.0, 2, 720
     cfg = tmp_path / "tm.toml"
-    cfg.write_text(textwrap.dedent(CONFIG.format(num=240, seconds=seconds)))
+    cfg.write_text(textwrap.dedent(CONFIG.format(num=rows, seconds=seconds)))
     out = tmp_path / "killed"
     cmd = [sys.executable, "-m", "fractaliso_cli", "phase", str(cfg), "--out", str(out),
            "--workers", str(workers), "--no-progress"]
@@ -231,7 +233,7 @@ def test_sigterm_loses_about_one_chunk_per_worker_and_resume_is_bitwise(tmp_path
     assert "Traceback" not in err and "run the same command again to resume" in err
     saved = _rows_on_disk(folder)
     rows_saved = sum(b - a for a, b in saved)
-    assert len(saved) >= 6 and rows_saved < 240, err
+    assert len(saved) >= 6 and rows_saved < rows, err
     lost = re.search(r"\((\d+) trajectories, ([\d.]+) s of work\) abandoned", err)
     assert lost, err
     rows_lost, seconds_lost = int(lost[1]), float(lost[2])
