@@ -100,21 +100,10 @@ def plot_phase(res: PhaseResult, *, title: str | None = None, isochrons: int = 5
         img = ax.pcolormesh(xs, ys, res.phase.T, cmap=cmap, vmin=0.0, vmax=TWO_PI,
                             shading="nearest", rasterized=True)
         phase_colorbar(fig, img, ax)
-        for k in range(isochrons):
-            theta = TWO_PI * k / isochrons
-            ax.contour(xs, ys, _isochron_field(res.phase, theta).T, levels=[0.0], colors="black",
-                       linewidths=0.8)
-        if show_cycle and res.cycle is not None:
-            i, j = model.index(names[0]), model.index(names[1])
-            curve = _cycle_curve(res.cycle.points[:, [i, j]], wraps=model.kind == "map")
-            name = "attractor Γ" if model.kind == "map" else "limit cycle Γ"
-            ax.plot(curve[:, 0], curve[:, 1], label=name, **CYCLE_STYLE)
-            ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+        _isochrons_and_cycle(ax, res, isochrons, show_cycle, color="black", width=0.8,
+                             legend=True)
         _mark_closeups(ax, closeups, (xs[0], xs[-1]), (ys[0], ys[-1]))
-        ax.set_xlim(xs[0], xs[-1])
-        ax.set_ylim(ys[0], ys[-1])
-        ax.set_xlabel(names[0])
-        ax.set_ylabel(names[1])
+        _frame(ax, xs, ys, names)
     else:
         xs = res.coords[names[0]]
         ax.plot(xs, res.phase, ",", color="black") if len(xs) > 20_000 else \
@@ -130,20 +119,46 @@ def plot_phase(res: PhaseResult, *, title: str | None = None, isochrons: int = 5
     where = f" ({fixed})" if fixed else ""
     ax.set_title(title or f"{model.title}: asymptotic phase{where}", fontsize=10)
     if gax is not None:
-        _gradient_panel(res, gradient, gax, isochrons, show_cycle)
+        _gradient_panel(res, gax, isochrons, show_cycle)
         if len(names) != 2:
             ax.set_xlabel("")  # the shared axis is named below
     fig.tight_layout()
     return fig
 
 
-def _gradient_panel(res, gradient: np.ndarray, ax, isochrons: int, show_cycle: bool) -> None:
+def _isochrons_and_cycle(ax, res, isochrons: int, show_cycle: bool, *, color: str,
+                         width: float, legend: bool) -> None:
+    """Over a cross-section: ``isochrons`` equally spaced level sets of Θ and the cycle or
+    attractor Γ (named in a legend with ``legend``)."""
+    model = res.problem.model
+    names = list(res.coords)
+    xs, ys = res.coords[names[0]], res.coords[names[1]]
+    for k in range(isochrons):
+        ax.contour(xs, ys, _isochron_field(res.phase, TWO_PI * k / isochrons).T,
+                   levels=[0.0], colors=color, linewidths=width)
+    if show_cycle and res.cycle is not None:
+        i, j = model.index(names[0]), model.index(names[1])
+        curve = _cycle_curve(res.cycle.points[:, [i, j]], wraps=model.kind == "map")
+        name = "attractor Γ" if model.kind == "map" else "limit cycle Γ"
+        ax.plot(curve[:, 0], curve[:, 1], label=name if legend else None, **CYCLE_STYLE)
+        if legend:
+            ax.legend(loc="upper right", fontsize=8, framealpha=0.9)
+
+
+def _frame(ax, xs, ys, names) -> None:
+    ax.set_xlim(xs[0], xs[-1])
+    ax.set_ylim(ys[0], ys[-1])
+    ax.set_xlabel(names[0])
+    ax.set_ylabel(names[1])
+
+
+def _gradient_panel(res, ax, isochrons: int, show_cycle: bool) -> None:
     """|∇Θ| (log colour scale) where the isochrons crowd, with the same isochrons and cycle."""
     from matplotlib.colors import LogNorm
 
     model = res.problem.model
     names = list(res.coords)
-    mag = np.sqrt(np.sum(gradient * gradient, axis=-1))
+    mag = res.gradient_norm
     ok = np.isfinite(mag) & (mag > 0)
     mag = np.where(ok, mag, np.nan)
     low, high = (float(np.nanmin(mag)), float(np.nanmax(mag))) if ok.any() else (1.0, 10.0)
@@ -155,17 +170,9 @@ def _gradient_panel(res, gradient: np.ndarray, ax, isochrons: int, show_cycle: b
         img = ax.pcolormesh(xs, ys, mag.T, cmap="viridis", norm=LogNorm(low, high),
                             shading="nearest", rasterized=True)
         ax.figure.colorbar(img, ax=ax, label=label)
-        for k in range(isochrons):
-            ax.contour(xs, ys, _isochron_field(res.phase, TWO_PI * k / isochrons).T,
-                       levels=[0.0], colors="white", linewidths=0.5)
-        if show_cycle and res.cycle is not None:
-            i, j = model.index(names[0]), model.index(names[1])
-            curve = _cycle_curve(res.cycle.points[:, [i, j]], wraps=False)
-            ax.plot(curve[:, 0], curve[:, 1], **CYCLE_STYLE)
-        ax.set_xlim(xs[0], xs[-1])
-        ax.set_ylim(ys[0], ys[-1])
-        ax.set_xlabel(names[0])
-        ax.set_ylabel(names[1])
+        _isochrons_and_cycle(ax, res, isochrons, show_cycle, color="white", width=0.5,
+                             legend=False)
+        _frame(ax, xs, ys, names)
     else:
         xs = res.coords[names[0]]
         ax.plot(xs, mag, ".", color="black", ms=1.5)
