@@ -204,23 +204,25 @@ def execute(command: Command, ctx: Context) -> Any:
     return res
 
 
+def _outputs(command: Command, ctx: Context, path: Path) -> list[Path]:
+    """Everything a run may write beside ``path``: the result, its lock, the folders of
+    finished work and the figures."""
+    from ..execution.checkpoint import lock_path
+
+    return [path, lock_path(path), *command.kept_folders(path, ctx),
+            *(ctx.out_path(s) for s in command.figures)]
+
+
 def _present(command: Command, ctx: Context, path: Path) -> set[Path]:
     """What of a run's outputs exists before it starts (so that a refused run removes only
     what it wrote)."""
-    from ..execution.checkpoint import lock_path
-
-    candidates = [path, lock_path(path), *command.kept_folders(path, ctx),
-                  *(ctx.out_path(s) for s in command.figures)]
-    return {p for p in candidates if p.exists()}
+    return {p for p in _outputs(command, ctx, path) if p.exists()}
 
 
 def _remove_new(command: Command, ctx: Context, path: Path, before: set[Path]) -> None:
     import shutil
 
-    from ..execution.checkpoint import lock_path
-
-    for p in [path, lock_path(path), *command.kept_folders(path, ctx),
-              *(ctx.out_path(s) for s in command.figures)]:
+    for p in _outputs(command, ctx, path):
         if p in before or not p.exists():
             continue
         if p.is_dir():
