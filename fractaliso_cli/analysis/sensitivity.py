@@ -116,6 +116,14 @@ class LargestLinearRegion:
         return best[0], best[1] + 1
 
 
+def range_indices(eps: np.ndarray, eps_range) -> tuple[int, int]:
+    """Indices [lo, hi] (inclusive) of the ε of ``eps`` (increasing) within ``eps_range``
+    = (ε_min, ε_max), with a relative slack of 1e-9 for ε written in decimal."""
+    lo = int(np.searchsorted(eps, eps_range[0] * (1 - 1e-9)))
+    hi = int(np.searchsorted(eps, eps_range[1] * (1 + 1e-9), side="right") - 1)
+    return lo, hi
+
+
 def flat_run_end(slopes: np.ndarray, i: int, tol: float) -> int | None:
     """The last j with slopes[i..j] finite and within ``tol`` of their median (None if
     slopes[i] itself is not finite)."""
@@ -290,8 +298,7 @@ def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray
     first = int(np.searchsorted(eps, resolvable)) if resolvable > 0 else 0
     floor = noise_floor(eps[first:], mf[first:]) if fit_range is None else 0.0
     if fit_range is not None:
-        lo = int(np.searchsorted(eps, fit_range[0] * (1 - 1e-9)))
-        hi = int(np.searchsorted(eps, fit_range[1] * (1 + 1e-9), side="right") - 1)
+        lo, hi = range_indices(eps, fit_range)
         fit = fit_power_law(eps, mf, lo=lo, hi=hi)
         if lo < first:
             fit.warnings.append(unresolved_warning(eps, first, resolvable, "are in the fit"))

@@ -43,6 +43,7 @@ from .sensitivity import (
     SlopeFit,
     SmallestEpsilonRegion,
     fit_power_law,
+    range_indices,
     small_epsilon_alternative,
     unresolved_warning,
 )
@@ -304,9 +305,8 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
     if len(sizes) > 1:
         lambdas[0] = 0.0
     first = int(np.searchsorted(eps, resolvable)) if resolvable > 0 else 0
-    lo_fit, hi_fit = (min(first, m - 2), m - 1) if fit_range is None else (
-        int(np.searchsorted(eps, fit_range[0] * (1 - 1e-9))),
-        int(np.searchsorted(eps, fit_range[1] * (1 + 1e-9), side="right") - 1))
+    lo_fit, hi_fit = (min(first, m - 2), m - 1) if fit_range is None else \
+        range_indices(eps, fit_range)
     c = _slope_weights(eps, lo_fit, hi_fit)
     rng = np.random.default_rng(seed)
     k0 = max(1, sizes[0] // MIN_SPLIT_POINTS)
@@ -350,8 +350,7 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
     round_of = np.concatenate(rs)
     mean_f = _combine(f_all, weight)
     if fit_range is not None:
-        lo = int(np.searchsorted(eps, fit_range[0] * (1 - 1e-9)))
-        hi = int(np.searchsorted(eps, fit_range[1] * (1 + 1e-9), side="right") - 1)
+        lo, hi = range_indices(eps, fit_range)
         fit = fit_power_law(eps, mean_f, lo=lo, hi=hi)
         if lo < first:
             fit.warnings.append(unresolved_warning(eps, first, resolvable, "are in the fit"))

@@ -53,7 +53,7 @@ def read(path, ctx):
 
     import numpy as np
 
-    from ..analysis.sensitivity import SensitivityResult
+    from ..analysis.sensitivity import SensitivityResult, range_indices
     from ..experiments.common import resolve_model
     from ..experiments.psc import fit_settings
     from ..io.hdf5 import read_attrs, read_datasets
@@ -62,11 +62,9 @@ def read(path, ctx):
     d = read_datasets(path, "epsilon", "mean_f", "delta_theta", "frac_above", "f",
                       "epsilon_mid", "infinitesimal_coefficient")
     eps, ps = d["epsilon"], ctx.cfg.psc
-    lo, hi = (float(v) for v in a["fit_range"])
     fit = _stored_fit(eps, d["mean_f"], float(a["alpha"]), float(a["alpha_stderr"]),
-                      (np.searchsorted(eps, lo * (1 - 1e-9)),
-                       np.searchsorted(eps, hi * (1 + 1e-9), side="right") - 1))
-    fixed, region = fit_settings(ps)
+                      range_indices(eps, [float(v) for v in a["fit_range"]]))
+    fixed, region = fit_settings(ps.fit_range, ps.fit_tolerance)
     fits_m = [_stored_fit(eps, frac, float(slope), float(se),
                           (fit.lo, fit.hi) if fixed is not None else region)
               for frac, slope, se in zip(d["frac_above"], np.atleast_1d(a["alpha_mdelta"]),
@@ -162,11 +160,10 @@ def _paper_row(row_id, section, quantity, value, stderr, key, tol, settings) -> 
 def counted_points(result, attrs) -> int:
     """Points with f > δθ (the first δθ) summed over the ε of the second estimator's fit."""
     import json
-    import types
 
     import numpy as np
 
-    from ..analysis.sensitivity import fit_power_law
+    from ..analysis.sensitivity import fit_power_law, range_indices
     from ..experiments.psc import fit_settings
     from ..io.hdf5 import read_datasets
 
@@ -174,14 +171,12 @@ def counted_points(result, attrs) -> int:
     eps, frac = np.asarray(d["epsilon"], float), np.asarray(d["frac_above"][0], float)
     counts = np.rint(np.nan_to_num(frac) * int(attrs["n_valid"])).astype(int)
     cfg = json.loads(attrs["config_resolved"]).get("psc", {})
-    fixed, region = fit_settings(types.SimpleNamespace(
-        fit_range=cfg.get("fit_range", "auto"), fit_tolerance=cfg.get("fit_tolerance", 0.15)))
+    fixed, region = fit_settings(cfg.get("fit_range", "auto"), cfg.get("fit_tolerance", 0.15))
     if fixed is None:
         fm = fit_power_law(eps, frac, region=region)
         lo, hi = fm.lo, fm.hi
     else:
-        lo = int(np.searchsorted(eps, fixed[0] * (1 - 1e-9)))
-        hi = int(np.searchsorted(eps, fixed[1] * (1 + 1e-9), side="right") - 1)
+        lo, hi = range_indices(eps, fixed)
     return int(counts[lo:hi + 1].sum())
 
 

@@ -71,13 +71,14 @@ def split_phases(phase: np.ndarray, n: int, m: int):
     return phase[:n], phase[n:n + n * m].reshape(n, m), phase[n + n * m:].reshape(n, m)
 
 
-def fit_settings(ps) -> tuple[tuple[float, float] | None, Region]:
-    """(fixed fit range or None, region) of ``psc.fit_range``: `auto` the largest linear
-    region, `small_epsilon` the flat run reaching the smallest ε, a pair a fixed range."""
-    if ps.fit_range == "small_epsilon":
-        return None, SmallestEpsilonRegion(ps.fit_tolerance)
-    fit_range = None if ps.fit_range == "auto" else tuple(ps.fit_range)
-    return fit_range, LargestLinearRegion(ps.fit_tolerance)
+def fit_settings(fit_range, tolerance: float) -> tuple[tuple[float, float] | None, Region]:
+    """(fixed fit range or None, region) of ``psc.fit_range`` and ``psc.fit_tolerance``:
+    `auto` the largest linear region, `small_epsilon` the flat run reaching the smallest ε, a
+    pair a fixed range."""
+    if fit_range == "small_epsilon":
+        return None, SmallestEpsilonRegion(tolerance)
+    fixed = None if fit_range == "auto" else tuple(fit_range)
+    return fixed, LargestLinearRegion(tolerance)
 
 
 def estimate(cfg: Config, center, minus, plus, eps, points=None, *,
@@ -86,7 +87,7 @@ def estimate(cfg: Config, center, minus, plus, eps, points=None, *,
     not resolve at ``points`` (default: the config's set A) stay out of automatic fits.
     ``model``: the config's, when the caller has resolved it."""
     ps = cfg.psc
-    fit_range, region = fit_settings(ps)
+    fit_range, region = fit_settings(ps.fit_range, ps.fit_tolerance)
     return estimate_sensitivity(center, minus, plus, eps, delta_theta=ps.delta_theta,
                                 fit_range=fit_range, region=region,
                                 n_boot=ps.bootstrap, rng=np.random.default_rng(cfg.seed),
@@ -239,7 +240,7 @@ def _run_stratified(cfg: Config, problem, source, model, segment, e, eps, ex, fo
         idx = order[np.searchsorted(xs[order], coord)]
         return np.concatenate(seen["center"])[idx]
 
-    fit_range, region = fit_settings(ps)
+    fit_range, region = fit_settings(ps.fit_range, ps.fit_tolerance)
     resolvable = resolvable_at(cfg, segment_points(segment, model)[1], model=model)
     strat = stratified_sensitivity(phase_pairs, (segment.start, segment.stop), eps, budget,
                                    seed=cfg.seed, center_phase=center_phase,
