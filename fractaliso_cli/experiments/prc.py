@@ -86,6 +86,15 @@ def resolve_beta(cfg: Config, model_name: str, base: Path | None = None,
                           f"file ({exc})") from None
 
 
+def _omega0_notes(problem, source: str, cycle, consequence: str) -> list[str]:
+    """[a warning] when the configured ω0 is not the cycle's own (what it does: ``consequence``),
+    else []."""
+    if abs(problem.omega0 - cycle.omega0) <= 1e-12 * cycle.omega0:
+        return []
+    return [f"phase.omega0 is {source} ({problem.omega0:.10g}), not the cycle's "
+            f"({cycle.omega0:.10g}): {consequence}; set phase.omega0 = \"computed\""]
+
+
 def run_infinitesimal(cfg: Config, workers: int | None = None,
                       scheduler: str | None = None) -> IprcResult:
     """Z(θ) = ∇Θ(x^γ(θ)) at θ_k = 2πk/points by the adjoint method (the cycle search's
@@ -101,11 +110,8 @@ def run_infinitesimal(cfg: Config, workers: int | None = None,
     if not problem.observable.is_variable:
         raise ConfigError("phase.observable", "the infinitesimal PRC needs g to be a state "
                           "variable")
-    notes = []
-    if abs(problem.omega0 - cycle.omega0) > 1e-12 * cycle.omega0:
-        notes.append(f"phase.omega0 is {source} ({problem.omega0:.10g}), not the cycle's "
-                     f"({cycle.omega0:.10g}): the gradient of the Fourier average is not that "
-                     "of the cycle's phase; set phase.omega0 = \"computed\"")
+    notes = _omega0_notes(problem, source, cycle, "the gradient of the Fourier average is "
+                          "not that of the cycle's phase")
     if problem.window == "full":
         notes.append("the gradient of a full-window Fourier average carries an O(1/T) bias "
                      "from the decaying transient of the variational system; set "
@@ -155,12 +161,9 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     check_observable(cfg, model, params)
     cycle = find_cycle(cfg, model, params)
     problem, source = phase_problem(cfg, model, params, cycle)
-    notes = []
-    if abs(problem.omega0 - cycle.omega0) > 1e-12 * cycle.omega0:
-        notes.append(f"phase.omega0 is {source} ({problem.omega0:.10g}), not the cycle's "
-                     f"({cycle.omega0:.10g}): Θ drifts by (δω0) T = "
-                     f"{(problem.omega0 - cycle.omega0) * problem.horizon:+.3g} rad, which "
-                     "shifts the whole PRC; set phase.omega0 = \"computed\"")
+    notes = _omega0_notes(problem, source, cycle, "Θ drifts by (δω0) T = "
+                          f"{(problem.omega0 - cycle.omega0) * problem.horizon:+.3g} rad, "
+                          "which shifts the whole PRC")
     cy = cfg.cycle
     tight = Integrator(cy.method, cy.rtol, cy.atol)
     e_unit = direction_vector(model, pr.direction)
