@@ -407,26 +407,38 @@ def _check_prc_network(cfg: Config, model, path: str) -> None:
                               f"{allowed}", path)
 
 
+def has_cycle_start(cfg: Config, model) -> bool:
+    """Whether the cycle search has a place to start: cycle.start, a user-defined model's
+    start, or the model's reference point."""
+    return (cfg.cycle.start is not None or getattr(model, "start", None) is not None
+            or model.reference is not None)
+
+
+def _require_variable_observable(cfg: Config, model, what: str, hint: str, path: str) -> None:
+    """``what`` differentiates the Fourier average of g through the variational system, which
+    needs g (phase.observable) to be a state variable."""
+    from ..models.observable import configured_observable
+
+    if not configured_observable(model, cfg.phase.observable).is_variable:
+        raise ConfigError("phase.observable", f"{what} differentiates the Fourier average of "
+                          "g through the variational system, which needs g to be a state "
+                          f"variable ({', '.join(model.variables)}), not an expression{hint}",
+                          path)
+
+
 def _check_iprc(cfg: Config, model, path: str) -> None:
     """kind = "infinitesimal": an ODE with a cycle to start from, g a state variable, no
     close-up."""
-    from ..models.observable import configured_observable
-
     if model.kind != "ode":
         raise ConfigError("prc.kind", f"the infinitesimal PRC ∇Θ is for ODEs; model "
                           f"'{model.name}' is a map: use kind = \"finite\" (the default)",
                           path)
-    if (cfg.cycle.start is None and getattr(model, "start", None) is None
-            and model.reference is None):
+    if not has_cycle_start(cfg, model):
         raise ConfigError("cycle.start", f"the infinitesimal PRC needs the limit cycle, and "
                           f"model '{model.name}' has no point on or near a cycle to start the "
                           "cycle search from: give cycle.start (one value per variable: "
                           f"{', '.join(model.variables)})", path)
-    if not configured_observable(model, cfg.phase.observable).is_variable:
-        raise ConfigError("phase.observable", "the infinitesimal PRC differentiates the "
-                          "Fourier average of g through the variational system, which needs g "
-                          f"to be a state variable ({', '.join(model.variables)}), not an "
-                          "expression", path)
+    _require_variable_observable(cfg, model, "the infinitesimal PRC", "", path)
     if cfg.prc.closeup is not None:
         raise ConfigError("prc.closeup", "only the finite PRC has a close-up; remove it "
                           "(or use kind = \"finite\")", path)
@@ -434,17 +446,12 @@ def _check_iprc(cfg: Config, model, path: str) -> None:
 
 def _check_phase_gradient(cfg: Config, model, path: str) -> None:
     """phase.gradient: an ODE, g a state variable, the fixed horizon."""
-    from ..models.observable import configured_observable
-
     if model.kind != "ode":
         raise ConfigError("phase.gradient", f"the phase gradient ∇Θ integrates the variational "
                           f"system of an ODE; model '{model.name}' is a map: set gradient = "
                           "false (allowed: true for ODE models only)", path)
-    if not configured_observable(model, cfg.phase.observable).is_variable:
-        raise ConfigError("phase.observable", "phase.gradient = true differentiates the "
-                          "Fourier average of g through the variational system, which needs g "
-                          f"to be a state variable ({', '.join(model.variables)}), not an "
-                          "expression; give a variable or set gradient = false", path)
+    _require_variable_observable(cfg, model, "phase.gradient = true",
+                                 "; give a variable or set gradient = false", path)
     if cfg.phase.adaptive:
         raise ConfigError("phase.gradient", "the phase gradient averages over one fixed "
                           "horizon for every point, and phase.adaptive = true stops each "

@@ -43,12 +43,6 @@ def configured_omega0(cfg: Config, model: Model) -> tuple[float | None, str]:
     return float(ph.omega0), "config"
 
 
-def has_cycle_start(cfg: Config, model: Model) -> bool:
-    """Whether the cycle search has a place to start (:func:`cycle_start`)."""
-    return (cfg.cycle.start is not None or getattr(model, "start", None) is not None
-            or model.reference is not None)
-
-
 def cycle_start(cfg: Config, model: Model) -> np.ndarray:
     """Where the cycle search starts: cycle.start, a user-defined model's start, or the
     model's reference point (ConfigError naming cycle.start if it has none)."""

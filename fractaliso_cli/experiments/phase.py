@@ -13,13 +13,14 @@ import numpy as np
 from ..analysis.iprc import GradientPrc, gradient_prc
 from ..analysis.phase import PhaseProblem, phase_status
 from ..config import Config, ConfigError, resolved_json
+from ..config.checks import has_cycle_start
 from ..execution.engine import run_chunked
 from ..execution.phases import run_phases
 from ..integrate.status import NONFINITE_AVERAGE
 from ..results import PhaseResult
 from .check import convergence_check
 from .common import execution_of, grid_points, phase_problem, resolve_model
-from .cycles import find_cycle, has_cycle_start
+from .cycles import find_cycle
 from .observable_check import check_observable
 
 
