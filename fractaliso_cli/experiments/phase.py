@@ -12,7 +12,7 @@ import numpy as np
 
 from ..analysis.iprc import GradientPrc, gradient_prc
 from ..analysis.phase import PhaseProblem, phase_status
-from ..config import Config, ConfigError, resolved_json
+from ..config import Config, resolved_json
 from ..config.checks import has_cycle_start
 from ..execution.engine import run_chunked
 from ..execution.phases import run_phases
@@ -76,10 +76,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                             resolved=json.loads(resolved_json(cfg)), fresh=fresh,
                              label=cfg.name)
     gradient = None
-    if cfg.phase.gradient:
-        if not problem.observable.is_variable:  # the config checks refuse it before this
-            raise ConfigError("phase.observable", "phase.gradient needs g to be a state "
-                              "variable")
+    if cfg.phase.gradient:  # an ODE and a variable g (config.checks)
         t0 = time.perf_counter()
         gradient = phase_gradient(
             problem, x0, **ex.chunked(),

@@ -101,15 +101,10 @@ def run_infinitesimal(cfg: Config, workers: int | None = None,
     integrator) and by the gradient of the Fourier average (the phase problem's horizon,
     window and integrator); see :mod:`fractaliso_cli.analysis.iprc`."""
     pr = cfg.prc
-    model, params = resolve_model(cfg)
-    if model.kind != "ode":
-        raise ConfigError("prc.kind", "the infinitesimal PRC is for ODEs")
-    check_observable(cfg, model, params)
+    model, params = resolve_model(cfg)  # an ODE with a cycle start and a variable g
+    check_observable(cfg, model, params)  # (config.checks)
     cycle = find_cycle(cfg, model, params)
     problem, source = phase_problem(cfg, model, params, cycle)
-    if not problem.observable.is_variable:
-        raise ConfigError("phase.observable", "the infinitesimal PRC needs g to be a state "
-                          "variable")
     notes = _omega0_notes(problem, source, cycle, "the gradient of the Fourier average is "
                           "not that of the cycle's phase")
     if problem.window == "full":
