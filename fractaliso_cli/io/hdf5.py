@@ -25,7 +25,8 @@ def write_result(path: str | Path, *, attrs: dict, coords: dict[str, np.ndarray]
                  groups: dict[str, dict] | None = None,
                  group_attrs: dict[str, dict] | None = None,
                  group_coords: dict[str, dict[str, np.ndarray]] | None = None,
-                 fixed: dict[str, float] | None = None) -> Path:
+                 fixed: dict[str, float] | None = None,
+                 meanings: dict[str, tuple[str, str]] | None = None) -> Path:
     """Write a result file via a temporary file and an atomic rename.
 
     ``coords``: name → 1-D array, stored as dimension scales.  ``data``: name → (dims, array),
@@ -33,7 +34,8 @@ def write_result(path: str | Path, *, attrs: dict, coords: dict[str, np.ndarray]
     each dim a key of that group's ``group_coords`` (a bare array: a dataset without dims).
     ``fixed``: the values of the variables held fixed, stored as scalar datasets named in the
     ``coordinates`` attribute of every root dataset (CF scalar coordinates) and listed in the
-    root attribute ``fixed_coordinates``.
+    root attribute ``fixed_coordinates``.  ``meanings``: name → (long_name, units) of root
+    datasets whose meaning in this file is not the one :func:`.variables.describe` gives.
     """
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
@@ -47,12 +49,12 @@ def write_result(path: str | Path, *, attrs: dict, coords: dict[str, np.ndarray]
                 f.attrs["fixed_coordinates"] = ",".join(fixed)
             for name, value in fixed.items():
                 f.create_dataset(name, data=float(value)).attrs.update(describe(name, attrs))
-            _write_members(f, coords, data, attrs, " ".join(fixed))
+            _write_members(f, coords, data, attrs, " ".join(fixed), meanings or {})
             for gname, members in (groups or {}).items():
                 g = f.require_group(gname)
                 _write_members(g, (group_coords or {}).get(gname, {}), {
                     k: v if isinstance(v, tuple) else (None, v) for k, v in members.items()},
-                    attrs, "")
+                    attrs, "", {})
                 for key, value in (group_attrs or {}).get(gname, {}).items():
                     g.attrs[key] = value
         os.replace(tmp, path)
@@ -63,9 +65,9 @@ def write_result(path: str | Path, *, attrs: dict, coords: dict[str, np.ndarray]
 
 
 def _write_members(where: h5py.Group, coords: dict, data: dict, attrs: dict,
-                   scalar_coords: str) -> None:
+                   scalar_coords: str, meanings: dict) -> None:
     """Dimension scales ``coords`` and datasets ``data`` (name → (dims or None, array)) in
-    ``where``, each described by :func:`describe`."""
+    ``where``, each described by :func:`describe` (``meanings`` first)."""
     scales = {}
     for name, values in coords.items():
         ds = where.create_dataset(name, data=np.asarray(values))
@@ -83,6 +85,8 @@ def _write_members(where: h5py.Group, coords: dict, data: dict, attrs: dict,
             ds.dims[i].attach_scale(scales[dim])
             ds.dims[i].label = dim
         ds.attrs.update(describe(name, attrs))
+        if name in meanings:
+            ds.attrs.update(dict(zip(("long_name", "units"), meanings[name])))
         if scalar_coords:
             ds.attrs["coordinates"] = scalar_coords
 

@@ -69,15 +69,11 @@ def write_prc(path: Path, res, *, config_text: str, config_json: str,
                         group_attrs=gattrs, group_coords=gcoords)
 
 
-IPRC_VARIABLES = {
-    "iprc_adjoint": ("infinitesimal PRC Z(θ) = ∇Θ on the cycle, by the adjoint equation",
-                     "rad / model units"),
-    "iprc_gradient": ("infinitesimal PRC Z(θ) = ∇Θ on the cycle, by the gradient of the "
-                      "Fourier average", "rad / model units"),
+IPRC_MEANINGS = {
     "states": ("state on the cycle at phase θ", "model units"),
     "status": ("integration status of the gradient's Fourier averages", "1"),
 }
-"""long_name and units of the datasets of an infinitesimal PRC file."""
+"""What ``states`` and ``status`` mean in an infinitesimal PRC file."""
 
 
 def write_iprc(path: Path, res, *, config_text: str, config_json: str,
@@ -87,8 +83,6 @@ def write_iprc(path: Path, res, *, config_text: str, config_json: str,
     of the gradient, ``monodromy``; attributes ``max_difference`` (max |a − b| over θ and
     components), ``adjoint_correction`` (largest |ω0 / (Z · F) − 1| removed), ``adjoint_closure``
     and ``adjoint_trivial_error``, ``gradient_transient`` (|μ_2|^(t_window / T0))."""
-    import h5py
-
     pb = res.problem
     attrs = base_attrs("prc", config_text, config_json, profile, pb.model.name)
     attrs.update({
@@ -120,8 +114,5 @@ def write_iprc(path: Path, res, *, config_text: str, config_json: str,
     groups["cycle"], gattrs["cycle"], gcoords["cycle"] = _cycle_group(res.cycle,
                                                                       pb.model.variables)
     write_result(path, attrs=attrs, coords=coords, data=data, groups=groups,
-                 group_attrs=gattrs, group_coords=gcoords)
-    with h5py.File(path, "a") as f:
-        for name, (long_name, units) in IPRC_VARIABLES.items():
-            f[name].attrs.update({"long_name": long_name, "units": units})
+                 group_attrs=gattrs, group_coords=gcoords, meanings=IPRC_MEANINGS)
     return path

@@ -43,6 +43,10 @@ _KNOWN = {
                  "(NaN where it failed)", "rad / model units"),
     "gradient_status": ("integration status of the phase gradient (the first non-zero of its "
                         "n + 1 averages)", "1"),
+    "iprc_adjoint": ("infinitesimal PRC Z(θ) = ∇Θ on the cycle, by the adjoint equation",
+                     "rad / model units"),
+    "iprc_gradient": ("infinitesimal PRC Z(θ) = ∇Θ on the cycle, by the gradient of the "
+                      "Fourier average", "rad / model units"),
     "column": ("column of the monodromy matrix: the initial perturbation's variable", "1"),
 }
 
