@@ -297,16 +297,9 @@ def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray
     mf = mean_sensitivity(f)
     first = int(np.searchsorted(eps, resolvable)) if resolvable > 0 else 0
     floor = noise_floor(eps[first:], mf[first:]) if fit_range is None else 0.0
-    if fit_range is not None:
-        lo, hi = range_indices(eps, fit_range)
-        fit = fit_power_law(eps, mf, lo=lo, hi=hi)
-        if lo < first:
-            fit.warnings.append(unresolved_warning(eps, first, resolvable, "are in the fit"))
-    else:
-        fit = fit_power_law(eps, mf, region=region, floor=floor, first=first)
-        if first:
-            fit.warnings.append(unresolved_warning(eps, first, resolvable,
-                                                    "are left out of the fit"))
+    fit = first_estimator_fit(eps, mf, fit_range, region, first=first, resolvable=resolvable,
+                              floor=floor)
+    if fit_range is None:
         if floor:
             fit.warnings.append(f"<f> levels off at {floor:.2e} rad at small epsilon "
                                 "(integration noise): those epsilon are left out of the fit; "
@@ -343,6 +336,24 @@ def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray
     return SensitivityResult(eps, f, mf, dts, frac, fit, floor, fits_m, 1.0 - slopes,
                              np.sqrt(eps[1:] * eps[:-1]), int(valid_rows.sum()), len(center),
                              tails, float(resolvable), small_epsilon=small)
+
+
+def first_estimator_fit(eps, values, fit_range, region: Region | None, *, first: int,
+                        resolvable: float, floor: float = 0.0) -> SlopeFit:
+    """The slope of ln ``values`` against ln ε over the fixed ``fit_range``, else over the
+    range ``region`` chooses from the first resolved ε (index ``first``) above a noise
+    ``floor``, with a warning where unresolved ε are in the fit or left out of it."""
+    if fit_range is not None:
+        lo, hi = range_indices(eps, fit_range)
+        fit = fit_power_law(eps, values, lo=lo, hi=hi)
+        if lo < first:
+            fit.warnings.append(unresolved_warning(eps, first, resolvable, "are in the fit"))
+    else:
+        fit = fit_power_law(eps, values, region=region, floor=floor, first=first)
+        if first:
+            fit.warnings.append(unresolved_warning(eps, first, resolvable,
+                                                   "are left out of the fit"))
+    return fit
 
 
 def small_epsilon_alternative(eps, values, fit: SlopeFit, region: Region | None, *,

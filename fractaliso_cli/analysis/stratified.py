@@ -42,10 +42,10 @@ from .sensitivity import (
     Region,
     SlopeFit,
     SmallestEpsilonRegion,
+    first_estimator_fit,
     fit_power_law,
     range_indices,
     small_epsilon_alternative,
-    unresolved_warning,
 )
 
 DEFAULT_ROUNDS = (0.1, 0.15, 0.3, 0.45)  # budget fractions; round 0 is the uniform pass
@@ -349,16 +349,8 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
     weight = np.concatenate(ws)
     round_of = np.concatenate(rs)
     mean_f = _combine(f_all, weight)
-    if fit_range is not None:
-        lo, hi = range_indices(eps, fit_range)
-        fit = fit_power_law(eps, mean_f, lo=lo, hi=hi)
-        if lo < first:
-            fit.warnings.append(unresolved_warning(eps, first, resolvable, "are in the fit"))
-    else:
-        fit = fit_power_law(eps, mean_f, region=region, first=first)
-        if first:
-            fit.warnings.append(unresolved_warning(eps, first, resolvable,
-                                                   "are left out of the fit"))
+    fit = first_estimator_fit(eps, mean_f, fit_range, region, first=first,
+                              resolvable=resolvable)
     c = _slope_weights(eps, fit.lo, fit.hi)
     with np.errstate(divide="ignore", invalid="ignore"):
         g = np.where(c != 0, c / mean_f, 0.0)
