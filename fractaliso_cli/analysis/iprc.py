@@ -45,13 +45,16 @@ class AdjointPrc:
     """Z by the adjoint method: ``z`` (N, n) at the given cycle points; ``correction`` the
     largest |ω0 / (Z · F) − 1| removed over the N backward steps; ``closure`` |Z(t_0) − Z(0)| /
     |Z(0)|, Z(t_0) found after one backward period from the eigenvector Z(0);
-    ``trivial_error`` |μ − 1| of the multiplier used; ``monodromy`` M(T0) (n, n)."""
+    ``trivial_error`` |μ − 1| of the multiplier used; ``monodromy`` M(T0) (n, n);
+    ``propagators`` (N, n, n) Φ(t_{k+1}, t_k) from each cycle point over T0/N (None when read
+    back from a file)."""
 
     z: np.ndarray
     correction: float
     closure: float
     trivial_error: float
     monodromy: np.ndarray
+    propagators: np.ndarray | None = None
 
 
 def left_trivial_eigenvector(matrix: np.ndarray) -> tuple[np.ndarray, float]:
@@ -92,7 +95,7 @@ def adjoint_prc(model: Model, params, states: np.ndarray, period: float,
         z = z * c
         out[k] = z
     closure = portable.norm(out[0] - z0) / portable.norm(z0)
-    return AdjointPrc(out, worst, closure, trivial, m)
+    return AdjointPrc(out, worst, closure, trivial, m, props.matrix)
 
 
 @dataclass

@@ -27,6 +27,7 @@ from .schema import (
     ExecutionSpec,
     FtleSpec,
     GridSpec,
+    IsostableSpec,
     ModelSpec,
     NetworkSpec,
     PhaseSpec,
@@ -43,9 +44,10 @@ from .schema import (
 
 __all__ = [
     "Axis", "CheckSpec", "ClusterSpec", "Config", "ConfigError", "CycleSpec", "EpsilonRange",
-    "ExecutionSpec", "FtleSpec", "GridSpec", "ModelSpec", "NetworkMember", "NetworkRun",
-    "NetworkSpec", "NetworkSuite", "PhaseSpec", "PlacementSpec", "PlotSpec", "PrcSpec", "SweepSpec",
-    "PrcWindow", "PscSpec", "SegmentSpec", "StudySpec", "TrajectorySpec", "_deep_merge",
+    "ExecutionSpec", "FtleSpec", "GridSpec", "IsostableSpec", "ModelSpec", "NetworkMember",
+    "NetworkRun", "NetworkSpec", "NetworkSuite", "PhaseSpec", "PlacementSpec", "PlotSpec",
+    "PrcSpec", "SweepSpec", "PrcWindow", "PscSpec", "SegmentSpec", "StudySpec", "TrajectorySpec",
+    "_deep_merge",
     "_format_validation_error", "apply_profiles", "check_against_model", "deep_merge",
     "load_config", "load_network", "member_label", "read_config_text", "resolved_json",
     "validate_config",

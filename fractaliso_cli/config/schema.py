@@ -382,6 +382,17 @@ class PrcSpec(_Strict):
         return amp
 
 
+class IsostableSpec(_Strict):
+    """The slowest isostable coordinate ψ on cfg.grid (`fractaliso isostable`; ODEs)."""
+
+    points: int = Field(1024, ge=64, le=1_000_000, description="cycle points carrying the left "
+                        "Floquet vector w(θ) and γ(θ) (interpolated between them)")
+    time: PositiveFloat | Literal["auto"] = Field(
+        "auto", description="the time t of ψ ≈ e^{−λt} P(φ(t, x)); auto: where e^{λt} = "
+                            "√cycle.rtol (the amplified integration error and the neglected "
+                            "second-order term of one size)")
+
+
 class NetworkSpec(_Strict):
     """The network reliability experiment (Sec. V, Fig. 13, Appendix D) for one model."""
 
@@ -504,6 +515,7 @@ class Config(_Strict):
     psc: PscSpec | None = None
     study: StudySpec | None = None
     prc: PrcSpec | None = None
+    isostable: IsostableSpec | None = None
     network: NetworkSpec | None = None
     ftle: FtleSpec | None = None
     trajectories: TrajectorySpec | None = None

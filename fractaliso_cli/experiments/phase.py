@@ -10,6 +10,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..analysis.cycle import CycleResult
 from ..analysis.iprc import GradientPrc, gradient_prc
 from ..analysis.phase import PhaseProblem, phase_status
 from ..config import Config, resolved_json
@@ -56,16 +57,17 @@ def phase_gradient(problem: PhaseProblem, x0: np.ndarray, **run_options) -> Grad
 
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
         checkpoint_for: Path | None = None, fresh: bool = False,
-        progress: bool = True) -> PhaseResult:
+        progress: bool = True, cycle: CycleResult | None = None) -> PhaseResult:
     """Θ on cfg's grid.  With ``checkpoint_for`` (the result path) finished chunks are kept
-    beside it and a re-run resumes (CheckpointMismatch if the config changed)."""
+    beside it and a re-run resumes (CheckpointMismatch if the config changed).  ``cycle``:
+    the config's cycle when the caller has found it already."""
     if cfg.grid is None:
         raise ValueError("the phase command needs a [grid] table")
     model, params = resolve_model(cfg)
     check_observable(cfg, model, params)
-    cycle = None
     # plot.show_cycle (on by default) draws the cycle only where a search can start
-    if cfg.phase.omega0 == "computed" or (cfg.plot.show_cycle and has_cycle_start(cfg, model)):
+    if cycle is None and (cfg.phase.omega0 == "computed"
+                          or (cfg.plot.show_cycle and has_cycle_start(cfg, model))):
         cycle = find_cycle(cfg, model, params)
     problem, source = phase_problem(cfg, model, params, cycle)
     coords, x0 = grid_points(cfg, model)

@@ -86,7 +86,7 @@ def resolve_beta(cfg: Config, model_name: str, base: Path | None = None,
                           f"file ({exc})") from None
 
 
-def _omega0_notes(problem, source: str, cycle, consequence: str) -> list[str]:
+def omega0_notes(problem, source: str, cycle, consequence: str) -> list[str]:
     """[a warning] when the configured ω0 is not the cycle's own (what it does: ``consequence``),
     else []."""
     if abs(problem.omega0 - cycle.omega0) <= 1e-12 * cycle.omega0:
@@ -105,7 +105,7 @@ def run_infinitesimal(cfg: Config, workers: int | None = None,
     check_observable(cfg, model, params)  # (config.checks)
     cycle = find_cycle(cfg, model, params)
     problem, source = phase_problem(cfg, model, params, cycle)
-    notes = _omega0_notes(problem, source, cycle, "the gradient of the Fourier average is "
+    notes = omega0_notes(problem, source, cycle, "the gradient of the Fourier average is "
                           "not that of the cycle's phase")
     if problem.window == "full":
         notes.append("the gradient of a full-window Fourier average carries an O(1/T) bias "
@@ -156,7 +156,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     check_observable(cfg, model, params)
     cycle = find_cycle(cfg, model, params)
     problem, source = phase_problem(cfg, model, params, cycle)
-    notes = _omega0_notes(problem, source, cycle, "Θ drifts by (δω0) T = "
+    notes = omega0_notes(problem, source, cycle, "Θ drifts by (δω0) T = "
                           f"{(problem.omega0 - cycle.omega0) * problem.horizon:+.3g} rad, "
                           "which shifts the whole PRC")
     cy = cfg.cycle

@@ -70,9 +70,18 @@ def base_attrs(command: str, config_text: str, config_json: str, profile: str | 
 
 def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: str,
                 profile: str | None) -> Path:
+    attrs = base_attrs("phase", config_text, config_json, profile, res.problem.model.name)
+    members = phase_members(res)
+    attrs.update(members.pop("attrs"))
+    return write_result(path, attrs=attrs, **members, fixed=res.fixed)
+
+
+def phase_members(res: PhaseResult) -> dict:
+    """What a phase result writes (``attrs`` without the provenance, ``coords``, ``data``,
+    ``groups``, ``group_attrs``, ``group_coords`` as :func:`~.hdf5.write_result` takes them);
+    the isostable result writes them too."""
     pb = res.problem
-    attrs = base_attrs("phase", config_text, config_json, profile, pb.model.name)
-    attrs.update({
+    attrs = {
         "omega0": pb.omega0, "omega0_source": res.omega0_source,
         "omega0_paper": pb.model.omega0_paper, "observable": pb.observable.text,
         "horizon": pb.horizon, "window": pb.window, "window_start": pb.window_start,
@@ -81,7 +90,7 @@ def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: 
         "variables": ",".join(pb.model.variables),
         "parameters": ",".join(f"{k}={v!r}" for k, v in zip(pb.model.parameters, pb.params)),
         "n_total": res.phase.size, "n_failed": res.n_failed, "summary": res.summary,
-    })
+    }
     attrs["adaptive"] = int(pb.adaptive)
     dims = tuple(res.coords)
     groups, gattrs, gcoords = {}, {}, {}
@@ -106,8 +115,8 @@ def write_phase(path: Path, res: PhaseResult, *, config_text: str, config_json: 
                       "gradient_norm_min": float(norm[ok].min()) if ok.any() else np.nan,
                       "gradient_norm_max": float(norm[ok].max()) if ok.any() else np.nan,
                       "seconds_gradient": res.gradient_seconds})
-    return write_result(path, attrs=attrs, coords=coords, data=data, groups=groups,
-                        group_attrs=gattrs, group_coords=gcoords, fixed=res.fixed)
+    return {"attrs": attrs, "coords": coords, "data": data, "groups": groups,
+            "group_attrs": gattrs, "group_coords": gcoords}
 
 
 def write_cycle(path: Path, cycle: CycleResult, *, model, omega0_paper: float, config_text: str,

@@ -48,6 +48,18 @@ _KNOWN = {
     "iprc_gradient": ("infinitesimal PRC Z(θ) = ∇Θ on the cycle, by the gradient of the "
                       "Fourier average", "rad / model units"),
     "column": ("column of the monodromy matrix: the initial perturbation's variable", "1"),
+    "psi": ("slowest isostable coordinate ψ ≈ e^{−λt} w(θ) · (φ(t, x) − γ(θ)) at the later "
+            "sample time (ψ(x_c + s v) ≈ s for the unit slow Floquet vector v at the first "
+            "cycle point)", "model units"),
+    "psi_early": ("ψ from the earlier sample time t/2", "model units"),
+    "psi_error": ("estimated error of ψ: the bias extrapolated from ψ − ψ_early plus the "
+                  "amplified integration error", "model units"),
+    "psi_status": ("integration status of ψ (the phase's where the phase failed)", "1"),
+    "cycle_states": ("state on the cycle at phase θ", "model units"),
+    "isostable_response": ("∇ψ on the cycle: the left Floquet vector w(θ) of the slowest "
+                           "multiplier (the isostable response curve)", "1"),
+    "slow_vector": ("unit right Floquet vector v of the slowest multiplier at the first cycle "
+                    "point", "1"),
 }
 
 
@@ -60,7 +72,7 @@ def describe(name: str, attrs: dict) -> dict:
         variables = str(attrs.get("variables", "")).split(",")
         what = "state variable" if name in variables else name.replace("_", " ")
         out = {"long_name": f"{what} {name}" if name in variables else what, "units": "1"}
-    if name in ("status", "gradient_status"):
+    if name in ("status", "gradient_status", "psi_status"):
         from ..integrate.api import STATUS_NAMES
 
         out["flag_values"] = list(STATUS_NAMES)

@@ -10,10 +10,10 @@ from __future__ import annotations
 import importlib
 
 _WHERE = {"ConvergenceCheck": "check", "FtleResult": "ftle", "TrajectoriesResult": "ftle",
-          "MemberResult": "network", "NetworkResult": "network", "PhaseResult": "phase",
-          "PlacementResult": "placement", "PrcCurve": "prc", "PrcResult": "prc",
-          "PscResult": "psc", "StudyLevel": "study", "StudyResult": "study",
-          "SweepResult": "sweep"}
+          "IsostableResult": "isostable", "MemberResult": "network",
+          "NetworkResult": "network", "PhaseResult": "phase", "PlacementResult": "placement",
+          "PrcCurve": "prc", "PrcResult": "prc", "PscResult": "psc", "StudyLevel": "study",
+          "StudyResult": "study", "SweepResult": "sweep"}
 
 __all__ = sorted(_WHERE)
 

@@ -1,0 +1,145 @@
+"""The slowest isostable coordinate ψ of a stable limit cycle (Mauroy, Mezić & Moehlis 2013;
+Wilson & Moehlis 2016): the Koopman eigenfunction ψ(φ(t, x)) = e^{λt} ψ(x) of the slowest
+decaying Floquet exponent λ < 0 (multiplier μ = e^{λ T0}, real, 0 < μ < 1).
+
+Near the cycle, ψ(y) = P(y) + O(P²) with the projection P(y) = w(Θ(y)) · (y − γ(Θ(y))): γ(θ)
+is the cycle point of phase θ and w(θ) the periodic left Floquet vector of μ, w' = −Jᵀ w + λ w.
+So ψ(x) = lim_{t→∞} e^{−λt} P(φ(t, x)), where the phase of φ(t, x) is Θ(x) + ω0 t; at a
+finite t the neglected O(P²) leaves a bias ∝ e^{λt} and the integration error ε is amplified
+by e^{−λt}, so t is chosen where e^{λt} = √ε.  (The Laplace average (1/T) ∫ e^{−λt} P(φ(t, x))
+dt has the same limit and the same amplified error.)  Errors of Θ enter only at second order,
+since w · F = 0 on the cycle.
+
+w at the N cycle points t_k = k T0/N: w(t_N) = w(0) is the left eigenvector of M(T0) for μ,
+and going backward w(t_k) = μ^{−1/N} Φ(t_{k+1}, t_k)ᵀ w(t_{k+1}).  Backward, the components of
+faster modes shrink, but the trivial one grows by 1/μ over a period: it is removed at each
+step, w ← w − (w · F / ω0) Z with Z the infinitesimal PRC (Z · F = ω0).  Scale: w(0) · v(0) = 1
+for the unit right eigenvector v(0) at the first cycle point, so that ψ(x_c + s v(0)) ≈ s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from .. import portable
+from .floquet import Floquet
+
+REAL_TOL = 1e-9
+"""A multiplier with |Im μ| above this times |μ| is complex (no real isostable coordinate)."""
+CHUNK = 2048
+"""Phases evaluated at once by :class:`PeriodicInterpolant` (memory: CHUNK × N/2 complex)."""
+
+
+class NoIsostable(ValueError):
+    """The cycle has no real, slowest decaying non-trivial Floquet multiplier 0 < μ < 1."""
+
+
+@dataclass(frozen=True)
+class SlowMode:
+    """The slowest non-trivial Floquet mode: ``multiplier`` μ, ``exponent`` λ = log(μ)/T0,
+    ``right`` v(0) (unit, its largest component positive) and ``left`` w(0) (w · v = 1) at
+    the cycle point of the monodromy matrix."""
+
+    multiplier: float
+    exponent: float
+    right: np.ndarray
+    left: np.ndarray
+
+
+def slow_mode(floquet: Floquet, period: float) -> SlowMode:
+    """The mode of the slowest non-trivial multiplier of ``floquet``; NoIsostable when it is
+    complex, not positive, or not inside the unit circle."""
+    mu = floquet.multipliers
+    if len(mu) < 2:
+        raise NoIsostable("a one-dimensional system has no isostable coordinate")
+    slow = complex(mu[1])
+    if abs(slow.imag) > REAL_TOL * abs(slow):
+        raise NoIsostable(f"the slowest non-trivial Floquet multipliers are a complex pair "
+                          f"({slow.real:.6g} ± {abs(slow.imag):.6g}i): the slowest isostable "
+                          "coordinate is complex")
+    if not 0.0 < slow.real < 1.0:
+        raise NoIsostable(f"the slowest non-trivial Floquet multiplier is {slow.real:.6g}: an "
+                          "isostable coordinate needs a real multiplier 0 < mu < 1 (a stable "
+                          "cycle, not flipping sides each period)")
+    m = floquet.monodromy
+    right, left = _eigenvector(m, slow.real), _eigenvector(m.T, slow.real)
+    right = right / portable.norm(right)
+    right = right if right[np.argmax(np.abs(right))] > 0 else -right
+    left = left / math.fsum(left * right)
+    return SlowMode(slow.real, portable.log(slow.real) / period, right, left)
+
+
+def _eigenvector(matrix: np.ndarray, value: float) -> np.ndarray:
+    """The real eigenvector of ``matrix`` for its eigenvalue nearest ``value``."""
+    mu, vec = np.linalg.eig(matrix)
+    v = vec[:, int(np.argmin(np.abs(mu - value)))]
+    v = v * np.exp(-1j * portable.angle(v[np.argmax(np.abs(v))]))
+    return np.real(v)
+
+
+def left_floquet_vectors(mode: SlowMode, propagators: np.ndarray, field: np.ndarray,
+                         prc: np.ndarray, omega0: float) -> tuple[np.ndarray, float]:
+    """w(t_k) at the N cycle points (the module docstring's backward recursion): (w (N, n),
+    closure |w(t_0) − w(0)| / |w(0)| after one period).  ``propagators`` (N, n, n)
+    Φ(t_{k+1}, t_k), ``field`` (N, n) F and ``prc`` (N, n) Z at the points."""
+    n_pts = len(propagators)
+    shrink = mode.multiplier ** (-1.0 / n_pts)
+    out = np.empty((n_pts, len(mode.left)))
+    w = mode.left
+    for k in range(n_pts - 1, -1, -1):
+        w = shrink * portable.matvec(propagators[k].T, w)
+        w = w - (math.fsum(w * field[k]) / omega0) * prc[k]
+        out[k] = w
+    return out, portable.norm(out[0] - mode.left) / portable.norm(mode.left)
+
+
+class PeriodicInterpolant:
+    """The trigonometric interpolant of values (N, m) at the phases θ_k = 2πk/N."""
+
+    def __init__(self, values: np.ndarray):
+        values = np.asarray(values, dtype=float)
+        n_pts = len(values)
+        weights = np.full(n_pts // 2 + 1, 2.0)
+        weights[0] = 1.0
+        if n_pts % 2 == 0:
+            weights[-1] = 1.0
+        self.coefficients = np.fft.rfft(values, axis=0) * (weights / n_pts)[:, None]
+
+    def __call__(self, theta) -> np.ndarray:
+        """The interpolated values (len(theta), m) at the phases ``theta``."""
+        theta = np.asarray(theta, dtype=float)
+        orders = np.arange(len(self.coefficients))
+        out = np.empty((len(theta), self.coefficients.shape[1]))
+        for s in range(0, len(theta), CHUNK):
+            waves = np.exp(1j * np.outer(theta[s:s + CHUNK], orders))
+            out[s:s + CHUNK] = np.real(waves @ self.coefficients)
+        return out
+
+
+def interpolation_error(values: np.ndarray) -> float:
+    """max |interpolant of the even-indexed values − the odd-indexed ones| / max |values|: how
+    well the N points resolve the curve (a bound: the interpolant uses all N)."""
+    values = np.asarray(values, dtype=float)
+    n_pts = len(values) - len(values) % 2
+    half = PeriodicInterpolant(values[:n_pts:2])
+    theta = 2.0 * math.pi * np.arange(1, n_pts, 2) / n_pts
+    scale = float(np.max(np.abs(values))) or 1.0
+    return float(np.max(np.abs(half(theta) - values[1:n_pts:2]))) / scale
+
+
+def sample_time(exponent: float, error: float) -> float:
+    """t with e^{λt} = √error: where the amplified integration error and the neglected
+    second-order term are of one size."""
+    return 0.5 * portable.log(error) / exponent
+
+
+def projection(states: np.ndarray, theta: np.ndarray, cycle_and_left: PeriodicInterpolant,
+               n: int) -> tuple[np.ndarray, np.ndarray]:
+    """(P = w(θ) · (y − γ(θ)), |w(θ)|) for the states ``states`` (m, n) of phases ``theta``
+    (m,); ``cycle_and_left`` interpolates [γ, w] (2n columns)."""
+    gw = cycle_and_left(theta)
+    gamma, w = gw[:, :n], gw[:, n:]
+    return np.sum(w * (states - gamma), axis=1), np.sqrt(np.sum(w * w, axis=1))

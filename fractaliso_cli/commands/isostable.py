@@ -1,0 +1,95 @@
+"""`fractaliso isostable`: the slowest isostable coordinate ψ on a grid, with Θ beside it."""
+
+from __future__ import annotations
+
+from .base import Command, _echo, figure, report_check
+
+
+def requires(cfg):
+    if cfg.grid is None:
+        return ("field 'grid': the isostable command needs a [grid] table with "
+                "[grid.axes.<variable>] entries (and optionally an [isostable] table: points, "
+                "time)")
+    return None
+
+
+def run(ctx, path):
+    from ..experiments import isostable
+
+    return isostable.run(ctx.cfg, checkpoint_for=path, **ctx.run_options())
+
+
+def write(path, res, ctx):
+    from ..execution.checkpoint import remove_checkpoint
+    from ..experiments.isostable import psi_path
+    from ..experiments.phase import gradient_path
+    from ..io.isostable import write_isostable
+
+    write_isostable(path, res, **ctx.provenance())
+    for kept in (psi_path(path), gradient_path(path)):  # the result holds their chunks
+        remove_checkpoint(kept)
+
+
+def keeps(path, ctx):
+    """Where an isostable run keeps finished work: the phases', ψ's and the gradient's
+    checkpoints."""
+    from ..execution.checkpoint import checkpoint_folder
+    from ..experiments.isostable import psi_path
+    from ..experiments.phase import gradient_path
+
+    return [checkpoint_folder(p) for p in (path, psi_path(path), gradient_path(path))]
+
+
+def read(path, ctx):
+    from ..experiments.common import resolve_model
+    from ..io.isostable import read_isostable
+
+    return read_isostable(path, resolve_model(ctx.cfg)[0])
+
+
+def draw(res, ctx):
+    from ..plots.isostable import plot_isostable
+
+    pl = ctx.cfg.plot
+    return figure(ctx, ".isostable.png", plot_isostable(
+        res, title=pl.title, isochrons=pl.isochrons, show_cycle=pl.show_cycle))
+
+
+def show(res, ctx):
+    import numpy as np
+
+    from ..integrate.api import failures
+
+    ph = res.phase
+    _echo(ph.summary, err=True)
+    report_check(ph.check)
+    for w in res.warnings:
+        _echo(f"warning: {w}", err=True)
+    m = res.mode
+    _echo(f"slowest Floquet multiplier mu = {m.multiplier:.10g}: eigenvalue lambda = "
+          f"log(mu)/T0 = {res.eigenvalue:.10g}; from the trajectories "
+          f"{res.eigenvalue_trajectories:.10g} (median over {res.eigenvalue_points} points, "
+          f"relative difference {res.eigenvalue_difference:.1e})")
+    ok = np.isfinite(res.psi)
+    n = res.psi.size
+    line = f"psi at t = {res.times[1]:.6g}: {int(ok.sum())}/{n} points"
+    if ok.any():
+        line += (f", from {np.min(res.psi[ok]):.6g} to {np.max(res.psi[ok]):.6g}; estimated "
+                 f"error at most {np.max(res.psi_error[ok]):.2e} (median "
+                 f"{np.median(res.psi_error[ok]):.2e})")
+    failed = failures(res.status)
+    _echo(line + (f"; {failed}" if failed else ""))
+    _echo(f"w(theta) on {len(res.theta)} cycle points: closure after one period "
+          f"{res.closure:.1e}, cycle interpolation {res.interpolation_error:.1e} (relative)")
+
+
+COMMAND = Command(
+    order=95,
+    figures=(".isostable.png",), read=read, keeps=keeps,
+    name="isostable", suffix=".isostable.h5", requires=requires, run=run, write=write,
+    draw=draw, show=show,
+    help="The slowest isostable coordinate psi(x) of a stable limit cycle (ODEs) on a grid: "
+         "the Koopman eigenfunction of the slowest Floquet exponent, psi = lim e^(-lambda t) "
+         "w . (x(t) - gamma), its eigenvalue checked against the trajectories; Theta beside "
+         "it; write <name>.isostable.h5 and <name>.isostable.png (checkpointed and resumable "
+         "like phase).")
