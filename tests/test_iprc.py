@@ -161,6 +161,36 @@ def test_finite_prc_error_against_z_dot_e_falls_like_the_amplitude():
     assert abs(slope - 1.0) <= 0.1, (slope, errors)
 
 
+
+def test_the_finite_prc_approach_matches_the_stuart_landau_closed_form(tmp_path):
+    """With a direction, Z_e/|e| at each amplitude: Θ = arg z − b ln r is known everywhere, so
+    each scaled finite PRC and its error against Z · ê are known in closed form."""
+    amps = [1e-3, 1e-2, 1e-1]
+    cfg = tmp_path / "sl.toml"
+    cfg.write_text(textwrap.dedent(STUART_LANDAU) + f'direction = "x"\namplitude = {amps}\n')
+    out = tmp_path / "out"
+    r = runner.invoke(app, ["prc", str(cfg), "--out", str(out), "--no-progress"])
+    assert r.exit_code == 0, r.output
+    with h5py.File(out / "t_iprc_sl.prc.h5") as f:
+        scaled, errors, states = f["finite_scaled"][()], f["finite_errors"][()], f["states"][()]
+        za, order = f["iprc_adjoint"][()], float(f.attrs["finite_order"])
+        np.testing.assert_array_equal(f["amplitude"][()], amps)
+
+    def theta(x, y):
+        return np.arctan2(y, x) - B * 0.5 * np.log((x * x + y * y) / MU)
+
+    x, y = states.T
+    for k, a in enumerate(amps):
+        exact = np.angle(np.exp(1j * (theta(x + a, y) - theta(x, y)))) / a
+        assert np.abs(scaled[k] - exact).max() <= 1e-9 / a, (a, np.abs(scaled[k] - exact).max())
+        assert errors[k] == pytest.approx(np.abs(exact - za[:, 0]).max(), rel=1e-4, abs=1e-8)
+    assert order == pytest.approx(1.0, abs=0.05)
+    assert "order of the approach" in r.output
+    png = tmp_path / "again.png"
+    r = runner.invoke(app, ["plot", str(out / "t_iprc_sl.prc.h5"), "-o", str(png)])
+    assert r.exit_code == 0 and png.stat().st_size > 1000, r.output
+
+
 BAD = {
     "map": ('[model]\nname = "mezic_map"\n[prc]\nkind = "infinitesimal"\npoints = 32\n',
             "prc.kind", "map"),
@@ -172,6 +202,9 @@ BAD = {
                    "state variable"),
     "finite without direction": ('[model]\nname = "vdp"\n[prc]\npoints = 32\n',
                                  "prc.direction", "direction"),
+    "one amplitude to approach": ('[model]\nname = "vdp"\n[prc]\nkind = "infinitesimal"\n'
+                                  'points = 32\ndirection = "x"\n', "prc.amplitude",
+                                  "at least two"),
 }
 
 

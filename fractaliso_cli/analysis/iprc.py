@@ -134,12 +134,42 @@ def gradient_prc(model: Model, params, states: np.ndarray, *, omega: float, vari
 
 
 @dataclass
+class FiniteApproach:
+    """The finite PRC Z_e(θ)/|e| = (Θ(x^γ(θ) + e) − Θ(x^γ(θ)))/|e| against Z(θ) · ê (the
+    adjoint's) at each amplitude |e|: ``amplitudes`` (k,), ``direction`` ê (n,) and its
+    ``label``, ``scaled`` (k, N) Z_e/|e|, ``errors`` (k,) max over θ of |Z_e/|e| − Z · ê|,
+    ``order`` the slope of ln(error) against ln|e| (1: the O(|e|) approach)."""
+
+    amplitudes: np.ndarray
+    direction: np.ndarray
+    label: str
+    scaled: np.ndarray
+    errors: np.ndarray
+    order: float
+
+
+def finite_approach(amplitudes, direction: np.ndarray, label: str, perturbed: np.ndarray,
+                    reference: np.ndarray, z: np.ndarray) -> FiniteApproach:
+    """:class:`FiniteApproach` from the phases ``perturbed`` (k, N) of x^γ(θ) + |e| ê, those
+    of the cycle points ``reference`` (N,) and the infinitesimal PRC ``z`` (N, n)."""
+    amplitudes = np.asarray(amplitudes, dtype=float)
+    scaled = portable.wrap_angle(perturbed - reference[None, :]) / amplitudes[:, None]
+    exact = portable.matvec(z, direction)
+    dev = np.abs(scaled - exact[None, :])
+    errors = np.array([np.max(d[np.isfinite(d)]) if np.isfinite(d).any() else math.nan
+                       for d in dev])
+    return FiniteApproach(amplitudes, direction, label, scaled, errors,
+                          portable.log_slope(portable.log(amplitudes), errors))
+
+
+@dataclass
 class IprcResult:
     """Z(θ) on the cycle by both methods: ``theta`` (N,), ``states`` (N, n) the cycle points,
     ``adjoint`` and ``gradient`` their results; ``seconds`` the wall time of each method;
     ``warnings`` what the summary says beside them; ``transient`` |μ_2|^(t_window / T0), what
     is left of the slowest non-trivial Floquet mode at the window's start (the gradient's
-    relative error is of this order)."""
+    relative error is of this order); ``finite`` the finite PRC's approach to Z · ê (with
+    ``prc.direction``)."""
 
     problem: PhaseProblem
     omega0_source: str
@@ -151,6 +181,7 @@ class IprcResult:
     warnings: list[str] = field(default_factory=list)
     seconds: dict[str, float] = field(default_factory=dict)
     transient: float = math.nan
+    finite: FiniteApproach | None = None
 
     @property
     def difference(self) -> np.ndarray:

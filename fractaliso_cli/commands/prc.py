@@ -63,6 +63,12 @@ def show_infinitesimal(res) -> None:
     _echo(f"gradient of the Fourier average: {len(res.theta) - failed}/{len(res.theta)} "
           f"phases; max |Z_adjoint - Z_gradient| = {res.max_difference:.2e} over theta and "
           "components")
+    fin = res.finite
+    if fin is not None:
+        errors = ", ".join(f"{e:.2e} at |e| = {a:g}" for a, e in zip(fin.amplitudes,
+                                                                       fin.errors))
+        _echo(f"finite PRC along {fin.label}: max |Z_e/|e| - Z . e| = {errors}; order of the "
+              f"approach {fin.order:.3f} (1 expected)")
 
 
 def show(res, ctx):

@@ -386,25 +386,30 @@ def _check_prc_network(cfg: Config, model, path: str) -> None:
     if cfg.prc is not None and cfg.prc.kind == "infinitesimal":
         _check_iprc(cfg, model, path)
     elif cfg.prc is not None:
-        d = cfg.prc.direction
-        if d is None:
+        if cfg.prc.direction is None:
             raise ConfigError("prc.direction", "the finite PRC (prc.kind = \"finite\") needs "
                               f"the pulse's direction: a variable ({allowed}) or a vector of "
                               f"{model.dim} numbers", path)
-        if isinstance(d, str):
-            if d not in model.variables:
-                raise ConfigError("prc.direction", f"unknown variable {d!r}; give one of "
-                                  f"{allowed} or a vector of {model.dim} numbers", path)
-        elif len(d) != model.dim:
-            raise ConfigError("prc.direction", f"a vector needs {model.dim} components "
-                              f"({allowed}), got {len(d)}", path)
-        elif not any(v != 0.0 for v in d):
-            raise ConfigError("prc.direction", "the direction has zero length", path)
+        _check_direction(cfg.prc.direction, model, path)
     if cfg.network is not None:
         d = cfg.network.direction
         if d is not None and d not in model.variables:
             raise ConfigError("network.direction", f"unknown variable {d!r}; allowed: "
                               f"{allowed}", path)
+
+
+def _check_direction(d, model, path: str) -> None:
+    """prc.direction: a variable of the model or a non-zero vector of its dimension."""
+    allowed = ", ".join(model.variables)
+    if isinstance(d, str):
+        if d not in model.variables:
+            raise ConfigError("prc.direction", f"unknown variable {d!r}; give one of "
+                              f"{allowed} or a vector of {model.dim} numbers", path)
+    elif len(d) != model.dim:
+        raise ConfigError("prc.direction", f"a vector needs {model.dim} components "
+                          f"({allowed}), got {len(d)}", path)
+    elif not any(v != 0.0 for v in d):
+        raise ConfigError("prc.direction", "the direction has zero length", path)
 
 
 def has_cycle_start(cfg: Config, model) -> bool:
@@ -442,6 +447,13 @@ def _check_iprc(cfg: Config, model, path: str) -> None:
     if cfg.prc.closeup is not None:
         raise ConfigError("prc.closeup", "only the finite PRC has a close-up; remove it "
                           "(or use kind = \"finite\")", path)
+    if cfg.prc.direction is not None:  # the finite PRC's approach to Z · ê
+        _check_direction(cfg.prc.direction, model, path)
+        if len(cfg.prc.amplitudes) < 2:
+            raise ConfigError("prc.amplitude", "with a direction, the infinitesimal PRC is "
+                              "compared with the finite PRC Z_e/|e| at each amplitude, and "
+                              "the order of the approach needs at least two: give a list, "
+                              "e.g. [1e-4, 1e-3, 1e-2] (or remove prc.direction)", path)
 
 
 def _check_phase_gradient(cfg: Config, model, path: str) -> None:

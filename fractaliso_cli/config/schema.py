@@ -354,7 +354,9 @@ class PrcSpec(_Strict):
                               "`infinitesimal`: ∇Θ on the cycle by the adjoint equation and by "
                               "the gradient of the Fourier average (ODEs)")
     direction: str | list[float] | None = Field(
-        None, description="a variable name or a vector (the finite PRC needs it)")
+        None, description="a variable name or a vector (the finite PRC needs it; with "
+                          "`infinitesimal`, the finite PRC Z_e/|e| at each amplitude is "
+                          "compared with Z · ê)")
     amplitude: PositiveFloat | list[PositiveFloat] = Field(
         1.0, description="‖e‖ in the state's units (the paper: 1 mV along V); a list gives "
                          "one curve per value")

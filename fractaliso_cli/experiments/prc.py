@@ -21,7 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from ..analysis.floquet import floquet_of
-from ..analysis.iprc import IprcResult, adjoint_prc
+from ..analysis.iprc import FiniteApproach, IprcResult, adjoint_prc, finite_approach
 from ..analysis.phase import geodesic_distance
 from ..analysis.prc import BoxCount, cycle_states, finite_prc, graph_box_dimension
 from ..config import Config, ConfigError, resolved_json
@@ -139,8 +139,29 @@ def run_infinitesimal(cfg: Config, workers: int | None = None,
         raise ConfigError("phase.horizon", "the Fourier averages of the variational system "
                           "failed at every phase: check phase.horizon, phase.rtol and "
                           "phase.max_steps")
+    finite = None
+    if pr.direction is not None:
+        finite = _finite_approach(cfg, model, problem, states, adjoint.z, ex)
+    t3 = time.perf_counter()
+    seconds = {"adjoint": t1 - t0, "gradient": t2 - t1}
+    if finite is not None:
+        seconds["finite"] = t3 - t2
     return IprcResult(problem, source, cycle, theta, states, adjoint, gradient, notes,
-                      {"adjoint": t1 - t0, "gradient": t2 - t1}, transient)
+                      seconds, transient, finite)
+
+
+def _finite_approach(cfg: Config, model, problem, states, z, ex) -> FiniteApproach:
+    """Θ at x^γ(θ) + |e| ê for each ``prc.amplitude`` and at x^γ(θ), in one batch, against the
+    adjoint's Z · ê."""
+    pr = cfg.prc
+    e_unit = direction_vector(model, pr.direction)
+    amps = np.asarray(pr.amplitudes, dtype=float)
+    batch = np.vstack([states + a * e_unit[None, :] for a in amps] + [states])
+    res, _ = run_phases(problem, batch, **{**ex.chunked(), "progress": False},
+                        label=f"{cfg.name} finite")
+    ph = res.phase.reshape(len(amps) + 1, len(states))
+    label = pr.direction if isinstance(pr.direction, str) else "e"
+    return finite_approach(amps, e_unit, label, ph[:-1], ph[-1], z)
 
 
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,

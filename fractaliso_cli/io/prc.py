@@ -82,7 +82,9 @@ def write_iprc(path: Path, res, *, config_text: str, config_json: str,
     (theta, variable), ``iprc_adjoint`` and ``iprc_gradient`` (theta, variable), ``status``
     of the gradient, ``monodromy``; attributes ``max_difference`` (max |a − b| over θ and
     components), ``adjoint_correction`` (largest |ω0 / (Z · F) − 1| removed), ``adjoint_closure``
-    and ``adjoint_trivial_error``, ``gradient_transient`` (|μ_2|^(t_window / T0))."""
+    and ``adjoint_trivial_error``, ``gradient_transient`` (|μ_2|^(t_window / T0)); with a
+    direction, ``finite_scaled`` Z_e/|e| (amplitude, theta), ``finite_errors`` (amplitude) and
+    the attribute ``finite_order``."""
     pb = res.problem
     attrs = base_attrs("prc", config_text, config_json, profile, pb.model.name)
     attrs.update({
@@ -110,6 +112,14 @@ def write_iprc(path: Path, res, *, config_text: str, config_json: str,
             "iprc_gradient": (("theta", "variable"), res.gradient.z),
             "status": (("theta",), res.gradient.status),
             "monodromy": (("variable", "column"), res.adjoint.monodromy)}
+    if res.finite is not None:
+        fin = res.finite
+        coords["amplitude"] = fin.amplitudes
+        data["finite_scaled"] = (("amplitude", "theta"), fin.scaled)
+        data["finite_errors"] = (("amplitude",), fin.errors)
+        attrs.update({"finite_order": fin.order, "direction": fin.direction,
+                      "direction_label": fin.label,
+                      "seconds_finite": float(res.seconds.get("finite", np.nan))})
     groups, gattrs, gcoords = {}, {}, {}
     groups["cycle"], gattrs["cycle"], gcoords["cycle"] = _cycle_group(res.cycle,
                                                                       pb.model.variables)

@@ -145,7 +145,7 @@ def read_study(path: Path, model):
 
 def read_iprc(path: Path, model):
     """An infinitesimal prc result: both curves and the accuracy figures as stored."""
-    from ..analysis.iprc import AdjointPrc, GradientPrc, IprcResult
+    from ..analysis.iprc import AdjointPrc, FiniteApproach, GradientPrc, IprcResult
 
     with h5py.File(path, "r") as f:
         a = _attrs(f)
@@ -159,12 +159,17 @@ def read_iprc(path: Path, model):
                          d["monodromy"])
     gradient = GradientPrc(d["iprc_gradient"], np.full(len(d["theta"]), np.nan + 0j),
                            d["status"])
+    finite = None
+    if "finite_scaled" in d:
+        finite = FiniteApproach(d["amplitude"], np.asarray(a["direction"], dtype=float),
+                                str(a["direction_label"]), d["finite_scaled"],
+                                d["finite_errors"], float(a["finite_order"]))
     return IprcResult(problem, str(a.get("omega0_source", "")), cycle, d["theta"], d["states"],
                       adjoint, gradient,
                       list(filter(None, str(a.get("warnings", "")).split("; "))),
                       {"adjoint": float(a.get("seconds_adjoint", np.nan)),
                        "gradient": float(a.get("seconds_gradient", np.nan))},
-                      float(a.get("gradient_transient", np.nan)))
+                      float(a.get("gradient_transient", np.nan)), finite)
 
 
 def read_prc(path: Path, model):

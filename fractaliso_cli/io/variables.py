@@ -48,6 +48,10 @@ _KNOWN = {
     "iprc_gradient": ("infinitesimal PRC Z(θ) = ∇Θ on the cycle, by the gradient of the "
                       "Fourier average", "rad / model units"),
     "column": ("column of the monodromy matrix: the initial perturbation's variable", "1"),
+    "finite_scaled": ("finite PRC over the amplitude, Z_e(θ) / |e| = (Θ(x^γ(θ) + e) − "
+                      "Θ(x^γ(θ))) / |e|", "rad / model units"),
+    "finite_errors": ("max over θ of |Z_e(θ) / |e| − Z(θ) · ê|, Z by the adjoint equation",
+                      "rad / model units"),
     "psi": ("slowest isostable coordinate ψ ≈ e^{−λt} w(θ) · (φ(t, x) − γ(θ)) at the later "
             "sample time (ψ(x_c + s v) ≈ s for the unit slow Floquet vector v at the first "
             "cycle point)", "model units"),

@@ -113,13 +113,19 @@ def plot_prc(res, *, title: str | None = None):
 
 def plot_iprc(res, *, title: str | None = None):
     """The infinitesimal PRC: per state variable, Z_k(θ) by the adjoint equation (line) and by
-    the gradient of the Fourier average (dots), the cycle variable beneath; last, |a − b|."""
+    the gradient of the Fourier average (dots), the cycle variable beneath; then |a − b|; with
+    a direction, the finite PRC's error max |Z_e/|e| − Z · ê| against |e| (log-log, slope 1
+    beside it)."""
     pb = res.problem
     names = pb.model.variables
     n = len(names)
-    fig, axes = plt.subplots(n + 1, 1, figsize=(7.5, 2.1 * (n + 1) + 0.6), sharex=True,
-                             squeeze=False)
+    rows = n + 1 + (res.finite is not None)
+    fig, axes = plt.subplots(rows, 1, figsize=(7.5, 2.1 * rows + 0.6), squeeze=False)
     axes = axes[:, 0]
+    for ax in axes[1:n + 1]:
+        ax.sharex(axes[0])
+    for ax in axes[:n]:
+        ax.tick_params(labelbottom=False)
     th = res.theta
     step = max(1, len(th) // 200)
     for k, ax in enumerate(axes[:n]):
@@ -143,8 +149,24 @@ def plot_iprc(res, *, title: str | None = None):
     ax.set_xlim(0, 2 * np.pi)
     if n > 1:
         ax.legend(fontsize=7, loc="upper right", ncol=n)
+    if res.finite is not None:
+        _finite_panel(axes[n + 1], res.finite)
     fig.suptitle(title or f"{pb.model.title or pb.model.name}: infinitesimal PRC ∇Θ "
                  f"({len(th)} phases; max |a − b| = {res.max_difference:.1e}; adjoint "
                  f"normalisation {res.adjoint.correction:.1e})", fontsize=9)
     fig.tight_layout()
     return fig
+
+
+def _finite_panel(ax, fin) -> None:
+    """max_θ |Z_e/|e| − Z · ê| against |e|, with the line of slope 1 through the smallest."""
+    amps, errs = fin.amplitudes, fin.errors
+    ok = np.isfinite(errs) & (errs > 0)
+    ax.loglog(amps[ok], errs[ok], "o-", color="tab:blue", ms=4,
+              label=f"finite PRC along {fin.label} (order {fin.order:.2f})")
+    if ok.any():
+        k = int(np.argmin(np.where(ok, amps, np.inf)))
+        ax.loglog(amps, errs[k] * amps / amps[k], ":", color="0.5", label="slope 1")
+    ax.set_xlabel("|e|")
+    ax.set_ylabel(r"max$_\theta$ |Z$_e$/|e| − Z·ê|", fontsize=8)
+    ax.legend(fontsize=7, loc="upper left")
