@@ -75,6 +75,21 @@ def test_phase_estimate_counts_the_grid(tmp_path):
     assert not (tmp_path / "o").exists()
 
 
+def test_phase_estimate_times_the_gradient(tmp_path):
+    config = tmp_path / "grid.toml"
+    config.write_text('name = "g"\n[model]\nname = "vdp"\n[phase]\nhorizon = 30.0\n'
+                      'gradient = true\n'
+                      '[grid.axes.x]\nstart = -1.0\nstop = 1.0\nnum = 6\n'
+                      '[grid.axes.y]\nstart = -1.0\nstop = 1.0\nnum = 5\n')
+    r = runner.invoke(app, ["phase", str(config), "--estimate", "--out", str(tmp_path / "o")])
+    assert r.exit_code == 0, r.output
+    per_point = float(r.output.split("phase gradient: ")[1].split(" ms")[0])
+    per_row = float(r.output.split("measured: ")[1].split(" ms")[0])
+    hours = float(r.output.split("here, ")[1].split(" CPU-hours")[0])
+    assert hours * 3.6e6 == pytest.approx(30 * (per_point + per_row), rel=0.01)
+    assert "(30 points timed" in r.output and not (tmp_path / "o").exists()
+
+
 def test_cost_arithmetic():
     cost = CostEstimate(trajectories=1000, check_trajectories=50.0,
                         core_s_per_trajectory=0.02, workers=4, sample=64, compile_s=1.0,
@@ -84,3 +99,7 @@ def test_cost_arithmetic():
     assert cost.cpu_hours == pytest.approx(21.0 / 3600)
     assert cost.wall_on(64) == pytest.approx(21.0 / 64)
     assert math.isclose(float(cost.lines()[1].split("measured: ")[1].split(" ms")[0]), 20.0)
+    with_gradient = CostEstimate(1000, 50.0, 0.02, 4, 64, 1.0, 300.0, 0.5, 32)
+    assert with_gradient.core_seconds == pytest.approx(21.0 + 500.0)
+    assert "0.5 ms" not in with_gradient.lines()[2] and "500 ms per point" in \
+        with_gradient.lines()[2]

@@ -8,7 +8,9 @@ with N the run's trajectories plus its convergence check's, t₁ the CPU seconds
 took in the sample (CPU time, so that other work on the machine does not inflate it) and W the
 workers (the wall time assumes each has a core of its own).  The check re-runs its points at
 ``rtol · rtol_factor`` and twice the horizon: 2 · rtol_factor^(−1/(q+1)) times a trajectory's
-cost, for a method whose error estimate has order q (steps scale as rtol^(−1/(q+1))).
+cost, for a method whose error estimate has order q (steps scale as rtol^(−1/(q+1))).  With
+``phase.gradient`` each grid point adds t_∇, the CPU seconds of its gradient, timed the same
+way.
 """
 
 from __future__ import annotations
@@ -41,10 +43,13 @@ class CostEstimate:
     sample: int  # trajectories timed
     compile_s: float  # first call (compiling kernels not yet cached, and one trajectory)
     peak_memory_mb: float  # of this process after the calibration (one worker's need)
+    gradient_s_per_point: float = 0.0  # measured, with phase.gradient: ∇Θ's CPU s per point
+    gradient_sample: int = 0
 
     @property
     def core_seconds(self) -> float:
-        return (self.trajectories + self.check_trajectories) * self.core_s_per_trajectory
+        return ((self.trajectories + self.check_trajectories) * self.core_s_per_trajectory
+                + self.trajectories * self.gradient_s_per_point)
 
     @property
     def wall_s(self) -> float:
@@ -61,12 +66,16 @@ class CostEstimate:
     def lines(self) -> list[str]:
         check = f" + {self.check_trajectories:.0f} for the convergence check" \
             if self.check_trajectories else ""
+        gradient = [f"phase gradient: {self.gradient_s_per_point * 1e3:.3g} ms per point per "
+                    f"core ({self.gradient_sample} points timed: n + 1 Fourier averages of "
+                    "the variational system each)"] if self.gradient_sample else []
         return [
             f"trajectories: {self.trajectories}{check}",
             f"measured: {self.core_s_per_trajectory * 1e3:.3g} ms per trajectory per core "
             f"({self.sample} trajectories of this run timed on {self.workers} "
             f"worker{'s' if self.workers > 1 else ''}; first call {self.compile_s:.1f} s, "
             "compiling included)",
+            *gradient,
             f"estimated: {_duration(self.wall_s)} wall on {self.workers} "
             f"core{'s' if self.workers > 1 else ''} here, {self.cpu_hours:.3g} CPU-hours; "
             f"on 64 such cores {_duration(self.wall_on(64))}",
@@ -92,32 +101,53 @@ def check_cost_factor(cfg: Config, problem: PhaseProblem) -> float:
     return 2.0 * cfg.check.rtol_factor ** (-1.0 / (q + 1))
 
 
+def _timed(run, rows: np.ndarray, order: np.ndarray, workers: int) -> tuple[float, int]:
+    """(CPU seconds per row, rows timed): ``run`` on the first rows of ``order``, more of them
+    until :data:`CALIBRATION_S` are timed (or all).  CPU time, not wall: what the rows cost,
+    whatever else shares the cores."""
+    k = min(len(rows), MIN_SAMPLE * workers)
+    while True:
+        c0 = time.process_time()
+        run(rows[order[:k]])
+        cpu = time.process_time() - c0
+        if cpu >= CALIBRATION_S or k == len(rows):
+            return cpu / k, k
+        k = min(len(rows), int(k * max(2.0, 1.2 * CALIBRATION_S / max(cpu, 1e-3))))
+
+
 def calibrate(problem: PhaseProblem, rows: np.ndarray, n_total: int, check_points: int,
-              check_factor: float, workers: int, seed: int) -> CostEstimate:
+              check_factor: float, workers: int, seed: int,
+              gradient: bool = False) -> CostEstimate:
     """Time random rows of ``rows`` (the run's initial conditions, or a representative set)
-    until :data:`CALIBRATION_S` of trajectories are timed, and scale to ``n_total``."""
+    until :data:`CALIBRATION_S` of trajectories are timed, and scale to ``n_total``; with
+    ``gradient``, time the phase gradient ∇Θ of random rows the same way."""
     workers = resolve_workers(workers)
     rng = np.random.default_rng(seed)
     order = rng.permutation(len(rows))
     t0 = time.perf_counter()
     compute_phases(problem, rows[order[:1]])
     compile_s = time.perf_counter() - t0
-    k = min(len(rows), MIN_SAMPLE * workers)
-    while True:
-        # CPU time, not wall: what the trajectories cost, whatever else shares the cores
-        c0 = time.process_time()
-        run_phases(problem, rows[order[:k]], workers=workers, progress=False)
-        cpu = time.process_time() - c0
-        if cpu >= CALIBRATION_S or k == len(rows):
-            break
-        k = min(len(rows), int(k * max(2.0, 1.2 * CALIBRATION_S / max(cpu, 1e-3))))
+    per_row, k = _timed(lambda x: run_phases(problem, x, workers=workers, progress=False),
+                        rows, order, workers)
+    per_point, k_gradient = 0.0, 0
+    if gradient:
+        from .phase import phase_gradient
+
+        def run(x):
+            return phase_gradient(problem, x, workers=workers, progress=False)
+
+        t0 = time.perf_counter()
+        run(rows[order[:1]])
+        compile_s += time.perf_counter() - t0
+        per_point, k_gradient = _timed(run, rows, order, workers)
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
-    return CostEstimate(n_total, check_points * check_factor, cpu / k, workers, k, compile_s,
-                        peak)
+    return CostEstimate(n_total, check_points * check_factor, per_row, workers, k, compile_s,
+                        peak, per_point, k_gradient)
 
 
 def phase_cost(cfg: Config, workers: int | None = None) -> CostEstimate:
-    """The cost of `fractaliso phase` on cfg: its grid's trajectories."""
+    """The cost of `fractaliso phase` on cfg: its grid's trajectories (and with
+    ``phase.gradient`` the gradient at each point)."""
     from .common import execution_of, grid_points, phase_problem, resolve_model
 
     model, params = resolve_model(cfg)
@@ -125,7 +155,7 @@ def phase_cost(cfg: Config, workers: int | None = None) -> CostEstimate:
     _, x0 = grid_points(cfg, model)
     ex = execution_of(cfg.execution, workers)
     return calibrate(problem, x0, len(x0), cfg.check.sample, check_cost_factor(cfg, problem),
-                     ex.workers, cfg.seed)
+                     ex.workers, cfg.seed, gradient=cfg.phase.gradient)
 
 
 def psc_cost(cfg: Config, workers: int | None = None) -> CostEstimate:
