@@ -91,3 +91,23 @@ def test_a_sweep_names_where_the_cycle_changes_stability():
                       {"period": np.ones(4), "omega0": np.ones(4),
                        "floquet_modulus": np.array([0.5, 0.9, 1.2, np.nan])}, np.zeros(4))
     assert stability_changes(res) == [(0.2, 0.3, "loses")]
+
+
+def test_the_cycle_sweep_figure_draws_the_floquet_modulus(tmp_path):
+    from fractaliso_cli.plots.figure import save
+    from fractaliso_cli.plots.sweep import plot_sweep
+    from fractaliso_cli.results.sweep import SweepResult
+
+    values = np.array([0.1, 0.2, 0.3, 0.4])
+    data = {"period": np.ones(4), "omega0": np.ones(4),
+            "floquet_modulus": np.array([0.5, 0.9, 1.2, np.nan])}
+    fig = plot_sweep(SweepResult("cycle", "a", "m", values, data, np.zeros(4)))
+    panel = fig.axes[2]
+    assert panel.get_yscale() == "log" and "Floquet" in panel.get_ylabel()
+    np.testing.assert_array_equal(panel.lines[0].get_ydata(), data["floquet_modulus"])
+    assert list(panel.lines[1].get_ydata()) == [1.0, 1.0]  # the stability boundary
+    save(fig, tmp_path / "s.png")
+    assert (tmp_path / "s.png").stat().st_size > 1000
+    without = dict(data, floquet_modulus=np.full(4, np.nan))  # maps: no multipliers
+    assert len(plot_sweep(SweepResult("cycle", "a", "m", values, without,
+                                      np.zeros(4))).axes) == 2

@@ -8,6 +8,7 @@ import matplotlib
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
 
 TWO_PI = 2.0 * math.pi
 
@@ -16,12 +17,17 @@ def plot_sweep(res, *, title: str | None = None):
     p, x = res.parameter, res.values
     ok = res.status == 0
     if res.of == "cycle":
-        fig, (a1, a2) = plt.subplots(2, 1, sharex=True, figsize=(6.4, 5.0))
+        modulus = res.data.get("floquet_modulus")
+        floquet = modulus is not None and bool(np.isfinite(modulus[ok]).any())
+        fig, axes = plt.subplots(2 + floquet, 1, sharex=True, figsize=(6.4, 5.0 + 2.2 * floquet))
+        a1, a2 = axes[0], axes[1]
         a1.plot(x[ok], res.data["period"][ok], "o-", color="black", ms=3)
         a1.set_ylabel("period T0")
         a2.plot(x[ok], res.data["omega0"][ok], "o-", color="tab:blue", ms=3)
         a2.set_ylabel("ω0")
-        a2.set_xlabel(p)
+        axes[-1].set_xlabel(p)
+        if floquet:
+            _floquet_panel(axes[2], x[ok], modulus[ok])
         a1.set_title(title or f"{res.model}: the cycle against {p}", fontsize=10)
     elif res.of == "psc":
         fig, ax = plt.subplots(figsize=(6.4, 4.0))
@@ -58,4 +64,9 @@ def plot_sweep(res, *, title: str | None = None):
     return fig
 
 
-
+def _floquet_panel(ax, x, modulus) -> None:
+    """|μ_2|, the leading non-trivial Floquet multiplier's modulus, against the parameter (log
+    scale), with |μ| = 1 (the stability boundary) dashed: a crossing is a stability change."""
+    ax.semilogy(x, modulus, "o-", color="tab:red", ms=3)
+    ax.axhline(1.0, color="gray", ls="--", lw=0.8)
+    ax.set_ylabel("|μ2| (Floquet)")
