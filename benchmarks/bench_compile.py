@@ -5,13 +5,17 @@ empty kernel caches (``FRACTALISO_CACHE_DIR`` and ``NUMBA_CACHE_DIR`` new tempor
 records every ``numba:compile`` event (numba.core.event) and prints the compile time of each
 function (its own time: nested compilations are counted once, in the function that compiled
 them), the total compile time and the wall time of the whole run, then the same run warm on
-those caches.  ``--edit`` then changes one term of a user model's equations (a coefficient of
-its first equation) and times the rerun on the same caches: what a researcher pays per edit.
+those caches; per run also when its first and last phase chunks finished, how many rows
+ran on which lane count, and when the process ended (a background compile of the lane kernels,
+:mod:`fractaliso_cli.integrate.warmup`, finishes before the exit).  ``--edit`` then changes
+one term of a user model's equations (a coefficient of its first equation) and times the
+rerun on the same caches: what a researcher pays per edit.
 ``--baseline DIR`` runs the same measurements first with the package of another checkout
 (``PYTHONPATH=DIR``), side by side on this machine, and prints the ratios.
 
 Usage: python benchmarks/bench_compile.py [--configs vdp user_lorenz] [--top 15]
                                           [--edit user_lorenz] [--baseline /path/to/checkout]
+                                          [--profile ""]  (the config without a profile)
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import time
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,23 +52,37 @@ class Listener(event.Listener):
 
 
 import fractaliso_cli
+from fractaliso_cli.execution import phases
 
+chunks, chunk_of = [], phases.phase_arrays
+
+
+def timed_chunk(problem, x0):
+    out = chunk_of(problem, x0)
+    chunks.append([time.perf_counter() - t0, len(x0), sorted(set(out["lanes"].tolist()))])
+    return out
+
+
+phases.phase_arrays = timed_chunk
 t0 = time.perf_counter()
 with event.install_listener("numba:compile", Listener()):
-    fractaliso_cli.phase(sys.argv[1], profile="quick", workers=1, out=sys.argv[2])
+    fractaliso_cli.phase(sys.argv[1], profile=sys.argv[3] or None, workers=1, out=sys.argv[2])
 wall = time.perf_counter() - t0
-print(json.dumps({"wall_s": wall, "compile": dict(totals)}))
+print(json.dumps({"wall_s": wall, "compile": dict(totals), "chunks": chunks}), flush=True)
 """
 
 
-def _run(config: str, out: str, env: dict) -> dict:
+def _run(config: str, out: str, env: dict, profile: str = "quick") -> dict:
     """One run in a child process; it imports the package from $PYTHONPATH when set (run
-    there, so that this checkout's folder does not come first on sys.path)."""
+    there, so that this checkout's folder does not come first on sys.path).  ``exit_s``:
+    the child's whole life, imports and any wait at exit included."""
     path = config if config.endswith(".toml") else str(ROOT / "configs" / f"{config}.toml")
-    r = subprocess.run([sys.executable, "-c", _CHILD, path, out],
+    t0 = time.perf_counter()
+    r = subprocess.run([sys.executable, "-c", _CHILD, path, out, profile],
                        cwd=env.get("PYTHONPATH") or ROOT,
                        env=env, check=True, capture_output=True, text=True)
-    return json.loads(r.stdout.strip().splitlines()[-1])
+    return {**json.loads(r.stdout.strip().splitlines()[-1]),
+            "exit_s": time.perf_counter() - t0}
 
 
 def cpu_flags() -> str:
@@ -74,15 +93,18 @@ def cpu_flags() -> str:
         f"{f} {'yes' if features.get(f, False) else 'no'}" for f in ("avx2", "fma", "avx512f"))
 
 
-def measure(config: str, pythonpath: str | None, edit: bool = False) -> dict:
+def measure(config: str, pythonpath: str | None, edit: bool = False,
+            profile: str = "quick") -> dict:
     """Cold first run, warm rerun and (``edit``) a rerun after editing one term, in fresh
-    caches; with ``pythonpath``, of the package found there."""
+    caches; with ``pythonpath``, of the package found there; ``profile`` "" runs the config
+    without one."""
     with tempfile.TemporaryDirectory() as kernels, tempfile.TemporaryDirectory() as nb, \
             tempfile.TemporaryDirectory() as outs:
         env = {**os.environ, "FRACTALISO_CACHE_DIR": kernels, "NUMBA_CACHE_DIR": nb}
         if pythonpath:
             env["PYTHONPATH"] = pythonpath
-        result = {"cold": _run(config, f"{outs}/1", env), "warm": _run(config, f"{outs}/2", env)}
+        result = {"cold": _run(config, f"{outs}/1", env, profile),
+                  "warm": _run(config, f"{outs}/2", env, profile)}
         if edit:
             text = (ROOT / "configs" / f"{config}.toml").read_text()
             head, eqs = text.split("[model.equations]", 1)
@@ -91,7 +113,7 @@ def measure(config: str, pythonpath: str | None, edit: bool = False) -> dict:
             edited = f'{key}= "1.0000001 * ({rhs.strip().strip(chr(34))})"'
             path = Path(outs) / f"{config}_edited.toml"
             path.write_text(head + "[model.equations]" + eqs.replace(line, edited, 1))
-            result["edit"] = _run(str(path), f"{outs}/3", env)
+            result["edit"] = _run(str(path), f"{outs}/3", env, profile)
     return result
 
 
@@ -104,8 +126,25 @@ def _report(label: str, config: str, res: dict, top: int) -> None:
     if "edit" in res:
         line += f"; after an edit {res['edit']['wall_s']:.1f} s"
     print(line)
+    for kind, r in res.items():
+        chunks = r.get("chunks") or [[float("nan"), 0, []]]
+        runs = [f"{n} ({rows} rows) on {lanes}" for lanes, n, rows in _runs(chunks)]
+        print(f"  {kind}: first chunk done at {chunks[0][0]:.1f} s, last at {chunks[-1][0]:.1f}"
+              f" s, process exit {r.get('exit_s', float('nan')):.1f} s; chunks by lanes: "
+              + " ".join(runs))
     for name, s in comp[:top]:
         print(f"  {s:6.1f} s  {name}")
+
+
+def _runs(chunks: list) -> list[tuple]:
+    """(lane counts, chunks, rows) for each run of chunks on the same lane counts."""
+    out: list[list] = []
+    for _, rows, lanes in chunks:
+        if out and out[-1][0] == lanes:
+            out[-1][1:] = [out[-1][1] + 1, out[-1][2] + rows]
+        else:
+            out.append([lanes, 1, rows])
+    return [(",".join(map(str, lanes)), n, rows) for lanes, n, rows in out]
 
 
 def main() -> None:
@@ -114,12 +153,13 @@ def main() -> None:
     ap.add_argument("--edit", nargs="*", default=[], help="user-model configs to edit")
     ap.add_argument("--top", type=int, default=15)
     ap.add_argument("--baseline", help="a checkout of the revision to compare with")
+    ap.add_argument("--profile", default="quick", help='the config\'s profile ("": none)')
     args = ap.parse_args()
     print(f"CPU: {cpu_flags()}")
     for config in args.configs:
         edit = config in args.edit
-        base = measure(config, args.baseline, edit) if args.baseline else None
-        this = measure(config, None, edit)
+        base = measure(config, args.baseline, edit, args.profile) if args.baseline else None
+        this = measure(config, None, edit, args.profile)
         if base:
             _report("baseline", config, base, args.top)
         _report("this", config, this, args.top)

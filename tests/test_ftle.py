@@ -104,7 +104,7 @@ def test_map_jacobian_product_matches_finite_differences(name, rng):
     assert mod.any()
 
 
-def test_ftle_command_writes_field_and_threshold(tmp_path):
+def test_ftle_command_writes_field_and_threshold(tmp_path, lanes_compiled_first):
     cfg = tmp_path / "f.toml"
     cfg.write_text("""
 name = "t_ftle"

@@ -202,7 +202,7 @@ def test_unresolved_epsilon_stays_out_of_automatic_fits():
     assert any("are in the fit" in w for w in fixed.fit.warnings)
 
 
-def test_psc_file_records_observable_and_resolution(tmp_path):
+def test_psc_file_records_observable_and_resolution(tmp_path, lanes_compiled_first):
     import h5py
     from typer.testing import CliRunner
 

@@ -15,8 +15,9 @@ import numpy as np
 from .. import portable
 from ..models.base import Model
 from ..models.observable import Observable
+from . import warmup
 from .codegen import kernels_for
-from .lanes import resolve_lanes, slp_vectorized
+from .lanes import auto_lanes, resolve_lanes, slp_vectorized
 from .status import STATUS_NAMES, STATUS_TEXT  # noqa: F401  (re-exported)
 from .tableaus import METHODS
 
@@ -58,6 +59,22 @@ def _call(kernel, lanes: int, *args):
     several lanes."""
     with slp_vectorized() if lanes > 1 else nullcontext():
         return kernel(*args)
+
+
+def _run(model: Model, method: str, lanes, name: str, expression: Observable | None,
+         *args) -> int:
+    """Run kernel ``name`` of the batch's module (the lane count of :func:`resolve_lanes`
+    for the rows of ``args[0]``) on ``args``; returns the lane count it ran.  With "auto"
+    lanes whose kernel is not compiled yet, the one-lane kernel runs the batch (bitwise the
+    same numbers) while the lanes compile in the background (:mod:`.warmup`)."""
+    n_lanes = resolve_lanes(lanes, len(args[0]))
+    kernel = getattr(kernels(model, method, n_lanes, expression), name)
+    if n_lanes > 1 and auto_lanes(lanes) and not warmup.ready(kernel):
+        one = getattr(kernels(model, method, 1, expression), name)
+        warmup.compile_behind(kernel, one, args, f"{model.name} ({method}, {n_lanes} lanes)")
+        kernel, n_lanes = one, 1
+    _call(kernel, n_lanes, *args)
+    return n_lanes
 
 
 @dataclass(frozen=True)
@@ -125,13 +142,12 @@ def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     nfev = np.zeros(m, dtype=np.int64)
     state = np.empty_like(x0)
     obs, expression = _observed(observable)
-    n_lanes = resolve_lanes(lanes, m)
-    _call(kernels(model, integrator.method, n_lanes, expression).fourier_batch, n_lanes,
-          x0, np.zeros(m), np.full(m, float(integrator.first_step)), np.zeros((m, 2)),
-          np.ascontiguousarray(params, dtype=np.float64), integrator.rtol, integrator.atol,
-          float(t_end), float(t_window), float(omega), obs,
-          float(radius or model.domain_radius), int(integrator.max_steps),
-          float(integrator.max_step), acc, status, nfev, state, np.zeros(m))
+    n_lanes = _run(model, integrator.method, lanes, "fourier_batch", expression,
+                   x0, np.zeros(m), np.full(m, float(integrator.first_step)), np.zeros((m, 2)),
+                   np.ascontiguousarray(params, dtype=np.float64), integrator.rtol, integrator.atol,
+                   float(t_end), float(t_window), float(omega), obs,
+                   float(radius or model.domain_radius), int(integrator.max_steps),
+                   float(integrator.max_step), acc, status, nfev, state, np.zeros(m))
     average = (acc[:, 0] + 1j * acc[:, 1]) / (t_end - t_window)
     return FourierAverages(average, status, nfev, state, n_lanes)
 
@@ -186,14 +202,13 @@ def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.nda
     state = np.empty((m, model.dim))
     h = np.zeros(m)
     obs, expression = _observed(observable)
-    n_lanes = resolve_lanes(lanes, m)
-    _call(kernels(model, integrator.method, n_lanes, expression).fourier_batch, n_lanes,
-          np.ascontiguousarray(prev.state[ok]), np.ascontiguousarray(prev.t[ok]),
-          np.ascontiguousarray(prev.h[ok]), np.ascontiguousarray(prev.acc[ok]),
-          np.ascontiguousarray(params, dtype=np.float64), integrator.rtol, integrator.atol,
-          float(t_end), float(t_window), float(omega), obs,
-          float(radius or model.domain_radius), int(integrator.max_steps),
-          float(integrator.max_step), acc, status, nfev, state, h)
+    n_lanes = _run(model, integrator.method, lanes, "fourier_batch", expression,
+                   np.ascontiguousarray(prev.state[ok]), np.ascontiguousarray(prev.t[ok]),
+                   np.ascontiguousarray(prev.h[ok]), np.ascontiguousarray(prev.acc[ok]),
+                   np.ascontiguousarray(params, dtype=np.float64), integrator.rtol, integrator.atol,
+                   float(t_end), float(t_window), float(omega), obs,
+                   float(radius or model.domain_radius), int(integrator.max_steps),
+                   float(integrator.max_step), acc, status, nfev, state, h)
     out.t[ok] = np.where(status == 0, t_end, np.nan)
     out.state[ok], out.h[ok], out.acc[ok], out.status[ok] = state, h, acc, status
     out.nfev[ok] += nfev
@@ -215,11 +230,10 @@ def map_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     status = np.zeros(m, dtype=np.int64)
     state = np.empty_like(x0)
     obs, expression = _observed(observable)
-    n_lanes = resolve_lanes(lanes, m)
-    _call(kernels(model, MAP_METHOD, n_lanes, expression).map_fourier_batch, n_lanes,
-          x0, np.ascontiguousarray(params, dtype=np.float64), model.modulus_vector(),
-          int(n_iter), int(n_window), float(omega), obs,
-          float(radius or model.domain_radius), acc, status, state)
+    n_lanes = _run(model, MAP_METHOD, lanes, "map_fourier_batch", expression,
+                   x0, np.ascontiguousarray(params, dtype=np.float64), model.modulus_vector(),
+                   int(n_iter), int(n_window), float(omega), obs,
+                   float(radius or model.domain_radius), acc, status, state)
     average = (acc[:, 0] + 1j * acc[:, 1]) / (n_iter - n_window + 1)
     nfev = np.full(m, n_iter, dtype=np.int64)
     return FourierAverages(average, status, nfev, state, n_lanes)
@@ -237,12 +251,11 @@ def sample_trajectories(model: Model, x0, params: np.ndarray, times, *,
     m = x0.shape[0]
     out = np.empty((m, len(times), model.dim))
     status = np.zeros(m, dtype=np.int64)
-    n_lanes = resolve_lanes(lanes, m)
-    _call(kernels(model, integrator.method, n_lanes).sample_batch, n_lanes,
-          x0, np.ascontiguousarray(params, dtype=np.float64), integrator.rtol,
-          integrator.atol, times, float(radius or model.domain_radius),
-          int(integrator.max_steps), float(integrator.first_step), float(integrator.max_step),
-          out, status)
+    _run(model, integrator.method, lanes, "sample_batch", None,
+         x0, np.ascontiguousarray(params, dtype=np.float64), integrator.rtol,
+         integrator.atol, times, float(radius or model.domain_radius),
+         int(integrator.max_steps), float(integrator.first_step), float(integrator.max_step),
+         out, status)
     return out, status
 
 
@@ -307,23 +320,22 @@ def ftle(model: Model, x0, params: np.ndarray, *, horizon: float,
     state = np.empty_like(x0)
     p = np.ascontiguousarray(params, dtype=np.float64)
     r = float(radius or model.domain_radius)
-    n_lanes = resolve_lanes(lanes, m)
     fundamental = None
     if model.kind == "map":
         if matrix:
             raise ValueError("matrix=True is for ODEs (a map's Jacobian product: map_ftle)")
-        _call(kernels(model, MAP_METHOD, n_lanes).map_ftle_batch, n_lanes,
-              x0, p, model.modulus_vector(), int(horizon), r, out, status, state)
+        n_lanes = _run(model, MAP_METHOD, lanes, "map_ftle_batch", None,
+                       x0, p, model.modulus_vector(), int(horizon), r, out, status, state)
         nfev[:] = int(horizon)
     else:
         integ = integrator or Integrator()
         rows = m if matrix else 0
         scaled = np.zeros((rows, model.dim, model.dim))
         log_scale = np.zeros(rows)
-        _call(kernels(model, integ.method, n_lanes).ftle_batch, n_lanes,
-              x0, p, integ.rtol, integ.atol, float(horizon), r, int(integ.max_steps),
-              float(integ.first_step), float(integ.max_step), out, status, nfev, state,
-              scaled, log_scale)
+        n_lanes = _run(model, integ.method, lanes, "ftle_batch", None,
+                       x0, p, integ.rtol, integ.atol, float(horizon), r, int(integ.max_steps),
+                       float(integ.first_step), float(integ.max_step), out, status, nfev, state,
+                       scaled, log_scale)
         if matrix:
             fundamental = scaled * portable.exp(log_scale)[:, None, None]
     return FtleBatch(out, status, nfev, state, n_lanes, fundamental)
@@ -355,13 +367,12 @@ def ode_adaptive_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     converged = np.zeros(m, dtype=np.int64)
     period = 2.0 * np.pi / omega
     obs, expression = _observed(observable)
-    n_lanes = resolve_lanes(lanes, m)
-    _call(kernels(model, integrator.method, n_lanes, expression).adaptive_batch, n_lanes,
-          x0, np.ascontiguousarray(params, dtype=np.float64), integrator.rtol,
-          integrator.atol, float(period), float(t_min), float(t_max), float(tol),
-          int(settle), float(omega), obs, float(radius or model.domain_radius),
-          int(integrator.max_steps), float(integrator.first_step), float(integrator.max_step),
-          acc, status, nfev, state, horizon, converged)
+    n_lanes = _run(model, integrator.method, lanes, "adaptive_batch", expression,
+                   x0, np.ascontiguousarray(params, dtype=np.float64), integrator.rtol,
+                   integrator.atol, float(period), float(t_min), float(t_max), float(tol),
+                   int(settle), float(omega), obs, float(radius or model.domain_radius),
+                   int(integrator.max_steps), float(integrator.first_step),
+                   float(integrator.max_step), acc, status, nfev, state, horizon, converged)
     average = (acc[:, 0] + 1j * acc[:, 1]) / period
     return AdaptiveAverages(average, status, nfev, state, n_lanes, horizon=horizon,
                             converged=converged)

@@ -80,3 +80,11 @@ def resolve_lanes(lanes="auto", batch_size: int | None = None) -> int:
     if choice == "auto":
         choice = 1 if batch_size is not None and batch_size < 2 else host_lanes()
     return int(choice)
+
+
+def auto_lanes(lanes="auto") -> bool:
+    """Whether :func:`resolve_lanes` picks the count itself: ``lanes`` and $FRACTALISO_LANES
+    are "auto" (or the latter unset).  Only then may a batch run on one lane while its lane
+    kernels compile (:mod:`.warmup`)."""
+    env = os.environ.get(ENV_VAR, "").strip()
+    return _parse(lanes) == "auto" and (not env or _parse(env) == "auto")

@@ -56,7 +56,8 @@ def nan_if_none(v):
 def lanes_attr(stats) -> str:
     """Which kernels integrated the rows, as the chunks reported them: the lane count ("1":
     one trajectory at a time), or the counts joined by commas when chunks differed (a
-    one-row chunk, a worker on another CPU); the same numbers either way.  "none" when no
+    one-row chunk, a worker on another CPU, chunks run on one lane while the lane kernels
+    compiled); the same numbers either way.  "none" when no
     row was integrated here (every chunk from a checkpoint written before counts were
     kept)."""
     return ",".join(str(v) for v in stats.lanes) or "none"
