@@ -57,6 +57,9 @@ num = 11
 start = -1.7
 stop = 1.7
 num = 9
+[cycle]
+rtol = 1e-13
+atol = 1e-15
 [isostable]
 points = 256
 """
@@ -85,8 +88,10 @@ def test_stuart_landau_matches_the_closed_form_end_to_end(tmp_path):
     ok = np.isfinite(psi)
     assert ok.sum() == psi.size - 1  # all but the unstable focus at the origin
     actual = np.abs(psi - exact)[ok]
-    assert np.max(actual / np.abs(exact[ok])) < 5e-5, np.max(actual / np.abs(exact[ok]))
-    assert np.all(actual <= 2.0 * err[ok])  # the estimated error is within a factor 2
+    relative = actual / np.abs(exact[ok])
+    # the extrapolated error ε^(2/3) r^(−1/3) at cycle.rtol 1e-13: 4.5e-9 at worst here
+    assert np.max(relative) < 1e-8 and np.median(relative) < 5e-9, relative
+    assert np.all(actual <= err[ok])  # the estimated error bounds the actual one here
     assert a["eigenvalue"] == pytest.approx(-2 * MU, rel=1e-9)
     assert a["multiplier"] == pytest.approx(math.exp(-2 * MU * TWO_PI / (OMEGA - B * MU)),
                                             rel=1e-8)
@@ -154,7 +159,7 @@ def test_a_slow_mode_off_the_cycle_plane_matches_the_closed_form(tmp_path):
     ds = fi.isostable(cfg, out=tmp_path, progress=False)
     psi = ds.psi.transpose("x", "y").values
     r = np.hypot(ds.x.values[:, None], ds.y.values[None, :])
-    np.testing.assert_allclose(psi, 0.4 * r ** C, rtol=1e-5)
+    np.testing.assert_allclose(psi, 0.4 * r ** C, rtol=1e-6)
     assert ds.attrs["eigenvalue"] == pytest.approx(-K, rel=1e-9)
     assert ds.attrs["eigenvalue_trajectories"] == pytest.approx(-K, rel=1e-6)
     np.testing.assert_allclose(ds.slow_vector.values, [0.0, 0.0, 1.0], atol=1e-9)
@@ -225,8 +230,9 @@ def test_bad_input_is_refused_before_any_trajectory(tmp_path):
     nogrid.write_text(text.split("[grid.axes.x]")[0])
     r = runner.invoke(app, ["isostable", str(nogrid), "--out", str(tmp_path / "o")])
     assert r.exit_code == 2 and "grid" in r.output, r.output
-    with pytest.raises(ConfigError, match="isostable.time"):
-        validate_config({"name": "t", "model": {"name": "vdp"}, "isostable": {"time": -1.0}})
+    with pytest.raises(ConfigError, match="isostable.distance"):
+        validate_config({"name": "t", "model": {"name": "vdp"},
+                         "isostable": {"distance": -1.0}})
 
 
 def test_van_der_pol_psi_is_an_eigenfunction_of_the_flow(tmp_path):
@@ -248,9 +254,9 @@ def test_van_der_pol_psi_is_an_eigenfunction_of_the_flow(tmp_path):
                        "isostable": {"points": 512}}, out=tmp_path, progress=False)
     psi, err, lam = ds.psi.values, ds.psi_error.values, ds.attrs["eigenvalue"]
     decay = math.exp(lam * s)
-    np.testing.assert_allclose(psi[5:], decay * psi[:5], rtol=2e-4)
-    # within the stated errors (an estimate, not a bound: a factor 2 of margin)
-    assert np.all(np.abs(psi[5:] - decay * psi[:5]) <= 2.0 * (err[5:] + decay * err[:5]))
+    np.testing.assert_allclose(psi[5:], decay * psi[:5], rtol=5e-6)
+    # within the stated errors
+    assert np.all(np.abs(psi[5:] - decay * psi[:5]) <= err[5:] + decay * err[:5])
     cycle = ds["cycle.points"].values  # uniform in phase, so in time
     assert lam == pytest.approx(np.mean(1.0 - cycle[:, 0] ** 2), rel=1e-6)
     assert ds.attrs["eigenvalue_trajectories"] == pytest.approx(lam, rel=1e-3)

@@ -4,11 +4,21 @@ decaying Floquet exponent λ < 0 (multiplier μ = e^{λ T0}, real, 0 < μ < 1).
 
 Near the cycle, ψ(y) = P(y) + O(P²) with the projection P(y) = w(Θ(y)) · (y − γ(Θ(y))): γ(θ)
 is the cycle point of phase θ and w(θ) the periodic left Floquet vector of μ, w' = −Jᵀ w + λ w.
-So ψ(x) = lim_{t→∞} e^{−λt} P(φ(t, x)), where the phase of φ(t, x) is Θ(x) + ω0 t; at a
-finite t the neglected O(P²) leaves a bias ∝ e^{λt} and the integration error ε is amplified
-by e^{−λt}, so t is chosen where e^{λt} = √ε.  (The Laplace average (1/T) ∫ e^{−λt} P(φ(t, x))
-dt has the same limit and the same amplified error.)  Errors of Θ enter only at second order,
-since w · F = 0 on the cycle.
+So ψ(x) = lim_{t→∞} ψ_t(x), ψ_t = e^{−λt} P(φ(t, x)), where the phase of φ(t, x) is
+Θ(x) + ω0 t.  At a finite t, ψ_t = ψ (1 + b(θ_t) P_t + O(P_t²)) with P_t = P(φ(t, x)) ≈ ψ e^{λt}
+the distance left, while the integration error ε is amplified to ε / |P_t| (relative).  Two
+times a whole number k of periods apart share θ_t, so one Richardson step removes the b term:
+with r = e^{λ k T0} = μ^k,
+
+    ψ ≈ (ψ_{t+kT0} − r ψ_t) / (1 − r),   relative error O(P_t²) + O(ε / (r P_t)),
+
+balanced where |P_t| = (ε / r)^{1/3} (an error of about ε^{2/3} r^{−1/3}), k the fewest
+periods with μ^k ≤ :data:`SEPARATION`.  Each point is followed in sub-steps of k T0 / M (M
+the fewest with r^{1/M} ≥ :data:`SUB_RATIO`) until |P_t| falls to that distance, and k T0
+further: points far from the cycle (large ψ) are taken later than near ones, each within a
+factor r^{1/M} of its balance.  (The Laplace average (1/T) ∫ e^{−λt} P(φ(t, x)) dt has the
+same limit and the same amplified error.)  Errors of Θ enter only at second order, since
+w · F = 0 on the cycle.
 
 w at the N cycle points t_k = k T0/N: w(t_N) = w(0) is the left eigenvector of M(T0) for μ,
 and going backward w(t_k) = μ^{−1/N} Φ(t_{k+1}, t_k)ᵀ w(t_{k+1}).  Backward, the components of
@@ -130,10 +140,42 @@ def interpolation_error(values: np.ndarray) -> float:
     return float(np.max(np.abs(half(theta) - values[1:n_pts:2]))) / scale
 
 
-def sample_time(exponent: float, error: float) -> float:
-    """t with e^{λt} = √error: where the amplified integration error and the neglected
-    second-order term are of one size."""
-    return 0.5 * portable.log(error) / exponent
+SEPARATION = 0.5
+"""The two samples of a point are the fewest whole periods apart with μ^k at most this."""
+SUB_RATIO = 0.5
+"""Each sub-step shrinks |P| by at least this factor's worth (r^{1/M} ≥ SUB_RATIO)."""
+MAX_SUBSTEPS = 2000
+"""A point not at the extrapolation distance after this many sub-steps is taken there."""
+
+
+@dataclass(frozen=True)
+class Ladder:
+    """How each point is followed: sub-steps of ``step`` / ``substeps``, until |P| ≤
+    ``distance``, then ``step`` = k T0 further (``ratio`` r = μ^k over it)."""
+
+    step: float
+    substeps: int
+    ratio: float
+    distance: float
+
+
+def ladder(mode: SlowMode, period: float, error: float,
+           distance: float | None = None) -> Ladder:
+    """The :class:`Ladder` of a cycle: k the fewest periods with μ^k ≤ :data:`SEPARATION`,
+    M sub-steps of k T0 each shrinking |P| by no more than :data:`SUB_RATIO`; the distance
+    ``distance``, or (error / r)^{1/3}, where the Richardson step's remaining bias and the
+    amplified integration error ``error`` are of one size (module docstring)."""
+    k = max(1, math.ceil(portable.log(SEPARATION) / portable.log(mode.multiplier)))
+    ratio = mode.multiplier ** k
+    substeps = max(1, math.ceil(portable.log(ratio) / portable.log(SUB_RATIO)))
+    if distance is None:
+        distance = portable.exp((portable.log(error) - portable.log(ratio)) / 3.0)
+    return Ladder(k * period, substeps, ratio, float(distance))
+
+
+def richardson(early: np.ndarray, late: np.ndarray, ratio: float) -> np.ndarray:
+    """(ψ_{t+kT0} − r ψ_t) / (1 − r): the b ψ P term removed."""
+    return (late - ratio * early) / (1.0 - ratio)
 
 
 def projection(states: np.ndarray, theta: np.ndarray, cycle_and_left: PeriodicInterpolant,

@@ -72,11 +72,15 @@ def show(res, ctx):
           f"relative difference {res.eigenvalue_difference:.1e})")
     ok = np.isfinite(res.psi)
     n = res.psi.size
-    line = f"psi at t = {res.times[1]:.6g}: {int(ok.sum())}/{n} points"
+    lad = res.ladder
+    line = (f"psi extrapolated from |P| <= {lad.distance:.3g} over {lad.step:.6g} (ratio "
+            f"{lad.ratio:.4g}): {int(ok.sum())}/{n} points")
     if ok.any():
-        line += (f", from {np.min(res.psi[ok]):.6g} to {np.max(res.psi[ok]):.6g}; estimated "
-                 f"error at most {np.max(res.psi_error[ok]):.2e} (median "
-                 f"{np.median(res.psi_error[ok]):.2e})")
+        rel = res.psi_error[ok] / np.maximum(np.abs(res.psi[ok]), np.finfo(float).tiny)
+        line += (f", from {np.min(res.psi[ok]):.6g} to {np.max(res.psi[ok]):.6g}, taken at t "
+                 f"= {np.min(res.psi_time[ok]):.6g} to {np.max(res.psi_time[ok]):.6g}; "
+                 f"estimated relative error at most {np.max(rel):.1e} (median "
+                 f"{np.median(rel):.1e})")
     failed = failures(res.status)
     _echo(line + (f"; {failed}" if failed else ""))
     _echo(f"w(theta) on {len(res.theta)} cycle points: closure after one period "

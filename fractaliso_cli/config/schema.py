@@ -389,10 +389,11 @@ class IsostableSpec(_Strict):
 
     points: int = Field(1024, ge=64, le=1_000_000, description="cycle points carrying the left "
                         "Floquet vector w(θ) and γ(θ) (interpolated between them)")
-    time: PositiveFloat | Literal["auto"] = Field(
-        "auto", description="the time t of ψ ≈ e^{−λt} P(φ(t, x)); auto: where e^{λt} = "
-                            "√cycle.rtol (the amplified integration error and the neglected "
-                            "second-order term of one size)")
+    distance: PositiveFloat | Literal["auto"] = Field(
+        "auto", description="each point is followed until |P| = |w · (x − γ)|, its distance "
+                            "from the cycle in ψ's units, is below this; auto: (cycle.rtol / "
+                            "r)^(1/3), where the bias left by the extrapolation and the "
+                            "amplified integration error are of one size")
 
 
 class NetworkSpec(_Strict):

@@ -4,8 +4,9 @@
 Before the first grid trajectory: the cycle, its N points (the cycle search's tight
 integrator), the variational propagators between them, the Floquet multipliers (refused
 unless the slowest non-trivial one is real, 0 < μ < 1), Z and w(θ).  Then Θ on the grid (the
-phase command's run, checkpointed) and φ(t/2, x), φ(t, x) from every point (the tight
-integrator, chunked and checkpointed beside the result as <name>.isostable.h5.psi).
+phase command's run, checkpointed) and each point followed in steps of k T0 until it is
+close enough to the cycle (the tight integrator, chunked and checkpointed beside the result
+as <name>.isostable.h5.psi).
 """
 
 from __future__ import annotations
@@ -22,12 +23,15 @@ from .. import portable
 from ..analysis.floquet import floquet_of
 from ..analysis.iprc import adjoint_prc, vector_field
 from ..analysis.isostable import (
+    MAX_SUBSTEPS,
+    Ladder,
     NoIsostable,
     PeriodicInterpolant,
     interpolation_error,
+    ladder,
     left_floquet_vectors,
     projection,
-    sample_time,
+    richardson,
     slow_mode,
 )
 from ..analysis.prc import cycle_states
@@ -47,6 +51,9 @@ TWO_PI = 2.0 * math.pi
 NOISE_FACTOR = 100.0
 """A point's decay rate counts toward λ from the trajectories when |P(t)| exceeds its
 integration error this many times."""
+RATIO_TOL = 0.1
+"""A point's two samples count when P decayed by r between them to within this (relative):
+far from the cycle, P = w · (x − γ) can pass near 0 by chance."""
 CLOSURE_TOL = 1e-6
 INTERPOLATION_TOL = 1e-6
 """Above these, the summary warns: w(θ) did not close after a period / the cycle points do
@@ -58,36 +65,90 @@ def psi_path(result_path: Path) -> Path:
     return result_path.with_name(f"{result_path.name}.psi")
 
 
-def _psi_rows(model, params, integrator: Integrator, times, exponent: float, omega0: float,
-              interpolant: PeriodicInterpolant, lanes, rows: np.ndarray) -> dict:
-    """ψ at the rows [x, Θ(x), status of Θ] (one chunk): e^{−λt} P(φ(t, x)) at both times."""
+def _psi_rows(model, params, integrator: Integrator, lad: Ladder, exponent: float,
+              omega0: float, interpolant: PeriodicInterpolant, lanes, rows: np.ndarray) -> dict:
+    """ψ at the rows [x, Θ(x), status of Θ] (one chunk): each point followed in sub-steps
+    until |P| ≤ ``lad.distance`` (or :data:`MAX_SUBSTEPS`), then ``lad.step`` further, and one
+    Richardson step over the two samples (:mod:`fractaliso_cli.analysis.isostable`), taken
+    again later where P did not decay by r between them (:data:`RATIO_TOL`)."""
     n = model.dim
     x0, theta, phase_status = rows[:, :n], rows[:, n], rows[:, n + 1].astype(np.int64)
     m = len(rows)
-    out = {k: np.full(m, np.nan) for k in ("psi", "psi_early", "psi_error", "rate")}
+    out = {k: np.full(m, np.nan) for k in ("psi", "psi_early", "psi_error", "psi_time",
+                                           "rate")}
     out["status"] = np.where(phase_status != 0, phase_status, 0)
-    ok = np.isfinite(theta) & (phase_status == 0)
-    if not ok.any():
-        return out
-    states, status = api.sample_trajectories(model, x0[ok], params, np.asarray(times),
-                                             integrator=integrator, lanes=lanes)
-    (t1, t2), lam = times, exponent
-    p1, _ = projection(states[:, 0], theta[ok] + omega0 * t1, interpolant, n)
-    p2, w_norm = projection(states[:, 1], theta[ok] + omega0 * t2, interpolant, n)
-    early, late = portable.exp(-lam * t1) * p1, portable.exp(-lam * t2) * p2
-    ratio = portable.exp(lam * (t2 - t1))
-    size = np.sqrt(np.sum(states[:, 1] ** 2, axis=1))
-    noise = (integrator.rtol * size + integrator.atol) * w_norm
-    bias = np.abs(late - early) * ratio / (1.0 - ratio)
-    good = status == 0
-    with np.errstate(invalid="ignore", divide="ignore"):
-        rate = portable.log(np.abs(p2 / p1)) / (t2 - t1)
-    rate[(np.abs(p2) < NOISE_FACTOR * noise) | (np.sign(p1) != np.sign(p2))] = np.nan
-    for name, values in (("psi", late), ("psi_early", early), ("rate", rate),
-                         ("psi_error", bias + noise * portable.exp(-lam * t2))):
-        out[name][ok] = np.where(good, values, np.nan)
-    out["status"][ok] = status
+    out["unreached"] = np.zeros(m, dtype=np.int64)
+    rows_ok = np.flatnonzero(np.isfinite(theta) & (phase_status == 0))
+    count = len(rows_ok)
+    state, th = x0[rows_ok].copy(), theta[rows_ok]
+    p_now, w_now = projection(state, th, interpolant, n)
+    noise_now = _noise(integrator, state, w_now)
+    found = np.full(count, -1)  # the sub-step of the first sample, once |P| <= distance
+    first_p, first_noise = np.zeros(count), np.zeros(count)
+    sub = lad.step / lad.substeps
+    pending = np.arange(count)
+    for j in range(MAX_SUBSTEPS + lad.substeps + 1):
+        start = (found[pending] < 0) & ((np.abs(p_now[pending]) <= lad.distance)
+                                        | (j >= MAX_SUBSTEPS))
+        at = pending[start]
+        found[at], first_p[at], first_noise[at] = j, p_now[at], noise_now[at]
+        out["unreached"][rows_ok[at]] = (np.abs(p_now[at]) > lad.distance).astype(np.int64)
+        last = pending[(found[pending] >= 0) & (j - found[pending] == lad.substeps)]
+        with np.errstate(invalid="ignore", divide="ignore"):
+            decayed = np.abs(p_now[last] / (lad.ratio * first_p[last]) - 1.0) <= RATIO_TOL
+        found[last[~decayed & (j < MAX_SUBSTEPS)]] = -1  # P near 0 by chance: go on
+        last = last[decayed | (j >= MAX_SUBSTEPS)]
+        _finish(out, rows_ok, last, found, first_p, first_noise, p_now, noise_now, 0,
+                exponent, sub, lad)
+        pending = pending[~np.isin(pending, last)]
+        if not len(pending):
+            break
+        moved, status = api.sample_trajectories(model, state[pending], params, [sub],
+                                                integrator=integrator, lanes=lanes)
+        moved = moved[:, 0]
+        p_next, w_next = projection(moved, th[pending] + omega0 * (j + 1) * sub, interpolant,
+                                    n)
+        failed = pending[status != 0]
+        _finish(out, rows_ok, failed, found, first_p, first_noise, p_now, noise_now,
+                status[status != 0], exponent, sub, lad)
+        ok = status == 0
+        pending, moved, p_next, w_next = pending[ok], moved[ok], p_next[ok], w_next[ok]
+        state[pending], p_now[pending] = moved, p_next
+        noise_now[pending] = _noise(integrator, moved, w_next)
     return out
+
+
+def _finish(out, rows_ok, which, found, first_p, first_noise, p_now, noise_now, status,
+            exponent: float, sub: float, lad: Ladder) -> None:
+    """Write ψ of the points ``which`` (positions among ``rows_ok``): the Richardson step over
+    their first sample and the current one, or NaN with ``status`` where one failed."""
+    if not len(which):
+        return
+    at = rows_ok[which]
+    out["status"][at] = status
+    if np.any(np.asarray(status) != 0):
+        return
+    t1 = found[which] * sub
+    t2 = t1 + lad.step
+    early = portable.exp(-exponent * t1) * first_p[which]
+    late = portable.exp(-exponent * t2) * p_now[which]
+    psi = richardson(early, late, lad.ratio)
+    amplified = (noise_now[which] * portable.exp(-exponent * t2)
+                 + lad.ratio * first_noise[which] * portable.exp(-exponent * t1)) \
+        / (1.0 - lad.ratio)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        bias = (early - psi) ** 2 / np.abs(psi)
+        rate = portable.log(np.abs(p_now[which] / first_p[which])) / lad.step
+    rate[(np.abs(p_now[which]) < NOISE_FACTOR * noise_now[which])
+         | (np.sign(first_p[which]) != np.sign(p_now[which]))] = np.nan
+    out["psi"][at], out["psi_early"][at], out["rate"][at] = psi, early, rate
+    out["psi_error"][at] = np.where(np.isfinite(bias), bias, 0.0) + amplified
+    out["psi_time"][at] = t1
+
+
+def _noise(integrator: Integrator, states: np.ndarray, w_norm: np.ndarray) -> np.ndarray:
+    """The integration error of P at ``states``: (rtol |y| + atol) |w|."""
+    return (integrator.rtol * np.sqrt(np.sum(states * states, axis=1)) + integrator.atol) * w_norm
 
 
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
@@ -120,8 +181,8 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                                          vector_field(model, params, nodes), adjoint.z,
                                          cycle.omega0)
     interpolant = PeriodicInterpolant(np.hstack([nodes, left]))
-    t = sample_time(mode.exponent, cy.rtol) if spec.time == "auto" else float(spec.time)
-    times = (0.5 * t, t)
+    lad = ladder(mode, cycle.period, cy.rtol,
+                 None if spec.distance == "auto" else float(spec.distance))
     t1 = time.perf_counter()
 
     phase = run_phase(cfg, workers=workers, scheduler=scheduler, checkpoint_for=checkpoint_for,
@@ -129,10 +190,11 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     t2 = time.perf_counter()
     x0 = grid_points(cfg, model)[1]  # in the order of the phase's flattened arrays
     rows = np.column_stack([x0, phase.phase.ravel(), phase.status.ravel()])
-    fields = {k: (np.float64, np.nan) for k in ("psi", "psi_early", "psi_error", "rate")}
-    fields["status"] = (np.int64, 0)
+    fields = {k: (np.float64, np.nan) for k in ("psi", "psi_early", "psi_error", "psi_time",
+                                                 "rate")}
+    fields["status"] = fields["unreached"] = (np.int64, 0)
     ex = execution_of(cfg.execution, workers, scheduler, progress)
-    compute = partial(_psi_rows, model, params, tight, times, mode.exponent, cycle.omega0,
+    compute = partial(_psi_rows, model, params, tight, lad, mode.exponent, cycle.omega0,
                       interpolant, cfg.execution.lanes)
     out, _ = run_chunked(
         compute, rows, fields, **ex.chunked(), label="isostable",
@@ -151,8 +213,14 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     if spread > INTERPOLATION_TOL:
         notes.append(f"the {spec.points} cycle points resolve the cycle to {spread:.2e} "
                      "(relative): raise isostable.points")
+    unreached = int(out["unreached"].sum())
+    if unreached:
+        notes.append(f"{unreached} points were still farther than {lad.distance:.3g} from the "
+                     f"cycle after {MAX_SUBSTEPS} steps of {lad.step / lad.substeps:.6g}: "
+                     "their ψ is taken there, with the larger error psi_error says")
     return IsostableResult(
-        phase, mode, times, out["psi"].reshape(shape), out["psi_early"].reshape(shape),
-        out["psi_error"].reshape(shape), out["status"].reshape(shape), theta, nodes, left,
+        phase, mode, lad, out["psi"].reshape(shape), out["psi_early"].reshape(shape),
+        out["psi_error"].reshape(shape), out["psi_time"].reshape(shape),
+        out["status"].reshape(shape), theta, nodes, left,
         float(np.median(rates)) if rates.size else math.nan, int(rates.size), closure, spread,
         notes, {"cycle": t1 - t0, "phase": t2 - t1, "isostable": t3 - t2})

@@ -52,12 +52,13 @@ _KNOWN = {
                       "Θ(x^γ(θ))) / |e|", "rad / model units"),
     "finite_errors": ("max over θ of |Z_e(θ) / |e| − Z(θ) · ê|, Z by the adjoint equation",
                       "rad / model units"),
-    "psi": ("slowest isostable coordinate ψ ≈ e^{−λt} w(θ) · (φ(t, x) − γ(θ)) at the later "
-            "sample time (ψ(x_c + s v) ≈ s for the unit slow Floquet vector v at the first "
-            "cycle point)", "model units"),
-    "psi_early": ("ψ from the earlier sample time t/2", "model units"),
-    "psi_error": ("estimated error of ψ: the bias extrapolated from ψ − ψ_early plus the "
+    "psi": ("slowest isostable coordinate ψ: the Richardson step over ψ_t = e^{−λt} w(θ_t) · "
+            "(φ(t, x) − γ(θ_t)) at psi_time and one sample step later (ψ(x_c + s v) ≈ s for "
+            "the unit slow Floquet vector v at the first cycle point)", "model units"),
+    "psi_early": ("ψ_t at psi_time, before the Richardson step", "model units"),
+    "psi_error": ("estimated error of ψ: the remaining bias (ψ_t − ψ)² / |ψ| plus the "
                   "amplified integration error", "model units"),
+    "psi_time": ("time t at which the point was close enough to the cycle", "model time units"),
     "psi_status": ("integration status of ψ (the phase's where the phase failed)", "1"),
     "cycle_states": ("state on the cycle at phase θ", "model units"),
     "isostable_response": ("∇ψ on the cycle: the left Floquet vector w(θ) of the slowest "
