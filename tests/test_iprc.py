@@ -3,7 +3,6 @@ closed form, Van der Pol against an independent scipy adjoint, the finite PRC's 
 approach to Z · ê, the command end to end, and its bad input."""
 
 import math
-import re
 import textwrap
 
 import h5py
@@ -17,36 +16,14 @@ from fractaliso_cli.cli import app
 from fractaliso_cli.config import validate_config
 from fractaliso_cli.experiments import prc
 
+from .closed_forms import MU, OMEGA, B, number_after, stuart_landau
+
 runner = CliRunner()
 TWO_PI = 2 * math.pi
 
-# ż = (μ + iω) z − (1 + ib)|z|² z: on r = √μ the phase is Θ = arg z − b ln(r/√μ) + const, so
-# ∇Θ = (−y − b x, x − b y) / r² there, and ω0 = ω − bμ.
-MU, OMEGA, B = 1.0, TWO_PI, 0.5
-STUART_LANDAU = f"""
-name = "t_iprc_sl"
-[model]
-name = "stuart_landau"
-kind = "ode"
-variables = ["x", "y"]
-parameters = {{ mu = {MU!r}, w = {OMEGA!r}, b = {B!r} }}
-start = [1.0, 0.0]
-[model.equations]
-x = "mu*x - w*y - (x - b*y)*(x**2 + y**2)"
-y = "w*x + mu*y - (b*x + y)*(x**2 + y**2)"
-[phase]
-omega0 = "computed"
-window = "last_period"
-horizon = 20.0
-rtol = 1e-12
-[prc]
-kind = "infinitesimal"
-points = 96
-"""
-
-
-def _number(text: str, before: str) -> float:
-    return float(re.search(re.escape(before) + r"\s*([-+0-9.e]+)", text).group(1))
+# On r = √μ the phase is Θ = arg z − b ln(r/√μ) + const, so ∇Θ = (−y − b x, x − b y) / r²
+# there, and ω0 = ω − bμ.
+STUART_LANDAU = stuart_landau("t_iprc_sl") + '[prc]\nkind = "infinitesimal"\npoints = 96\n'
 
 
 def test_stuart_landau_matches_the_closed_form_end_to_end(tmp_path):
@@ -71,12 +48,12 @@ def test_stuart_landau_matches_the_closed_form_end_to_end(tmp_path):
     assert a["omega0"] == pytest.approx(OMEGA - B * MU, rel=1e-10)
     # the figures the summary prints, and the file's, against the datasets and the closed form
     assert a["max_difference"] == pytest.approx(np.abs(za - zb).max(), rel=1e-12)
-    assert _number(r.output, "max |Z_adjoint - Z_gradient| =") == pytest.approx(
+    assert number_after(r.output, "max |Z_adjoint - Z_gradient| =") == pytest.approx(
         a["max_difference"], rel=0.01)
-    assert _number(r.output, "(omega0 =") == pytest.approx(OMEGA - B * MU, rel=1e-9)
-    assert _number(r.output, "cycle period") == pytest.approx(TWO_PI / (OMEGA - B * MU),
+    assert number_after(r.output, "(omega0 =") == pytest.approx(OMEGA - B * MU, rel=1e-9)
+    assert number_after(r.output, "cycle period") == pytest.approx(TWO_PI / (OMEGA - B * MU),
                                                               rel=1e-9)
-    correction = _number(r.output, "|omega0 / (Z . F) - 1| =")
+    correction = number_after(r.output, "|omega0 / (Z . F) - 1| =")
     assert correction == pytest.approx(a["adjoint_correction"], rel=0.01) and correction < 1e-8
     assert "96/96 phases" in r.output
     assert (out / "t_iprc_sl.prc.png").stat().st_size > 1000
@@ -251,8 +228,8 @@ def test_a_short_horizon_is_warned_with_the_floquet_factor_left():
     mu2 = math.exp(div)
     factor = mu2 ** ((horizon - period) / period)
     (warning,) = res.warnings
-    assert _number(warning, "|mu_2| =") == pytest.approx(mu2, rel=1e-5)
-    assert _number(warning, "|mu_2|^((T - T0)/T0) =") == pytest.approx(factor, rel=1e-3)
+    assert number_after(warning, "|mu_2| =") == pytest.approx(mu2, rel=1e-5)
+    assert number_after(warning, "|mu_2|^((T - T0)/T0) =") == pytest.approx(factor, rel=1e-3)
     assert res.transient == pytest.approx(factor, rel=1e-6)
     scale = np.abs(res.adjoint.z).max()
     assert 0.01 * factor < res.max_difference / scale < factor

@@ -3,7 +3,6 @@ to end, a three-variable model whose slowest mode is not the cycle's own plane (
 ψ = z r^c), the trigonometric interpolant, and refused input."""
 
 import math
-import re
 import textwrap
 
 import h5py
@@ -22,6 +21,8 @@ from fractaliso_cli.analysis.isostable import (
 from fractaliso_cli.cli import app
 from fractaliso_cli.config import ConfigError, validate_config
 
+from .closed_forms import MU, OMEGA, B, number_after, stuart_landau
+
 runner = CliRunner()
 TWO_PI = 2 * math.pi
 
@@ -29,27 +30,7 @@ TWO_PI = 2 * math.pi
 # isostable coordinate is a function of r alone, ψ = c (1 − μ/r²), with λ = −2μ.  Its scale:
 # ψ(x_c + s v) ≈ s for the unit slow Floquet vector v, tangent to the isochron through x_c,
 # at the angle atan(b) to the radius (r dθ = b dr along an isochron, μ = 1): c = √(1+b²)/2.
-MU, OMEGA, B = 1.0, TWO_PI, 0.5
-SL_EQUATIONS = """
-x = "mu*x - w*y - (x - b*y)*(x**2 + y**2)"
-y = "w*x + mu*y - (b*x + y)*(x**2 + y**2)"
-"""
-STUART_LANDAU = f"""
-name = "t_iso_sl"
-[model]
-name = "stuart_landau"
-kind = "ode"
-variables = ["x", "y"]
-parameters = {{ mu = {MU!r}, w = {OMEGA!r}, b = {B!r} }}
-start = [1.0, 0.0]
-[model.equations]
-{SL_EQUATIONS}
-[phase]
-omega0 = "computed"
-window = "last_period"
-horizon = 20.0
-rtol = 1e-12
-[grid.axes.x]
+GRID = """[grid.axes.x]
 start = -1.9
 stop = 1.9
 num = 11
@@ -57,16 +38,13 @@ num = 11
 start = -1.7
 stop = 1.7
 num = 9
-[cycle]
+"""
+STUART_LANDAU = stuart_landau("t_iso_sl") + GRID + """[cycle]
 rtol = 1e-13
 atol = 1e-15
 [isostable]
 points = 256
 """
-
-
-def _number(text: str, before: str) -> float:
-    return float(re.search(re.escape(before) + r"\s*([-+0-9.e]+)", text).group(1))
 
 
 def test_stuart_landau_matches_the_closed_form_end_to_end(tmp_path):
@@ -100,8 +78,8 @@ def test_stuart_landau_matches_the_closed_form_end_to_end(tmp_path):
     # ∇ψ on the cycle: ψ = c (1 − 1/r²) gives ∇ψ = 2c x / r⁴ = 2c (x, y) on r = 1
     np.testing.assert_allclose(w, 2 * math.sqrt(1 + B * B) / 2 * states, rtol=0, atol=1e-8)
     # the summary prints the file's numbers
-    assert _number(r.output, "log(mu)/T0 =") == pytest.approx(a["eigenvalue"], rel=1e-9)
-    assert _number(r.output, "from the trajectories") == pytest.approx(
+    assert number_after(r.output, "log(mu)/T0 =") == pytest.approx(a["eigenvalue"], rel=1e-9)
+    assert number_after(r.output, "from the trajectories") == pytest.approx(
         a["eigenvalue_trajectories"], rel=1e-8)
     assert f"{psi.size - 1}/{psi.size} points" in r.output
     assert (out / "t_iso_sl.isostable.png").stat().st_size > 1000
@@ -120,23 +98,9 @@ def test_stuart_landau_matches_the_closed_form_end_to_end(tmp_path):
 # is z, the cycle's radial mode (λ = −2) decays faster and w must carry none of the trivial
 # one.  Along r' = r − r³, ∫_0^∞ (r² − 1) dt = ln r0, so ψ = z0 e^{c ln r0} = z0 r0^c exactly.
 K, C = 0.5, 0.3
-THREE = f"""
-name = "t_iso_sl3"
-[model]
-name = "stuart_landau_z"
-kind = "ode"
-variables = ["x", "y", "z"]
-parameters = {{ mu = {MU!r}, w = {OMEGA!r}, b = {B!r}, k = {K!r}, c = {C!r} }}
-start = [1.0, 0.0, 0.0]
-[model.equations]
-{SL_EQUATIONS}
-z = "-k*z + c*z*(x**2 + y**2 - 1)"
-[phase]
-omega0 = "computed"
-window = "last_period"
-horizon = 20.0
-rtol = 1e-12
-[grid.axes.x]
+THREE = stuart_landau("t_iso_sl3", variables=("x", "y", "z"),
+                      parameters=f"k = {K!r}, c = {C!r}",
+                      equations='z = "-k*z + c*z*(x**2 + y**2 - 1)"\n') + """[grid.axes.x]
 start = -1.9
 stop = 1.9
 num = 6
