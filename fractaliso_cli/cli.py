@@ -289,16 +289,17 @@ def plot_cmd(result: Annotated[Path, typer.Argument(help="a result file (.h5) of
 
 
 @app.command("init", cls=_Command)
-def init_cmd(kind: Annotated[str, typer.Argument(help="ode, map, psc or study")],
+def init_cmd(kind: Annotated[str, typer.Argument(help="ode, map, psc, study or reduction")],
              path: Annotated[Path | None, typer.Argument(
                  help="the config to write (default: <kind>.toml here)")] = None,
              force: Annotated[bool, typer.Option("--force", help="overwrite an existing file")
                               ] = False) -> None:
     """Write a commented starting config that runs as written: your own ODE or map (phase),
-    a phase sensitivity coefficient (psc) or a study."""
+    a phase sensitivity coefficient (psc), a study, or the phase reduction of an ODE
+    (reduction: Floquet multipliers, infinitesimal PRC, phase gradient, isostables)."""
     from importlib.resources import files
 
-    kinds = ("ode", "map", "psc", "study")
+    kinds = ("ode", "map", "psc", "study", "reduction")
     if kind not in kinds:
         _fail(f"argument KIND: {kind!r} is not a template; choose from {', '.join(kinds)}", 2)
     path = path or Path(f"{kind}.toml")
@@ -306,7 +307,7 @@ def init_cmd(kind: Annotated[str, typer.Argument(help="ode, map, psc or study")]
         _fail(f"{path} exists; give another path or --force to overwrite it", 2)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text((files("fractaliso_cli") / "templates" / f"{kind}.toml").read_text())
-    command = {"ode": "phase", "map": "phase"}.get(kind, kind)
+    command = {"ode": "phase", "map": "phase", "reduction": "isostable"}.get(kind, kind)
     typer.echo(f"wrote {path}; run it with: fractaliso {command} {path} --quick")
 
 

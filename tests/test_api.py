@@ -228,7 +228,8 @@ def test_the_schema_command_prints_json_schema():
 
 
 @pytest.mark.parametrize("kind, command", [("ode", "phase"), ("map", "phase"),
-                                           ("psc", "psc"), ("study", "study")])
+                                           ("psc", "psc"), ("study", "study"),
+                                           ("reduction", "isostable")])
 def test_every_init_template_runs_as_written(tmp_path, kind, command):
     path = tmp_path / f"{kind}.toml"
     r = CliRunner().invoke(app, ["init", kind, str(path)])
@@ -238,6 +239,12 @@ def test_every_init_template_runs_as_written(tmp_path, kind, command):
                                  "--workers", "1", "--no-progress"])
     assert r.exit_code == 0, r.output
     assert list((tmp_path / "out").glob("*.h5"))
+    if kind == "reduction":  # the template's other commands run as written too
+        for other, batch in (("cycle", []), ("prc", ["--workers", "1", "--no-progress"]),
+                             ("phase", ["--workers", "1", "--no-progress"])):
+            r = CliRunner().invoke(app, [other, str(path), "--quick", "--out",
+                                         str(tmp_path / "out"), *batch])
+            assert r.exit_code == 0, (other, r.output)
 
 
 def _without_grid(config):
