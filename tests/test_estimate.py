@@ -83,7 +83,7 @@ def test_phase_estimate_times_the_gradient(tmp_path):
                       '[grid.axes.y]\nstart = -1.0\nstop = 1.0\nnum = 5\n')
     r = runner.invoke(app, ["phase", str(config), "--estimate", "--out", str(tmp_path / "o")])
     assert r.exit_code == 0, r.output
-    per_point = float(r.output.split("phase gradient: ")[1].split(" ms")[0])
+    per_point = float(r.output.split("variational system): ")[1].split(" ms")[0])
     per_row = float(r.output.split("measured: ")[1].split(" ms")[0])
     hours = float(r.output.split("here, ")[1].split(" CPU-hours")[0])
     assert hours * 3.6e6 == pytest.approx(30 * (per_point + per_row), rel=0.01)
@@ -99,7 +99,23 @@ def test_cost_arithmetic():
     assert cost.cpu_hours == pytest.approx(21.0 / 3600)
     assert cost.wall_on(64) == pytest.approx(21.0 / 64)
     assert math.isclose(float(cost.lines()[1].split("measured: ")[1].split(" ms")[0]), 20.0)
-    with_gradient = CostEstimate(1000, 50.0, 0.02, 4, 64, 1.0, 300.0, 0.5, 32)
+    with_gradient = CostEstimate(1000, 50.0, 0.02, 4, 64, 1.0, 300.0, (("gradient", 0.5, 32),))
     assert with_gradient.core_seconds == pytest.approx(21.0 + 500.0)
-    assert "0.5 ms" not in with_gradient.lines()[2] and "500 ms per point" in \
-        with_gradient.lines()[2]
+    assert with_gradient.lines()[2] == "gradient: 500 ms per point per core (32 points timed)"
+
+
+def test_isostable_estimate_times_psi_after_the_phases(tmp_path):
+    from .closed_forms import stuart_landau
+
+    config = tmp_path / "iso.toml"
+    config.write_text(stuart_landau("t_iso_est") + '[grid.axes.x]\nstart = -1.5\nstop = 1.5\n'
+                      'num = 8\n[grid.axes.y]\nstart = -1.5\nstop = 1.5\nnum = 6\n')
+    r = runner.invoke(app, ["isostable", str(config), "--estimate", "--out",
+                            str(tmp_path / "o")])
+    assert r.exit_code == 0, r.output
+    assert "trajectories: 48\n" in r.output
+    per_point = float(r.output.split("close to the cycle): ")[1].split(" ms")[0])
+    per_row = float(r.output.split("measured: ")[1].split(" ms")[0])
+    hours = float(r.output.split("here, ")[1].split(" CPU-hours")[0])
+    assert hours * 3.6e6 == pytest.approx(48 * (per_point + per_row), rel=0.01)
+    assert not (tmp_path / "o").exists()

@@ -87,9 +87,15 @@ def show(res, ctx):
           f"{res.closure:.1e}, cycle interpolation {res.interpolation_error:.1e} (relative)")
 
 
+def estimate(ctx):
+    from ..experiments.estimate import isostable_cost
+
+    return isostable_cost(ctx.cfg, ctx.workers)
+
+
 COMMAND = Command(
     order=95,
-    figures=(".isostable.png",), read=read, keeps=keeps,
+    figures=(".isostable.png",), read=read, keeps=keeps, estimate=estimate,
     name="isostable", suffix=".isostable.h5", requires=requires, run=run, write=write,
     draw=draw, show=show,
     help="The slowest isostable coordinate psi(x) of a stable limit cycle (ODEs) on a grid: "

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import resource
 import time
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -43,13 +43,13 @@ class CostEstimate:
     sample: int  # trajectories timed
     compile_s: float  # first call (compiling kernels not yet cached, and one trajectory)
     peak_memory_mb: float  # of this process after the calibration (one worker's need)
-    gradient_s_per_point: float = 0.0  # measured, with phase.gradient: ∇Θ's CPU s per point
-    gradient_sample: int = 0
+    extras: tuple[tuple[str, float, int], ...] = ()
+    """(what, CPU s per point, points timed) of each further stage per point (∇Θ, ψ)."""
 
     @property
     def core_seconds(self) -> float:
         return ((self.trajectories + self.check_trajectories) * self.core_s_per_trajectory
-                + self.trajectories * self.gradient_s_per_point)
+                + self.trajectories * sum(per_point for _, per_point, _ in self.extras))
 
     @property
     def wall_s(self) -> float:
@@ -66,16 +66,15 @@ class CostEstimate:
     def lines(self) -> list[str]:
         check = f" + {self.check_trajectories:.0f} for the convergence check" \
             if self.check_trajectories else ""
-        gradient = [f"phase gradient: {self.gradient_s_per_point * 1e3:.3g} ms per point per "
-                    f"core ({self.gradient_sample} points timed: n + 1 Fourier averages of "
-                    "the variational system each)"] if self.gradient_sample else []
+        extras = [f"{what}: {per_point * 1e3:.3g} ms per point per core ({sample} points "
+                  "timed)" for what, per_point, sample in self.extras]
         return [
             f"trajectories: {self.trajectories}{check}",
             f"measured: {self.core_s_per_trajectory * 1e3:.3g} ms per trajectory per core "
             f"({self.sample} trajectories of this run timed on {self.workers} "
             f"worker{'s' if self.workers > 1 else ''}; first call {self.compile_s:.1f} s, "
             "compiling included)",
-            *gradient,
+            *extras,
             f"estimated: {_duration(self.wall_s)} wall on {self.workers} "
             f"core{'s' if self.workers > 1 else ''} here, {self.cpu_hours:.3g} CPU-hours; "
             f"on 64 such cores {_duration(self.wall_on(64))}",
@@ -129,7 +128,7 @@ def calibrate(problem: PhaseProblem, rows: np.ndarray, n_total: int, check_point
     compile_s = time.perf_counter() - t0
     per_row, k = _timed(lambda x: run_phases(problem, x, workers=workers, progress=False),
                         rows, order, workers)
-    per_point, k_gradient = 0.0, 0
+    extras = []
     if gradient:
         from .phase import phase_gradient
 
@@ -139,10 +138,11 @@ def calibrate(problem: PhaseProblem, rows: np.ndarray, n_total: int, check_point
         t0 = time.perf_counter()
         run(rows[order[:1]])
         compile_s += time.perf_counter() - t0
-        per_point, k_gradient = _timed(run, rows, order, workers)
+        extras.append(("phase gradient (n + 1 Fourier averages of the variational system)",
+                       *_timed(run, rows, order, workers)))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
     return CostEstimate(n_total, check_points * check_factor, per_row, workers, k, compile_s,
-                        peak, per_point, k_gradient)
+                        peak, tuple(extras))
 
 
 def phase_cost(cfg: Config, workers: int | None = None) -> CostEstimate:
@@ -181,3 +181,27 @@ def psc_cost(cfg: Config, workers: int | None = None) -> CostEstimate:
     ex = execution_of(cfg.execution, workers)
     return calibrate(problem, rows, n_total, check, check_cost_factor(cfg, problem),
                      ex.workers, cfg.seed)
+
+
+def isostable_cost(cfg: Config, workers: int | None = None) -> CostEstimate:
+    """The cost of `fractaliso isostable` on cfg: its grid's phases, and each point's ψ (the
+    point followed until it is close to the cycle), timed on random points of the grid whose
+    phases are computed first (after the cycle's part of the run, which it does in full)."""
+    from .common import execution_of, grid_points, phase_problem
+    from .isostable import prepare
+
+    pre = prepare(cfg)
+    problem, _ = phase_problem(cfg, pre.model, pre.params, pre.cycle)
+    _, x0 = grid_points(cfg, pre.model)
+    ex = execution_of(cfg.execution, workers)
+    cost = calibrate(problem, x0, len(x0), cfg.check.sample, check_cost_factor(cfg, problem),
+                     ex.workers, cfg.seed, gradient=cfg.phase.gradient)
+    order = np.random.default_rng(cfg.seed + 1).permutation(len(x0))
+    sample = x0[order[:min(len(x0), 4 * MIN_SAMPLE * cost.workers)]]
+    phases = compute_phases(problem, sample)
+    rows = np.column_stack([sample, phases.phase, phases.status])
+    psi = pre.rows_function(cfg.execution.lanes)
+    psi(rows[:1])  # compiling
+    per_point, k = _timed(psi, rows, np.arange(len(rows)), cost.workers)
+    return replace(cost, extras=(*cost.extras, (
+        "isostable coordinate (each point followed until close to the cycle)", per_point, k)))

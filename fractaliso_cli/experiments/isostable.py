@@ -14,12 +14,14 @@ from __future__ import annotations
 import json
 import math
 import time
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from .. import portable
+from ..analysis.cycle import CycleResult
 from ..analysis.floquet import floquet_of
 from ..analysis.iprc import adjoint_prc, vector_field
 from ..analysis.isostable import (
@@ -27,6 +29,7 @@ from ..analysis.isostable import (
     Ladder,
     NoIsostable,
     PeriodicInterpolant,
+    SlowMode,
     interpolation_error,
     ladder,
     left_floquet_vectors,
@@ -40,6 +43,7 @@ from ..config.checks import has_cycle_start
 from ..execution.engine import run_chunked
 from ..integrate import api
 from ..integrate.api import Integrator
+from ..models.base import Model
 from ..results import IsostableResult
 from .common import execution_of, grid_points, resolve_model
 from .cycles import find_cycle
@@ -151,12 +155,33 @@ def _noise(integrator: Integrator, states: np.ndarray, w_norm: np.ndarray) -> np
     return (integrator.rtol * np.sqrt(np.sum(states * states, axis=1)) + integrator.atol) * w_norm
 
 
-def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
-        checkpoint_for: Path | None = None, fresh: bool = False,
-        progress: bool = True) -> IsostableResult:
-    """ψ and Θ on cfg's grid (see the module docstring)."""
-    if cfg.grid is None:
-        raise ValueError("the isostable command needs a [grid] table")
+@dataclass
+class Prepared:
+    """What ψ needs before the grid: the cycle and its N points ``nodes`` at phases
+    ``theta``, the slow ``mode``, w at the points (``left``) with its ``closure``, the
+    interpolant of [γ, w], the ``ladder`` and the tight integrator."""
+
+    model: Model
+    params: np.ndarray
+    cycle: CycleResult
+    theta: np.ndarray
+    nodes: np.ndarray
+    mode: SlowMode
+    left: np.ndarray
+    closure: float
+    interpolant: PeriodicInterpolant
+    ladder: Ladder
+    integrator: Integrator
+
+    def rows_function(self, lanes):
+        """ψ of the rows [x, Θ(x), status of Θ] (picklable, for the execution layer)."""
+        return partial(_psi_rows, self.model, self.params, self.integrator, self.ladder,
+                       self.mode.exponent, self.cycle.omega0, self.interpolant, lanes)
+
+
+def prepare(cfg: Config) -> Prepared:
+    """The checks and the cycle's part of the run, before any grid trajectory (ConfigError
+    for a map, a model without a cycle start, or no real slowest multiplier 0 < μ < 1)."""
     spec = cfg.isostable or IsostableSpec()
     model, params = resolve_model(cfg)
     if model.kind != "ode":
@@ -166,7 +191,6 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
         raise ConfigError("cycle.start", "the isostable coordinate needs the limit cycle: give "
                           "cycle.start (a point in its basin)")
     check_observable(cfg, model, params)
-    t0 = time.perf_counter()
     cycle = find_cycle(cfg, model, params)
     cy = cfg.cycle
     tight = Integrator(cy.method, cy.rtol, cy.atol)
@@ -180,9 +204,22 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     left, closure = left_floquet_vectors(mode, adjoint.propagators,
                                          vector_field(model, params, nodes), adjoint.z,
                                          cycle.omega0)
-    interpolant = PeriodicInterpolant(np.hstack([nodes, left]))
     lad = ladder(mode, cycle.period, cy.rtol,
                  None if spec.distance == "auto" else float(spec.distance))
+    return Prepared(model, params, cycle, theta, nodes, mode, left, closure,
+                    PeriodicInterpolant(np.hstack([nodes, left])), lad, tight)
+
+
+def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
+        checkpoint_for: Path | None = None, fresh: bool = False,
+        progress: bool = True) -> IsostableResult:
+    """ψ and Θ on cfg's grid (see the module docstring)."""
+    if cfg.grid is None:
+        raise ValueError("the isostable command needs a [grid] table")
+    spec = cfg.isostable or IsostableSpec()
+    t0 = time.perf_counter()
+    pre = prepare(cfg)
+    model, cycle, mode, lad = pre.model, pre.cycle, pre.mode, pre.ladder
     t1 = time.perf_counter()
 
     phase = run_phase(cfg, workers=workers, scheduler=scheduler, checkpoint_for=checkpoint_for,
@@ -194,10 +231,8 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
                                                  "rate")}
     fields["status"] = fields["unreached"] = (np.int64, 0)
     ex = execution_of(cfg.execution, workers, scheduler, progress)
-    compute = partial(_psi_rows, model, params, tight, lad, mode.exponent, cycle.omega0,
-                      interpolant, cfg.execution.lanes)
     out, _ = run_chunked(
-        compute, rows, fields, **ex.chunked(), label="isostable",
+        pre.rows_function(cfg.execution.lanes), rows, fields, **ex.chunked(), label="isostable",
         checkpoint_for=None if checkpoint_for is None else psi_path(checkpoint_for),
         resolved=json.loads(resolved_json(cfg)), fresh=fresh)
     t3 = time.perf_counter()
@@ -206,9 +241,9 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     shape = phase.phase.shape
     notes = omega0_notes(phase.problem, phase.omega0_source, cycle,
                           "the phase of φ(t, x) is off by (δω0) t, a second-order error of ψ")
-    spread = interpolation_error(nodes)
-    if closure > CLOSURE_TOL:
-        notes.append(f"w(θ) changed by {closure:.2e} (relative) over one period: raise "
+    spread = interpolation_error(pre.nodes)
+    if pre.closure > CLOSURE_TOL:
+        notes.append(f"w(θ) changed by {pre.closure:.2e} (relative) over one period: raise "
                      "isostable.points or tighten cycle.rtol")
     if spread > INTERPOLATION_TOL:
         notes.append(f"the {spec.points} cycle points resolve the cycle to {spread:.2e} "
@@ -221,6 +256,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     return IsostableResult(
         phase, mode, lad, out["psi"].reshape(shape), out["psi_early"].reshape(shape),
         out["psi_error"].reshape(shape), out["psi_time"].reshape(shape),
-        out["status"].reshape(shape), theta, nodes, left,
-        float(np.median(rates)) if rates.size else math.nan, int(rates.size), closure, spread,
+        out["status"].reshape(shape), pre.theta, pre.nodes, pre.left,
+        float(np.median(rates)) if rates.size else math.nan, int(rates.size), pre.closure,
+        spread,
         notes, {"cycle": t1 - t0, "phase": t2 - t1, "isostable": t3 - t2})
