@@ -84,7 +84,7 @@ def plot_isostable(res, *, title: str | None = None, isochrons: int = 5,
         eax.set_xlabel(names[0])
     fixed = ", ".join(f"{k} = {v:g}" for k, v in ph.fixed.items())
     where = f" ({fixed})" if fixed else ""
-    ax.set_title(title or f"{model.title}: isostables and isochrons{where}\n{heading}",
-                 fontsize=10)
+    what = "isostables and isochrons" if len(names) == 2 else "isostable coordinate ψ"
+    ax.set_title(title or f"{model.title}: {what}{where}\n{heading}", fontsize=10)
     fig.tight_layout()
     return fig
