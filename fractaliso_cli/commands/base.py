@@ -111,8 +111,10 @@ class Command:
     section)`` gives the report rows of a result file for ``fractaliso reproduce``.
     ``batch``: it integrates batches of trajectories (takes --workers, --scheduler, --fresh,
     --progress, and its result is checkpointed and resumable).  ``keeps(path, ctx)``: the
-    folders where a run keeps finished work beside ``path`` (default: its checkpoint folder);
-    ``extras(res, ctx)``: files written beside the result and figures (their paths);
+    folders where a run keeps finished work beside ``path`` (default: its checkpoint folder),
+    each dropped once the result is written (which then holds their chunks) except those
+    ``lasting(path, ctx)`` names (a study's level store); ``extras(res, ctx)``: files written
+    beside the result and figures (their paths);
     ``order``: its place in listings (``--help``); ``estimate(ctx)``: the run's cost, a
     :class:`~fractaliso_cli.experiments.estimate.CostEstimate` (offered as ``--estimate``).
     """
@@ -133,6 +135,7 @@ class Command:
     read: Callable | None = None  # (path, ctx) → the result of a file, for redrawing
     resolved: Callable | None = None  # ctx → the resolved config stored (default: the config's)
     keeps: Callable | None = None
+    lasting: Callable | None = None
     extras: Callable | None = None
     estimate: Callable | None = None
     order: int = 100
@@ -306,8 +309,10 @@ def _guarded(compute: Callable, ctx: Context):
 
 def _checkpointed(command: Command, ctx: Context, path: Path):
     """Compute with finished chunks checkpointed beside ``path``; write the result, which then
-    holds the chunks, so the checkpoint is dropped.  Interruptions keep the chunks."""
-    from ..execution.checkpoint import remove_checkpoint
+    holds the chunks, so the kept folders are dropped (all but the lasting ones).
+    Interruptions keep the chunks."""
+    import shutil
+
     from .signals import Terminated
 
     try:
@@ -321,7 +326,10 @@ def _checkpointed(command: Command, ctx: Context, path: Path):
                           f"{folder}; run the same command again to resume",
                           143 if isinstance(exc, Terminated) else 130) from None
     command.write(path, res, ctx)
-    remove_checkpoint(path)
+    lasting = command.lasting(path, ctx) if command.lasting is not None else []
+    for folder in command.kept_folders(path, ctx):
+        if folder not in lasting:
+            shutil.rmtree(folder, ignore_errors=True)
     return res
 
 

@@ -20,14 +20,9 @@ def run(ctx, path):
 
 
 def write(path, res, ctx):
-    from ..execution.checkpoint import remove_checkpoint
-    from ..experiments.isostable import psi_path
-    from ..experiments.phase import gradient_path
     from ..io.isostable import write_isostable
 
     write_isostable(path, res, **ctx.provenance())
-    for kept in (psi_path(path), gradient_path(path)):  # the result holds their chunks
-        remove_checkpoint(kept)
 
 
 def keeps(path, ctx):

@@ -23,12 +23,9 @@ def run(ctx, path):
 
 
 def write(path, res, ctx):
-    from ..execution.checkpoint import remove_checkpoint
-    from ..experiments.phase import gradient_path
     from ..io.results import write_phase
 
     write_phase(path, res, **ctx.provenance())
-    remove_checkpoint(gradient_path(path))  # the result holds the gradient's chunks
 
 
 def keeps(path, ctx):

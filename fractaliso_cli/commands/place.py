@@ -20,12 +20,11 @@ def placement_folders(path, ctx) -> list:
 
 
 def _write_h5(found, ctx):
-    from ..execution.checkpoint import remove_checkpoint
+    """<name>.place.h5 (its field's checkpoint is among the kept folders of the run that placed
+    A, dropped once that run's result is written)."""
     from ..io.study import write_placement as write_h5
 
-    h5 = write_h5(ctx.out_path(".place.h5"), found, **ctx.provenance())
-    remove_checkpoint(h5)
-    return h5
+    return write_h5(ctx.out_path(".place.h5"), found, **ctx.provenance())
 
 
 def _draw(found, ctx, rank: int):

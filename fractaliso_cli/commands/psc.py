@@ -28,14 +28,9 @@ def run(ctx, path):
 
 
 def write(path, res, ctx):
-    import shutil
-
-    from ..experiments.psc import round_folders
     from ..io.results import write_psc
 
     write_psc(path, res, **ctx.provenance())
-    for folder in round_folders(path):  # a stratified run's rounds: the result holds them
-        shutil.rmtree(folder, ignore_errors=True)
 
 
 def keeps(path, ctx):

@@ -58,6 +58,13 @@ def keeps(path, ctx):
     return [LevelStore.root(path), checkpoint_folder(ctx.out_path(".place.h5"))]
 
 
+def lasting(path, ctx):
+    """The level store outlives the result: later studies reuse its levels."""
+    from ..execution.checkpoint import LevelStore
+
+    return [LevelStore.root(path)]
+
+
 def _cost(level) -> str:
     """A level's wall time as shown: when computed, or that nothing was integrated."""
     if level.how.startswith("reused from"):
@@ -137,7 +144,7 @@ COMMAND = Command(
     order=50,
     figures=(".study.png",), read=read,
     name="study", suffix=".study.h5", requires=requires, run=run, write=write, draw=draw,
-    show=show, rows=rows, keeps=keeps, extras=extras,
+    show=show, rows=rows, keeps=keeps, lasting=lasting, extras=extras,
     help="beta at several settings (the config's study table: horizon, rtol, sample_size or "
          "segments) with a verdict; write <name>.study.h5 and .png.  Finished levels are kept "
          "and reused: a longer horizon continues the stored trajectories, each nested n_pt "
