@@ -51,6 +51,16 @@ def monodromy(model: Model, params, point, period: float, integrator: Integrator
     return res.matrix[0]
 
 
+def real_eigenvector(matrix: np.ndarray, value: float) -> tuple[np.ndarray, float]:
+    """(v, |μ − value|): the eigenvector of ``matrix`` for its eigenvalue μ nearest ``value``,
+    turned real (its largest component's phase removed).  Of ``matrix.T``: the left one."""
+    mu, vec = np.linalg.eig(np.asarray(matrix, dtype=float))
+    k = int(np.argmin(np.abs(mu - value)))
+    v = vec[:, k]
+    v = v * np.exp(-1j * portable.angle(v[np.argmax(np.abs(v))]))
+    return np.real(v), float(abs(mu[k] - value))
+
+
 def floquet_of(matrix: np.ndarray, period: float) -> Floquet:
     """Multipliers and exponents of the monodromy matrix ``matrix`` of a cycle of ``period``."""
     mu = np.linalg.eigvals(matrix).astype(np.complex128)

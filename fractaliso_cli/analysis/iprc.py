@@ -24,8 +24,9 @@ from ..integrate import api
 from ..integrate.api import Integrator
 from ..models.base import Model
 from .cycle import CycleNotFound, CycleResult
-from .floquet import FloquetFailed, monodromy
+from .floquet import FloquetFailed, monodromy, real_eigenvector
 from .phase import PhaseProblem
+from .prc import finite_prc
 from .variational import phi_index, variational_model
 
 
@@ -57,15 +58,6 @@ class AdjointPrc:
     propagators: np.ndarray | None = None
 
 
-def left_trivial_eigenvector(matrix: np.ndarray) -> tuple[np.ndarray, float]:
-    """(w, |μ − 1|): the real left eigenvector wᵀ M = μ wᵀ of M for the eigenvalue μ nearest 1."""
-    mu, vec = np.linalg.eig(np.asarray(matrix, dtype=float).T)
-    k = int(np.argmin(np.abs(mu - 1.0)))
-    w = vec[:, k]
-    w = w * np.exp(-1j * portable.angle(w[np.argmax(np.abs(w))]))  # a real vector
-    return np.real(w), float(abs(mu[k] - 1.0))
-
-
 def adjoint_prc(model: Model, params, states: np.ndarray, period: float,
                 integrator: Integrator, lanes="auto") -> AdjointPrc:
     """Z at the N cycle points ``states`` (N, n), which must follow each other along the cycle
@@ -84,7 +76,7 @@ def adjoint_prc(model: Model, params, states: np.ndarray, period: float,
         raise CycleNotFound("the variational integration along the cycle failed ("
                             f"{api.failures(props.status)})")
     f = vector_field(model, params, states)
-    z0, trivial = left_trivial_eigenvector(m)
+    z0, trivial = real_eigenvector(m.T, 1.0)  # wᵀ M = μ wᵀ for μ nearest 1
     z0 = z0 * (omega0 / math.fsum(z0 * f[0]))
     out = np.empty_like(states)
     z, worst = z0, 0.0
@@ -153,7 +145,7 @@ def finite_approach(amplitudes, direction: np.ndarray, label: str, perturbed: np
     """:class:`FiniteApproach` from the phases ``perturbed`` (k, N) of x^γ(θ) + |e| ê, those
     of the cycle points ``reference`` (N,) and the infinitesimal PRC ``z`` (N, n)."""
     amplitudes = np.asarray(amplitudes, dtype=float)
-    scaled = portable.wrap_angle(perturbed - reference[None, :]) / amplitudes[:, None]
+    scaled = finite_prc(perturbed, reference[None, :]) / amplitudes[:, None]
     exact = portable.matvec(z, direction)
     dev = np.abs(scaled - exact[None, :])
     errors = np.array([np.max(d[np.isfinite(d)]) if np.isfinite(d).any() else math.nan

@@ -35,7 +35,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import portable
-from .floquet import Floquet
+from .floquet import Floquet, real_eigenvector
 
 REAL_TOL = 1e-9
 """A multiplier with |Im μ| above this times |μ| is complex (no real isostable coordinate)."""
@@ -75,19 +75,11 @@ def slow_mode(floquet: Floquet, period: float) -> SlowMode:
                           "isostable coordinate needs a real multiplier 0 < mu < 1 (a stable "
                           "cycle, not flipping sides each period)")
     m = floquet.monodromy
-    right, left = _eigenvector(m, slow.real), _eigenvector(m.T, slow.real)
+    right, left = real_eigenvector(m, slow.real)[0], real_eigenvector(m.T, slow.real)[0]
     right = right / portable.norm(right)
     right = right if right[np.argmax(np.abs(right))] > 0 else -right
     left = left / math.fsum(left * right)
     return SlowMode(slow.real, portable.log(slow.real) / period, right, left)
-
-
-def _eigenvector(matrix: np.ndarray, value: float) -> np.ndarray:
-    """The real eigenvector of ``matrix`` for its eigenvalue nearest ``value``."""
-    mu, vec = np.linalg.eig(matrix)
-    v = vec[:, int(np.argmin(np.abs(mu - value)))]
-    v = v * np.exp(-1j * portable.angle(v[np.argmax(np.abs(v))]))
-    return np.real(v)
 
 
 def left_floquet_vectors(mode: SlowMode, propagators: np.ndarray, field: np.ndarray,
