@@ -277,10 +277,6 @@ class Checkpoint:
         np.savez(tmp, **arrays, **{META: np.array(json.dumps(meta))})
         os.replace(tmp, self.path(start, stop))
 
-    def load(self, start: int, stop: int) -> dict[str, np.ndarray]:
-        with np.load(self.path(start, stop)) as data:
-            return {k: data[k] for k in data.files if k != META}
-
     def load_finished(self, fields) -> list[tuple[int, int, dict[str, np.ndarray]]]:
         """(start, stop, arrays) of every usable chunk, in row order and without overlaps: a
         chunk that is not usable (:meth:`load_valid`), lies outside the run's rows or

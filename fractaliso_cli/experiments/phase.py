@@ -73,17 +73,16 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     coords, x0 = grid_points(cfg, model)
     shape = tuple(len(c) for c in coords.values())
     ex = execution_of(cfg.execution, workers, scheduler, progress)
-    res, stats = run_phases(problem, x0, **ex.chunked(),
-                            checkpoint_for=checkpoint_for,
-                            resolved=json.loads(resolved_json(cfg)), fresh=fresh,
-                             label=cfg.name)
+    resolved = json.loads(resolved_json(cfg))
+    res, stats = run_phases(problem, x0, **ex.chunked(), checkpoint_for=checkpoint_for,
+                            resolved=resolved, fresh=fresh, label=cfg.name)
     gradient = None
     if cfg.phase.gradient:  # an ODE and a variable g (config.checks)
         t0 = time.perf_counter()
         gradient = phase_gradient(
             problem, x0, **ex.chunked(),
             checkpoint_for=None if checkpoint_for is None else gradient_path(checkpoint_for),
-            resolved=json.loads(resolved_json(cfg)), fresh=fresh)
+            resolved=resolved, fresh=fresh)
         seconds = time.perf_counter() - t0
     check = None
     if cfg.check.sample:
