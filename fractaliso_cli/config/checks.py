@@ -412,11 +412,19 @@ def _check_direction(d, model, path: str) -> None:
         raise ConfigError("prc.direction", "the direction has zero length", path)
 
 
+def cycle_start_point(cfg: Config, model) -> list[float] | None:
+    """Where the cycle search starts: cycle.start, a user-defined model's start, or the
+    model's reference point; None if it has none."""
+    if cfg.cycle.start is not None:
+        return list(cfg.cycle.start)
+    if getattr(model, "start", None) is not None:  # a user-defined model's start
+        return list(model.start)
+    return list(model.reference.point) if model.reference is not None else None
+
+
 def has_cycle_start(cfg: Config, model) -> bool:
-    """Whether the cycle search has a place to start: cycle.start, a user-defined model's
-    start, or the model's reference point."""
-    return (cfg.cycle.start is not None or getattr(model, "start", None) is not None
-            or model.reference is not None)
+    """Whether the cycle search has a place to start (:func:`cycle_start_point`)."""
+    return cycle_start_point(cfg, model) is not None
 
 
 def _require_variable_observable(cfg: Config, model, what: str, hint: str, path: str) -> None:

@@ -16,6 +16,7 @@ from ..analysis.cycle import (
     ode_cycle_sample,
 )
 from ..config import Config, ConfigError
+from ..config.checks import cycle_start_point
 from ..integrate.api import STATUS_NAMES, Integrator, sample_trajectories
 from ..models import Model
 from ..models.observable import Observable, configured_observable
@@ -44,14 +45,11 @@ def configured_omega0(cfg: Config, model: Model) -> tuple[float | None, str]:
 
 
 def cycle_start(cfg: Config, model: Model) -> np.ndarray:
-    """Where the cycle search starts: cycle.start, a user-defined model's start, or the
-    model's reference point (ConfigError naming cycle.start if it has none)."""
-    if cfg.cycle.start is not None:
-        return np.array(cfg.cycle.start, dtype=np.float64)
-    if getattr(model, "start", None) is not None:  # a user-defined model's start
-        return np.array(model.start, dtype=np.float64)
-    if model.reference is not None:
-        return np.array(model.reference.point, dtype=np.float64)
+    """Where the cycle search starts (:func:`~fractaliso_cli.config.checks.cycle_start_point`);
+    ConfigError naming cycle.start if it has none."""
+    start = cycle_start_point(cfg, model)
+    if start is not None:
+        return np.array(start, dtype=np.float64)
     raise ConfigError("cycle.start", f"model '{model.name}' has no reference point on a "
                       "cycle to start the cycle search from: give cycle.start, a point on or "
                       "near the cycle (a list of one value per variable)")
