@@ -327,12 +327,10 @@ def estimate_sensitivity(center: np.ndarray, minus: np.ndarray, plus: np.ndarray
     tails = tail_diagnostics(f, eps, dts, fit.lo, fit.hi) if f.shape[0] else None
     if floor and tails is not None:
         _name_the_plateau(fit, tails, floor)
-    small = None
-    if fit_range is None and not isinstance(region, SmallestEpsilonRegion):
-        small = small_epsilon_alternative(eps, mf, fit, region, floor=floor, first=first)
-        if small is not None and n_boot > 0 and f.shape[0] > 1:
-            boots = bootstrap_slope(f, eps, small.lo, small.hi, mean_sensitivity, n_boot, rng)
-            small.stderr = float(np.nanstd(boots, ddof=1))
+    small = small_epsilon_alternative(eps, mf, fit, region, fit_range, floor=floor, first=first)
+    if small is not None and n_boot > 0 and f.shape[0] > 1:
+        boots = bootstrap_slope(f, eps, small.lo, small.hi, mean_sensitivity, n_boot, rng)
+        small.stderr = float(np.nanstd(boots, ddof=1))
     return SensitivityResult(eps, f, mf, dts, frac, fit, floor, fits_m, 1.0 - slopes,
                              np.sqrt(eps[1:] * eps[:-1]), int(valid_rows.sum()), len(center),
                              tails, float(resolvable), small_epsilon=small)
@@ -356,11 +354,14 @@ def first_estimator_fit(eps, values, fit_range, region: Region | None, *, first:
     return fit
 
 
-def small_epsilon_alternative(eps, values, fit: SlopeFit, region: Region | None, *,
+def small_epsilon_alternative(eps, values, fit: SlopeFit, region: Region | None, fit_range, *,
                               floor: float = 0.0, first: int = 0) -> SlopeFit | None:
     """The fit over the smallest-ε flat region (:class:`SmallestEpsilonRegion` with the
     tolerance of ``region``, from the same first ε), where it starts below ``fit``'s range;
-    else None.  Its stderr is the regression's until a caller bootstraps it."""
+    else None, and None for a given ``fit_range`` or a ``region`` that is already the
+    smallest-ε one.  Its stderr is the regression's until a caller bootstraps it."""
+    if fit_range is not None or isinstance(region, SmallestEpsilonRegion):
+        return None
     tol = region.tol if region is not None else LargestLinearRegion().tol
     small = fit_power_law(eps, values, region=SmallestEpsilonRegion(tol), floor=floor,
                           first=first)

@@ -41,7 +41,6 @@ from .. import portable
 from .sensitivity import (
     Region,
     SlopeFit,
-    SmallestEpsilonRegion,
     first_estimator_fit,
     fit_power_law,
     range_indices,
@@ -358,7 +357,7 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
     delta_se = float(np.sqrt(max(portable.quadratic_form(g, covs), 0.0))) if finite else np.nan
     # bootstrap within strata: resample each round's points inside their stratum
     groups = []
-    for r in range(len(sizes)):
+    for r in range(len(sizes) if n_boot > 0 else 0):
         gr = _groups(leaves[r])
         order = np.argsort(gr, kind="stable")
         _, start, cnt = np.unique(gr[order], return_index=True, return_counts=True)
@@ -380,13 +379,10 @@ def stratified_sensitivity(phase_pairs: Callable[[np.ndarray], np.ndarray],
     if n_boot > 0 and np.isfinite(fit.slope):
         boot = boot_slopes(fit.lo, fit.hi, np.random.default_rng(seed + 1))
         fit.stderr = float(np.nanstd(boot, ddof=1))
-    small = None
-    if fit_range is None and not isinstance(region, SmallestEpsilonRegion):
-        small = small_epsilon_alternative(eps, mean_f, fit, region, first=first)
-        if small is not None and n_boot > 0:
-            small.stderr = float(np.nanstd(boot_slopes(small.lo, small.hi,
-                                                       np.random.default_rng(seed + 2)),
-                                           ddof=1))
+    small = small_epsilon_alternative(eps, mean_f, fit, region, fit_range, first=first)
+    if small is not None and n_boot > 0:
+        small.stderr = float(np.nanstd(boot_slopes(small.lo, small.hi,
+                                                   np.random.default_rng(seed + 2)), ddof=1))
     return StratifiedResult(eps, mean_f, covs, fit, delta_se, points, f_all, weight, round_of,
                             edges, int(len(points) * epp), boot, float(resolvable),
                             small_epsilon=small)
