@@ -145,13 +145,14 @@ def calibrate(problem: PhaseProblem, rows: np.ndarray, n_total: int, check_point
                         peak, tuple(extras))
 
 
-def phase_cost(cfg: Config, workers: int | None = None) -> CostEstimate:
+def phase_cost(cfg: Config, workers: int | None = None, cycle=None) -> CostEstimate:
     """The cost of `fractaliso phase` on cfg: its grid's trajectories (and with
-    ``phase.gradient`` the gradient at each point)."""
+    ``phase.gradient`` the gradient at each point); ``cycle``: the config's cycle when the
+    caller has found it already."""
     from .common import execution_of, grid_points, phase_problem, resolve_model
 
     model, params = resolve_model(cfg)
-    problem, _ = phase_problem(cfg, model, params)
+    problem, _ = phase_problem(cfg, model, params, cycle)
     _, x0 = grid_points(cfg, model)
     ex = execution_of(cfg.execution, workers)
     return calibrate(problem, x0, len(x0), cfg.check.sample, check_cost_factor(cfg, problem),
@@ -187,15 +188,13 @@ def isostable_cost(cfg: Config, workers: int | None = None) -> CostEstimate:
     """The cost of `fractaliso isostable` on cfg: its grid's phases, and each point's ψ (the
     point followed until it is close to the cycle), timed on random points of the grid whose
     phases are computed first (after the cycle's part of the run, which it does in full)."""
-    from .common import execution_of, grid_points, phase_problem
+    from .common import grid_points, phase_problem
     from .isostable import prepare
 
     pre = prepare(cfg)
+    cost = phase_cost(cfg, workers, pre.cycle)
     problem, _ = phase_problem(cfg, pre.model, pre.params, pre.cycle)
     _, x0 = grid_points(cfg, pre.model)
-    ex = execution_of(cfg.execution, workers)
-    cost = calibrate(problem, x0, len(x0), cfg.check.sample, check_cost_factor(cfg, problem),
-                     ex.workers, cfg.seed, gradient=cfg.phase.gradient)
     order = np.random.default_rng(cfg.seed + 1).permutation(len(x0))
     sample = x0[order[:min(len(x0), 4 * MIN_SAMPLE * cost.workers)]]
     phases = compute_phases(problem, sample)
