@@ -23,7 +23,7 @@ import numpy as np
 from ..analysis.floquet import floquet_of
 from ..analysis.iprc import FiniteApproach, IprcResult, adjoint_prc, finite_approach
 from ..analysis.phase import geodesic_distance
-from ..analysis.prc import BoxCount, cycle_states, finite_prc, graph_box_dimension
+from ..analysis.prc import BoxCount, cycle_states, finite_prc, graph_box_dimension, perturbed_states
 from ..config import Config, ConfigError, resolved_json
 from ..execution.phases import run_phases
 from ..integrate.api import Integrator, failures
@@ -45,6 +45,11 @@ def _box(theta, z, window) -> BoxCount | None:
         return graph_box_dimension(theta, z, x_range=window)
     except ValueError:
         return None
+
+
+def direction_label(direction) -> str:
+    """How a pulse direction is named: its variable, or "e" for a vector."""
+    return direction if isinstance(direction, str) else "e"
 
 
 def psc_input(cfg: Config, out: Path | None = None, base: Path | None = None) -> Path | None:
@@ -156,11 +161,11 @@ def _finite_approach(cfg: Config, model, problem, states, z, ex) -> FiniteApproa
     pr = cfg.prc
     e_unit = direction_vector(model, pr.direction)
     amps = np.asarray(pr.amplitudes, dtype=float)
-    batch = np.vstack([states + a * e_unit[None, :] for a in amps] + [states])
+    batch = np.vstack([perturbed_states(states, a * e_unit) for a in amps] + [states])
     res, _ = run_phases(problem, batch, **{**ex.chunked(), "progress": False},
                         label=f"{cfg.name} finite")
     ph = res.phase.reshape(len(amps) + 1, len(states))
-    label = pr.direction if isinstance(pr.direction, str) else "e"
+    label = direction_label(pr.direction)
     return finite_approach(amps, e_unit, label, ph[:-1], ph[-1], z)
 
 
@@ -183,7 +188,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     cy = cfg.cycle
     tight = Integrator(cy.method, cy.rtol, cy.atol)
     e_unit = direction_vector(model, pr.direction)
-    label = pr.direction if isinstance(pr.direction, str) else "e"
+    label = direction_label(pr.direction)
     amps = np.asarray(pr.amplitudes, dtype=float)
 
     theta_full, states_full = cycle_states(model, params, cycle,
@@ -201,7 +206,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     blocks = []
     for _, st, _ in sets:
         for a in amps:
-            blocks.append(st + a * e_unit[None, :])
+            blocks.append(perturbed_states(st, a * e_unit))
     if pr.reference == "computed":
         blocks.extend(st for _, st, _ in sets)
     else:
