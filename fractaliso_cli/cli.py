@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import inspect
 import sys
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Annotated
 
@@ -135,7 +136,7 @@ def _run_declared(command: Command, config: Path, quick: bool = False,
                   workers: int | None = None, scheduler: str | None = None,
                   fresh: bool = False, progress: bool = True, force: bool = False,
                   estimate: bool = False, **options) -> None:
-    from .commands import CommandError, Context, Interrupted, execute
+    from .commands import Context, execute
     from .commands.base import check_options
 
     check_options(out, scheduler)
@@ -143,20 +144,31 @@ def _run_declared(command: Command, config: Path, quick: bool = False,
     ctx = Context(config, cfg, text, chosen, out, workers=workers, scheduler=scheduler,
                   fresh=fresh, progress=progress, options=options, force=force,
                   estimate=estimate)
-    try:
+    with _exits():
         execute(command, ctx)
+
+
+_PROCESS = {"own": False}  # True when main() runs this process (not a test's CliRunner)
+
+
+@contextmanager
+def _exits(fast: bool = True):
+    """A CommandError ends the command with its message and code, an interrupt with its
+    message and 130 or 143 (with ``fast``, skipping the interpreter's teardown when main()
+    runs this process: the finished chunks are saved)."""
+    from .commands import CommandError, Interrupted
+
+    try:
+        yield
     except CommandError as exc:
         _fail(exc.message, exc.code)
     except Interrupted as exc:
         typer.echo(exc.message, err=True)
-        if _PROCESS["own"]:  # the finished chunks are saved: skip the interpreter's teardown
+        if fast and _PROCESS["own"]:
             from .execution.chunks import exit_now
 
             exit_now(exc.code)
         raise typer.Exit(exc.code) from None
-
-
-_PROCESS = {"own": False}  # True when main() runs this process (not a test's CliRunner)
 
 
 def _typer_command(command: Command):
@@ -227,13 +239,10 @@ def overlay_cmd(output: Annotated[Path, typer.Argument(help="the PNG to write")]
                 results: Annotated[list[Path], typer.Argument(help="psc result files (.psc.h5)")],
                 title: Annotated[str | None, typer.Option(help="figure title")] = None) -> None:
     """Draw several psc results in one figure (paper Figs. 10 and 11)."""
-    from .commands import CommandError
     from .commands.overlay import draw_overlay
 
-    try:
+    with _exits():
         curves = draw_overlay(results, output, title=title)
-    except CommandError as exc:
-        _fail(exc.message, exc.code)
     for c in curves:
         typer.echo(f"{c['label']}: beta = {c['beta']:.3f} +- {c['alpha_stderr']:.3f}"
                    + (f" (paper {c['beta_paper']:.2f})" if c["beta_paper"] is not None else ""))
@@ -278,13 +287,10 @@ def plot_cmd(result: Annotated[Path, typer.Argument(help="a result file (.h5) of
     """Redraw the figures of a result file without computing: its config, profile and numbers
     are in the file (phase, cycle, psc, place, study, sweep, ftle, trajectories, prc and
     network results)."""
-    from .commands import CommandError
     from .commands.redraw import redraw
 
-    try:
+    with _exits():
         figures = redraw(result, output, cmap=cmap, isochrons=isochrons, closeups=closeups)
-    except CommandError as exc:
-        _fail(exc.message, exc.code)
     typer.echo("wrote " + ", ".join(str(p) for p in figures))
 
 
@@ -354,20 +360,14 @@ def reproduce_cmd(
     (report.quick.* with --quick): every quantity beside the paper's value, with the band its
     method allows and the evidence for it; exit 1 if a row is outside its band (or a figure
     fails a check).  Results already in --out for the same config and profile are reused."""
-    from .commands import CommandError, Interrupted
     from .reproduce.session import Request, reproduce
 
     request = Request(quick=quick, only=tuple(only) if only else None, out=out, root=root,
                       record=record, accept=tuple(accept) if accept else None,
                       measure_spread=measure_spread, report_only=report_only, workers=workers,
                       scheduler=scheduler)
-    try:
+    with _exits(fast=False):
         failed = reproduce(request, typer.echo)
-    except CommandError as exc:
-        _fail(exc.message, exc.code)
-    except Interrupted as exc:
-        typer.echo(exc.message, err=True)
-        raise typer.Exit(exc.code) from None
     if failed:
         raise typer.Exit(1)
 
