@@ -17,6 +17,7 @@ from fractaliso_cli.config import validate_config
 from fractaliso_cli.experiments import prc
 
 from .closed_forms import MU, OMEGA, B, number_after, stuart_landau
+from .naive import vdp_adjoint, vdp_period
 
 runner = CliRunner()
 TWO_PI = 2 * math.pi
@@ -73,38 +74,11 @@ def test_stuart_landau_matches_the_closed_form_end_to_end(tmp_path):
 
 
 def _vdp_cycle_and_adjoint(mu, x0, n, periods=8):
-    """Independent reference: the Van der Pol cycle through x0 (its period from a return to
-    x = x0[0] going the same way), and Z at t_k = k T0/n from x0 by the adjoint equation
-    Z' = −Jᵀ Z integrated backward over ``periods`` periods, normalised by Z · F = ω0."""
-    def f(t, u):
-        return [u[1], mu * (1 - u[0] ** 2) * u[1] - u[0]]
-
-    def back(t, u):
-        return u[0] - x0[0]
-
-    back.direction = 1.0 if f(0, x0)[0] > 0 else -1.0
-    probe = solve_ivp(f, (0.0, 20.0), x0, method="DOP853", rtol=1e-12, atol=1e-12,
-                      events=back)
-    t_ret = probe.t_events[0]
-    period = float(t_ret[t_ret > 1.0][0])
-    cyc = solve_ivp(f, (0.0, period), x0, method="DOP853", rtol=1e-12, atol=1e-14,
-                    dense_output=True)
-
-    def x_at(t):
-        return cyc.sol(np.mod(t, period))
-
-    def adj(t, z):
-        x, y = x_at(t)
-        j = np.array([[0.0, 1.0], [-2 * mu * x * y - 1.0, mu * (1 - x * x)]])
-        return -j.T @ z
-
-    sol = solve_ivp(adj, (periods * period, 0.0), [1.0, 0.0], method="DOP853", rtol=1e-12,
-                    atol=1e-14, dense_output=True)
-    t = period * np.arange(n) / n
-    z, x = sol.sol(t), x_at(t)
-    fx = np.array([x[1], mu * (1 - x[0] ** 2) * x[1] - x[0]])
-    omega0 = TWO_PI / period
-    return period, x.T, (z * (omega0 / np.sum(z * fx, axis=0))).T
+    """Independent reference: the Van der Pol cycle through x0 (its period from scipy), and Z
+    at t_k = k T0/n from x0 by the adjoint equation (tests/naive.py)."""
+    period = vdp_period(mu, x0)
+    states, z = vdp_adjoint(mu, x0, period, period * np.arange(n) / n, periods)
+    return period, states, z
 
 
 VDP_PHASE = {"omega0": "computed", "window": "last_period", "horizon": 60.0, "rtol": 1e-10}

@@ -7,13 +7,14 @@ import textwrap
 import h5py
 import numpy as np
 import pytest
-from scipy.integrate import solve_ivp
 from typer.testing import CliRunner
 
 from fractaliso_cli.analysis.prc import finite_prc, graph_box_dimension, wrap_pi
 from fractaliso_cli.cli import app
 from fractaliso_cli.config import validate_config
 from fractaliso_cli.experiments import prc
+
+from .naive import vdp_adjoint
 
 runner = CliRunner()
 TWO_PI = 2 * math.pi
@@ -65,34 +66,6 @@ def test_radial_clock_prc_matches_closed_form_for_small_and_large_e():
     assert np.abs(res.full.z[1]).max() > 0.3  # the large pulse moves phases a lot
 
 
-def _adjoint_prc(mu, x0, period, omega0, thetas, periods=12):
-    """∇Θ along the Van der Pol cycle by the adjoint equation Z' = −J(x)ᵀ Z, integrated
-    backward over many periods with scipy DOP853 and normalised so that Z · F = ω0."""
-    def f(t, x):
-        return [x[1], mu * (1 - x[0] ** 2) * x[1] - x[0]]
-
-    cyc = solve_ivp(f, (0, period), x0, method="DOP853", rtol=1e-12, atol=1e-12,
-                    dense_output=True)
-
-    def x_at(t):
-        return cyc.sol(np.mod(t, period))
-
-    def adj(t, z):
-        x, y = x_at(t)
-        j = np.array([[0.0, 1.0], [-2 * mu * x * y - 1.0, mu * (1 - x * x)]])
-        return -j.T @ z
-
-    t_end = periods * period
-    sol = solve_ivp(adj, (t_end, 0.0), [1.0, 0.0], method="DOP853", rtol=1e-11, atol=1e-12,
-                    dense_output=True)
-    t = thetas / omega0  # θ = ω0 t from x^γ(0) = x0
-    z = sol.sol(t)
-    x = x_at(t)
-    fx = np.array([x[1], mu * (1 - x[0] ** 2) * x[1] - x[0]])
-    z = z * (omega0 / np.sum(z * fx, axis=0))
-    return z  # (2, m)
-
-
 def test_vdp_finite_prc_over_amplitude_matches_adjoint_prc():
     cfg = _cfg("vdp", {"direction": "x", "amplitude": [1e-3, 1e-2], "points": 64,
                        "check_points": 8},
@@ -101,7 +74,8 @@ def test_vdp_finite_prc_over_amplitude_matches_adjoint_prc():
     res = prc.run(cfg, workers=2, progress=False)
     assert res.check_error < 1e-8
     th = res.full.theta
-    z_inf = _adjoint_prc(1.0, res.full.states[0], res.cycle.period, res.cycle.omega0, th)[0]
+    z_inf = vdp_adjoint(1.0, res.full.states[0], res.cycle.period, th / res.cycle.omega0,
+                        periods=12)[1][:, 0]
     assert np.abs(z_inf).max() > 0.5
     errs = [np.abs(res.full.z[k] / a - z_inf).max() for k, a in enumerate(res.amplitudes)]
     # O(‖e‖): about 10 times smaller for a 10 times smaller pulse, and small.
