@@ -111,3 +111,79 @@ def test_the_cycle_sweep_figure_draws_the_floquet_modulus(tmp_path):
     without = dict(data, floquet_modulus=np.full(4, np.nan))  # maps: no multipliers
     assert len(plot_sweep(SweepResult("cycle", "a", "m", values, without,
                                       np.zeros(4))).axes) == 2
+
+
+# A map's invariant circle: multipliers per iteration from the Lyapunov exponents.
+
+_SKEW_MAP = """name = "skew"
+[model]
+name = "skew_map"
+kind = "map"
+variables = ["x", "y"]
+parameters = {{ g = {g}, c = 0.05, omega = 0.6180339887498949, b = 0.02 }}
+moduli = {{ y = 1.0 }}
+observable = "y"
+start = [0.3, 0.1]
+horizon = 100
+[model.auxiliary]
+yn = "y + omega + b * sin(2 * pi * y)"
+[model.equations]
+x = "g * (x - 0.3 - c * cos(2 * pi * y)) + 0.3 + c * cos(2 * pi * yn)"
+y = "yn"
+[phase]
+omega0 = "computed"
+"""
+
+
+def test_a_conjugated_skew_map_has_its_normal_multiplier_and_a_neutral_tangent(tmp_path):
+    """x' = g (x − h(y)) + h(y'), y' = y + Ω + b sin 2πy with h(y) = 0.3 + c cos 2πy: in
+    u = x − h(y) the map is u' = g u over a circle diffeomorphism conjugate to a rotation, so
+    the circle x = h(y) has the normal multiplier g exactly (its sign: that of det J) and the
+    tangent one 1 (a circle map conjugate to an irrational rotation has exponent 0)."""
+    for g in (0.5, -0.5):
+        cfg = tmp_path / f"skew{g}.toml"
+        cfg.write_text(_SKEW_MAP.format(g=g))
+        r = CliRunner().invoke(app, ["cycle", str(cfg), "--out", str(tmp_path)])
+        assert r.exit_code == 0, r.output
+        assert "multipliers per iteration (Lyapunov; stable circle" in r.output
+        with h5py.File(tmp_path / "skew.cycle.h5", "r") as f:
+            mu = f["floquet_multipliers"][()]
+            assert "monodromy" not in f
+            assert f.attrs["floquet_trivial_error"] < 1e-12
+        np.testing.assert_allclose(mu.real, [1.0, g], atol=1e-12)
+        assert np.all(mu.imag == 0.0)
+
+
+def test_the_linear_circle_map_has_multiplier_gamma():
+    """Fig. 1(b)'s map x' = γ(x − ν0) + ν0, y' = y + x: J = [[γ, 0], [1, 1]] on x = ν0, so the
+    multipliers are exactly 1 and γ."""
+    from fractaliso_cli.analysis.cycle import map_circle
+
+    m = get_model("fig1b_map")
+    p = m.parameter_vector()
+    cyc = map_circle(m, p, np.array(m.reference.point), observable=1, angle_variable=1,
+                     n_transient=1000, n_average=100_000, with_floquet=True)
+    np.testing.assert_allclose(cyc.floquet.multipliers.real, [1.0, p[1]], rtol=1e-13)
+    assert cyc.floquet.stable and cyc.floquet.monodromy is None
+
+
+def test_the_mezic_map_multipliers_multiply_to_the_average_jacobian_determinant():
+    """The sum of the Lyapunov exponents is ⟨log |det J|⟩ along the orbit (det of the product
+    is the product of dets), here from the map's Jacobian written out again with numpy; the
+    tangent exponent is 0 on the circle."""
+    from fractaliso_cli.analysis.cycle import birkhoff_weights, map_circle
+    from fractaliso_cli.integrate import api
+
+    m = get_model("mezic_map")
+    p = m.parameter_vector()
+    a, gamma = p
+    cyc = map_circle(m, p, np.array(m.reference.point), observable=1, angle_variable=1,
+                     with_floquet=True)
+    fl = cyc.floquet
+    assert fl.trivial_error < 1e-12
+    y = api.map_orbit(m, cyc.point, p, 20_000)[:, 1]
+    s, c = np.sin(2 * np.pi * y), np.cos(2 * np.pi * y)
+    det = (1 - gamma) * (1 + 2 * np.pi * a * c) - 4 * np.pi * a * s * c
+    np.testing.assert_allclose(np.sum(fl.exponents.real),
+                               birkhoff_weights(len(y)) @ np.log(np.abs(det)), atol=1e-13)
+    assert fl.stable and 0.9 < fl.multipliers[1].real < 0.95

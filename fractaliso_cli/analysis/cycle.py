@@ -24,7 +24,7 @@ from ..integrate import api
 from ..integrate.api import Integrator
 from ..models.base import Model
 from ..models.observable import Observable
-from .floquet import Floquet, FloquetFailed, floquet
+from .floquet import Floquet, FloquetFailed, circle_floquet, floquet
 
 TWO_PI = 2.0 * math.pi
 
@@ -42,8 +42,8 @@ class CycleResult:
     ``phases`` (k,) and ``points`` (k, n): states of phase θ_k = 2πk/k_total, ``phase_of_point``
     θ_c, ``returns`` the number of periods averaged, ``return_error`` the relative distance of
     the last return to the first crossing (a measure of convergence onto the cycle);
-    ``floquet``: the cycle's Floquet multipliers from ``point`` (:mod:`.floquet`; ODEs, when
-    asked for).
+    ``floquet``: the cycle's Floquet multipliers from ``point``, or a map's circle's per
+    iteration (:mod:`.floquet`; when asked for).
     """
 
     period: float
@@ -195,8 +195,9 @@ def ode_cycle_sample(model: Model, params: np.ndarray, start: np.ndarray, *,
 def map_circle(model: Model, params: np.ndarray, start: np.ndarray, *,
                observable: Observable | int,
                angle_variable: int, n_transient: int = 100_000, n_average: int = 1_000_000,
-               n_points: int = 1000) -> CycleResult:
-    """The attracting invariant circle of a map and its rotation number."""
+               n_points: int = 1000, with_floquet: bool = False) -> CycleResult:
+    """The attracting invariant circle of a map and its rotation number; ``with_floquet``:
+    also its multipliers per iteration (:func:`.floquet.circle_floquet`)."""
     params = np.asarray(params, dtype=np.float64)
     nu, x_c = _rotation(model, params, start, angle_variable, n_transient, n_average)
     omega0 = TWO_PI * nu
@@ -211,8 +212,9 @@ def map_circle(model: Model, params: np.ndarray, start: np.ndarray, *,
     order = np.argsort(orbit_phase)
     idx = np.searchsorted(orbit_phase[order], phases).clip(0, len(orbit) - 1)
     points = orbit[order][idx]
+    multipliers = circle_floquet(model, params, orbit) if with_floquet else None
     return CycleResult(1.0 / nu, omega0, x_c, ranges, orbit_phase[order][idx], points, theta_c,
-                       n_average, 0.0)
+                       n_average, 0.0, multipliers)
 
 
 def _rotation(model, params, start, angle_variable, n_transient, n_average):

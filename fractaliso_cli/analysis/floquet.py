@@ -6,10 +6,21 @@ M' = J(γ(t)) M, M(0) = I over one period.  Its eigenvalues μ_k are the Floquet
 the cycle, M(T0) F(γ(0)) = F(γ(T0)) = F(γ(0))); its distance from 1 measures how accurately
 M(T0) was computed.  The cycle is orbitally stable when every other |μ_k| < 1; the slowest
 decaying one gives the isostable coordinate's eigenvalue (Mauroy, Mezić & Moehlis 2013).
+
+A map's invariant circle with an irrational rotation number has no period and no monodromy
+matrix.  Its multipliers per iteration are e^{λ_k}, with λ_k the Lyapunov exponents of the
+Jacobian cocycle J(x_t) along an orbit on the circle (Benettin's QR: J(x_t) Q_t = Q_{t+1} R_t,
+λ_k = ⟨log |R_t,kk|⟩).  Along the circle the average is the weighted Birkhoff one, which
+converges faster than any power of the orbit's length on a quasi-periodic circle (Das, Sander &
+Yorke 2017).  The tangent exponent is 0 on the circle, so its multiplier's distance from 1 is
+the accuracy figure, as for a cycle.  QR gives moduli: in two dimensions the normal
+multiplier's sign is that of det J when it keeps one sign along the orbit (the tangent one is
+positive on a circle whose map preserves its orientation).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,13 +34,13 @@ from ..models.base import Model
 @dataclass(frozen=True)
 class Floquet:
     """``multipliers`` (n,) complex: the trivial one first, then by decreasing modulus;
-    ``exponents`` (n,) complex, log(μ)/T0 (principal branch); ``trivial_error`` = |μ_0 − 1|;
-    ``monodromy`` (n, n) M(T0)."""
+    ``exponents`` (n,) complex, log(μ)/T0 (principal branch; a map's: per iteration);
+    ``trivial_error`` = |μ_0 − 1|; ``monodromy`` (n, n) M(T0) (None for a map's circle)."""
 
     multipliers: np.ndarray
     exponents: np.ndarray
     trivial_error: float
-    monodromy: np.ndarray
+    monodromy: np.ndarray | None
 
     @property
     def stable(self) -> bool:
@@ -76,3 +87,47 @@ def floquet_of(matrix: np.ndarray, period: float) -> Floquet:
 def floquet(model: Model, params, point, period: float, integrator: Integrator) -> Floquet:
     """The Floquet multipliers of the cycle through ``point`` with period ``period``."""
     return floquet_of(monodromy(model, params, point, period, integrator), period)
+
+
+def jacobians(model: Model, params, states) -> np.ndarray:
+    """J(x) at each row of ``states`` (m, n) -> (m, n, n)."""
+    _, jac = model.compiled()
+    p = np.ascontiguousarray(params, dtype=np.float64)
+    states = np.ascontiguousarray(states, dtype=np.float64)
+    out = np.zeros((len(states), model.dim, model.dim))
+    for k in range(len(states)):
+        jac(states[k], p, out[k])
+    return out
+
+
+def lyapunov_logs(jacs: np.ndarray) -> np.ndarray:
+    """log |R_t,kk| (m, n) of Benettin's QR along the Jacobian cocycle ``jacs`` (m, n, n):
+    J_t Q_t = Q_{t+1} R_t with Q_0 = I."""
+    q = np.eye(jacs.shape[1])
+    logs = np.empty(jacs.shape[:2])
+    for t, jac in enumerate(jacs):
+        q, r = np.linalg.qr(jac @ q)
+        logs[t] = portable.log(np.abs(np.diag(r)))
+    return logs
+
+
+def circle_floquet(model: Model, params, orbit: np.ndarray) -> Floquet:
+    """The multipliers per iteration of a map's invariant circle from an ``orbit`` (m, n) on
+    it: e^{λ_k} with λ_k the weighted Birkhoff averages of Benettin's log |R_kk|, the trivial
+    (tangent) one first.  ``monodromy`` is None."""
+    from .cycle import birkhoff_weights
+
+    jacs = jacobians(model, params, orbit)
+    weights = birkhoff_weights(len(orbit))
+    exponents = weights @ lyapunov_logs(jacs)
+    trivial = int(np.argmin(np.abs(exponents)))
+    rest = np.delete(exponents, trivial)
+    rest = rest[np.argsort(-rest, kind="stable")]
+    exponents = np.concatenate([[exponents[trivial]], rest]).astype(np.complex128)
+    multipliers = portable.exp(exponents.real).astype(np.complex128)
+    if model.dim == 2:
+        det = np.linalg.det(jacs)
+        if np.all(det < 0.0):
+            multipliers[1] = -multipliers[1]
+            exponents[1] += 1j * np.pi
+    return Floquet(multipliers, exponents, abs(math.expm1(exponents[0].real)), None)

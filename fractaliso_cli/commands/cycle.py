@@ -18,7 +18,7 @@ def run(ctx, path):
     model, params = resolve_model(ctx.cfg)
     check_observable(ctx.cfg, model, params)  # g places the cycle's phase marks
     try:
-        return model, find_cycle(ctx.cfg, model, params, with_floquet=model.kind == "ode")
+        return model, find_cycle(ctx.cfg, model, params, with_floquet=True)
     except ConfigError:
         raise
     except (CycleNotFound, ValueError) as exc:
@@ -69,8 +69,12 @@ def show(res, ctx):
     _echo(f"  point on cycle: ({', '.join(f'{v:.10g}' for v in cyc.point)})")
     if cyc.floquet is not None:
         fl = cyc.floquet
-        _echo(f"  Floquet multipliers ({'stable' if fl.stable else 'UNSTABLE'} cycle; "
-              f"trivial one within {fl.trivial_error:.1e} of 1):")
+        if model.kind == "map":
+            _echo(f"  multipliers per iteration (Lyapunov; {'stable' if fl.stable else 'UNSTABLE'}"
+                  f" circle; the tangent one within {fl.trivial_error:.1e} of 1):")
+        else:
+            _echo(f"  Floquet multipliers ({'stable' if fl.stable else 'UNSTABLE'} cycle; "
+                  f"trivial one within {fl.trivial_error:.1e} of 1):")
         for mu, lam in zip(fl.multipliers, fl.exponents):
             _echo(f"    mu = {_complex(mu)}   exponent {_complex(lam)}")
 

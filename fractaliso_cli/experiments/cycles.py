@@ -82,14 +82,14 @@ def period_guess(cfg: Config, model: Model, params: np.ndarray, start: np.ndarra
 def find_cycle(cfg: Config, model: Model, params: np.ndarray,
                with_floquet: bool = False) -> CycleResult:
     """The attracting cycle (ODE) or invariant circle (map) from cfg.cycle's start;
-    ``with_floquet``: an ODE cycle's Floquet multipliers too."""
+    ``with_floquet``: the cycle's Floquet multipliers too (a map's circle: per iteration)."""
     cy = cfg.cycle
     start = cycle_start(cfg, model)
     observable = observable_of_config(cfg, model)
     if model.kind == "map":
         return map_circle(model, params, start, observable=observable,
                           angle_variable=angle_variable(model, observable),
-                          n_points=cy.n_points)
+                          n_points=cy.n_points, with_floquet=with_floquet)
     return ode_cycle(model, params, start, period_guess=period_guess(cfg, model, params, start),
                      observable=observable, integrator=_cycle_integrator(cfg),
                      transient_periods=cy.transient_periods, returns=cy.returns,

@@ -49,7 +49,7 @@ def cycle_arrays(config_json: str, rows: np.ndarray) -> dict[str, np.ndarray]:
         at = config_at(cfg, value)
         model, params = resolve_model(at)
         try:
-            cyc = find_cycle(at, model, params, with_floquet=model.kind == "ode")
+            cyc = find_cycle(at, model, params, with_floquet=True)
         except (CycleNotFound, ValueError):
             continue
         out["period"][i], out["omega0"][i], out["status"][i] = cyc.period, cyc.omega0, 0

@@ -39,7 +39,8 @@ def read_cycle(path: Path, model):
         floquet = None
         if "floquet_multipliers" in f:
             floquet = Floquet(f["floquet_multipliers"][()], f["floquet_exponents"][()],
-                              float(a["floquet_trivial_error"]), f["monodromy"][()])
+                              float(a["floquet_trivial_error"]),
+                              f["monodromy"][()] if "monodromy" in f else None)
         cycle = CycleResult(float(a["period"]), float(a["omega0"]), f["cycle/point"][()],
                             f["cycle/ranges"][()], f["cycle_phase"][()], f["points"][()],
                             float(a["phase_of_point"]), int(a["returns"]),

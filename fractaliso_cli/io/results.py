@@ -137,8 +137,9 @@ def write_cycle(path: Path, cycle: CycleResult, *, model, omega0_paper: float, c
         coords["floquet"] = np.arange(len(fl.multipliers))
         data["floquet_multipliers"] = (("floquet",), fl.multipliers)
         data["floquet_exponents"] = (("floquet",), fl.exponents)
-        coords["column"] = np.arange(model.dim)
-        data["monodromy"] = (("variable", "column"), fl.monodromy)
+        if fl.monodromy is not None:
+            coords["column"] = np.arange(model.dim)
+            data["monodromy"] = (("variable", "column"), fl.monodromy)
         attrs["floquet_trivial_error"] = fl.trivial_error
         attrs["floquet_stable"] = int(fl.stable)
     group = {k: members[k] for k in ("ranges", "point")}

@@ -34,8 +34,11 @@ _KNOWN = {
     "ranges": ("range of each variable on the cycle", "model units"),
     "floquet": ("index of the Floquet multiplier (0: the trivial one, then by decreasing "
                 "modulus)", "1"),
-    "floquet_multipliers": ("Floquet multipliers: eigenvalues of the monodromy matrix", "1"),
-    "floquet_exponents": ("Floquet exponents log(multiplier) / T0", "1 / model time units"),
+    "floquet_multipliers": ("Floquet multipliers: eigenvalues of the monodromy matrix (a "
+                            "map's invariant circle: e^λ per iteration, λ its Lyapunov "
+                            "exponents)", "1"),
+    "floquet_exponents": ("Floquet exponents log(multiplier) / T0 (a map's: per iteration)",
+                          "1 / model time units"),
     "monodromy": ("monodromy matrix M(T0) from the cycle point", "1"),
     "mean_f_stderr": ("standard error of the stratified estimate of ⟨f⟩(ε)", "rad"),
     "gradient": ("phase gradient ∂Θ/∂x_k along each state variable: Im(∂A/∂x_k / A) from the "
