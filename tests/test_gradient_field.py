@@ -194,8 +194,8 @@ def test_a_gradient_along_a_line_has_the_variable_dimension(tmp_path):
 
 BAD = {  # model, [phase] lines besides gradient = true, other tables, the field, words said
     "map": ("mezic_map", "", "", "phase.gradient", "map"),
-    "expression": ("vdp", 'observable = "x**2 + y"\n', "", "phase.observable",
-                   "state variable"),
+    "expression": ("vdp", 'observable = "x / 0 + y"\n', "", "phase.observable",
+                   "divides by zero"),
     "adaptive": ("vdp", 'adaptive = true\nwindow = "last_period"\n', "", "phase.gradient",
                  "adaptive = false"),
     "sweep": ("vdp", "", '[sweep]\nof = "phase"\nparameter = "mu"\nvalues = [1.0, 2.0]\n',

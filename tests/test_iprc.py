@@ -73,6 +73,31 @@ def test_stuart_landau_matches_the_closed_form_end_to_end(tmp_path):
     np.testing.assert_array_equal(ds.iprc_gradient.values, zb)
 
 
+def test_an_expression_observable_gives_the_same_gradient_in_closed_form(tmp_path):
+    """Any g with a first harmonic gives the same isochrons, so ∇Θ does not depend on it: with
+    the complex expression g = x³ + iy (its derivatives by sympy, averaged against Φ) both the
+    infinitesimal PRC and the phase-gradient field equal the Stuart–Landau closed form
+    ∇Θ = (−y − b x, x − b y) / r², on the cycle and off it."""
+    text = stuart_landau("t_iprc_expr") + 'observable = "x**3 + 1j*y"\n'
+    cfg = tmp_path / "sl.toml"
+    cfg.write_text(text + '[prc]\nkind = "infinitesimal"\npoints = 32\n')
+    ds = fi.prc(cfg, out=tmp_path, progress=False)
+    x, y = ds.states.values.T
+    r2 = x * x + y * y
+    exact = np.column_stack([(-y - B * x) / r2, (x - B * y) / r2])
+    assert np.abs(ds.iprc_adjoint.values - exact).max() <= 1e-8
+    assert np.abs(ds.iprc_gradient.values - exact).max() <= 1e-8
+
+    grid = {"axes": {"x": {"start": 0.4, "stop": 1.6, "num": 3},
+                     "y": {"start": -0.8, "stop": 0.9, "num": 2}}}
+    cfg.write_text(text.replace("[phase]\n", "[phase]\ngradient = true\n"))
+    field = fi.phase(cfg, out=tmp_path, workers=1, progress=False, grid=grid)
+    xx, yy = np.meshgrid(field.x.values, field.y.values, indexing="xy")
+    r2 = xx * xx + yy * yy
+    exact = np.stack([(-yy - B * xx) / r2, (xx - B * yy) / r2], axis=-1)
+    assert np.abs(field.gradient.values - exact).max() <= 1e-8
+
+
 def _vdp_cycle_and_adjoint(mu, x0, n, periods=8):
     """Independent reference: the Van der Pol cycle through x0 (its period from scipy), and Z
     at t_k = k T0/n from x0 by the adjoint equation (tests/naive.py)."""
@@ -148,9 +173,9 @@ BAD = {
     "no cycle": ('[model]\nname = "t_decay"\nkind = "ode"\nvariables = ["x", "y"]\n'
                  '[model.equations]\nx = "-x"\ny = "-y"\n'
                  '[prc]\nkind = "infinitesimal"\npoints = 32\n', "cycle.start", "cycle"),
-    "expression": ('[model]\nname = "vdp"\n[phase]\nobservable = "x**2 + y"\n'
+    "expression": ('[model]\nname = "vdp"\n[phase]\nobservable = "x / 0 + y"\n'
                    '[prc]\nkind = "infinitesimal"\npoints = 32\n', "phase.observable",
-                   "state variable"),
+                   "divides by zero"),
     "finite without direction": ('[model]\nname = "vdp"\n[prc]\npoints = 32\n',
                                  "prc.direction", "direction"),
     "one amplitude to approach": ('[model]\nname = "vdp"\n[prc]\nkind = "infinitesimal"\n'

@@ -9,7 +9,8 @@ shrink, so errors die out; Z · F = ω0 is restored at each step and the largest
 
 (b) Gradient of the Fourier average: Θ = arg A with A(x) = (1/L) ∫_window g(φ(t, x)) e^{−iω0 t} dt,
 so ∇Θ = Im(∇A / A); for g = x_j, ∂A/∂x_k is the Fourier average of Φ_{jk}(t), a state
-component of the variational system (:mod:`.variational`).
+component of the variational system, and for an expression g that of Σ_j ∂g/∂x_j Φ_jk
+(:mod:`.variational`).
 """
 
 from __future__ import annotations
@@ -23,11 +24,12 @@ from .. import portable
 from ..integrate import api
 from ..integrate.api import Integrator
 from ..models.base import Model
+from ..models.observable import Observable
 from .cycle import CycleNotFound, CycleResult
 from .floquet import FloquetFailed, monodromy, real_eigenvector
 from .phase import PhaseProblem
 from .prc import finite_prc
-from .variational import phi_index, variational_model
+from .variational import gradient_observables, variational_model
 
 
 def vector_field(model: Model, params, states) -> np.ndarray:
@@ -101,18 +103,21 @@ class GradientPrc:
     status: np.ndarray
 
 
-def gradient_prc(model: Model, params, states: np.ndarray, *, omega: float, variable: int,
-                 t_end: float, t_window: float, integrator: Integrator,
-                 lanes="auto") -> GradientPrc:
-    """∇Θ at each row of ``states`` (N, n) for g = x[variable]: n + 1 Fourier averages of the
-    variational system over [t_window, t_end] (A, then ∂A/∂x_k from Φ_{variable, k})."""
+def gradient_prc(model: Model, params, states: np.ndarray, *, omega: float,
+                 observable: Observable | int, t_end: float, t_window: float,
+                 integrator: Integrator, lanes="auto") -> GradientPrc:
+    """∇Θ at each row of ``states`` (N, n) for g = ``observable`` (an int: that state
+    variable): n + 1 Fourier averages of the variational system over [t_window, t_end] (A,
+    then ∂A/∂x_k; :func:`.variational.gradient_observables`)."""
     states = np.ascontiguousarray(states, dtype=np.float64)
     n_pts, n = states.shape
+    if not isinstance(observable, Observable):
+        observable = Observable(text=model.variables[int(observable)], index=int(observable))
     aug = variational_model(model)
     y0 = np.hstack([states, np.tile(np.eye(n).ravel(), (n_pts, 1))])
     status = np.zeros(n_pts, dtype=np.int64)
     averages = []
-    for obs in [variable] + [phi_index(n, variable, k) for k in range(n)]:
+    for obs in gradient_observables(model, observable):
         res = api.ode_fourier_averages(aug, y0, params, omega=omega, observable=obs,
                                        t_end=t_end, t_window=t_window, integrator=integrator,
                                        radius=math.inf, lanes=lanes)

@@ -4,6 +4,10 @@ Y = (x, Φ) with x' = F(x), Φ' = J(x) Φ, Φ(0) = I, Φ stored row-major after 
 components): Φ_{jk}(t) = ∂φ_j(t, x)/∂x_k is state component n + j n + k.  The kernels then
 give, for g = x_j, the Fourier averages of Φ_{jk}, i.e. ∂A/∂x_k with no kernel code of its own.
 
+For an expression g, ∂A/∂x_k is the Fourier average of Σ_j ∂g/∂x_j(x) Φ_jk, an expression
+observable of the variational system built from sympy's derivatives of g
+(:func:`gradient_observables`).
+
 Its ``rhs`` calls the model's compiled ``rhs`` and ``jac``; the module is generated, written to
 the kernel cache (:func:`~fractaliso_cli.models.generated.load_generated`) under a name that
 hashes its text and the model's kernel key (the model's own source), so an edited model gets a
@@ -21,12 +25,14 @@ from dataclasses import fields
 from ..integrate.codegen import kernel_key
 from ..models.base import Model
 from ..models.generated import load_generated
+from ..models.observable import Observable, compiled_observable, derivative_parts
 
 RHS_NAME = "variational_rhs"
 JAC_NAME = "variational_jac"
 
 _LOCK = threading.RLock()
 _MODELS: dict[tuple, Model] = {}
+_GRADIENT_OBSERVABLES: dict[tuple, list] = {}
 
 
 def phi_index(n: int, j: int, k: int) -> int:
@@ -100,3 +106,34 @@ def variational_model(model: Model) -> Model:
         out = Model(**base)
         _MODELS[ident] = out
         return out
+
+
+def gradient_observables(model: Model, observable: Observable) -> list[Observable | int]:
+    """The observables of :func:`variational_model` whose Fourier averages are A and then
+    ∂A/∂x_k, k = 0..n−1, for g = ``observable`` of ``model``: for g = x_j the state components
+    x_j and Φ_jk; for an expression g itself and Σ_j ∂g/∂x_j Φ_jk.  Raises UserModelError
+    (naming phase.observable) where a derivative of g cannot be compiled."""
+    n = model.dim
+    if observable.is_variable:
+        j = observable.index
+        return [j] + [phi_index(n, j, k) for k in range(n)]
+    aug = variational_model(model)
+    key = (aug.module, observable.module)
+    with _LOCK:
+        found = _GRADIENT_OBSERVABLES.get(key)
+        if found is not None:
+            return found
+        d = derivative_parts(model, observable.spec)
+        found = [compiled_observable(aug, observable.text, observable.parts,
+                                     is_complex=observable.is_complex)]
+        names = model.variables
+        for k in range(n):
+            sums = []
+            for part in (0, 1):
+                terms = [f"{d[j][part]} * Phi_{names[j]}_{names[k]}" for j in range(n)
+                         if d[j][part] != "0.0"]
+                sums.append(" + ".join(terms) or "0.0")
+            found.append(compiled_observable(
+                aug, f"d({observable.text})/d{names[k]}", tuple(sums), is_complex=True))
+        _GRADIENT_OBSERVABLES[key] = found
+        return found

@@ -427,20 +427,29 @@ def has_cycle_start(cfg: Config, model) -> bool:
     return cycle_start_point(cfg, model) is not None
 
 
-def _require_variable_observable(cfg: Config, model, what: str, hint: str, path: str) -> None:
+def _require_differentiable_observable(cfg: Config, model, what: str, hint: str,
+                                       path: str) -> None:
     """``what`` differentiates the Fourier average of g through the variational system, which
-    needs g (phase.observable) to be a state variable."""
-    from ..models.observable import configured_observable
+    needs the derivatives of an expression g (phase.observable, or model.observable) to
+    compile."""
+    from ..models.observable import configured_observable, derivative_parts
+    from ..models.user import UserModelError
 
-    if not configured_observable(model, cfg.phase.observable).is_variable:
-        raise ConfigError("phase.observable", f"{what} differentiates the Fourier average of "
-                          "g through the variational system, which needs g to be a state "
-                          f"variable ({', '.join(model.variables)}), not an expression{hint}",
-                          path)
+    field = "phase.observable" if cfg.phase.observable is not None else "model.observable"
+    observable = configured_observable(model, cfg.phase.observable)
+    if observable.is_variable:
+        return
+    try:
+        derivative_parts(model, observable.spec, field)
+    except UserModelError as exc:
+        raise ConfigError(exc.field, f"{what} differentiates the Fourier average of g through "
+                          f"the variational system, and {exc.message}: give g as a state "
+                          f"variable ({', '.join(model.variables)}) or a differentiable "
+                          f"expression{hint}", path) from None
 
 
 def _check_iprc(cfg: Config, model, path: str) -> None:
-    """kind = "infinitesimal": an ODE with a cycle to start from, g a state variable, no
+    """kind = "infinitesimal": an ODE with a cycle to start from, g differentiable, no
     close-up."""
     if model.kind != "ode":
         raise ConfigError("prc.kind", f"the infinitesimal PRC ∇Θ is for ODEs; model "
@@ -451,7 +460,7 @@ def _check_iprc(cfg: Config, model, path: str) -> None:
                           f"model '{model.name}' has no point on or near a cycle to start the "
                           "cycle search from: give cycle.start (one value per variable: "
                           f"{', '.join(model.variables)})", path)
-    _require_variable_observable(cfg, model, "the infinitesimal PRC", "", path)
+    _require_differentiable_observable(cfg, model, "the infinitesimal PRC", "", path)
     if cfg.prc.closeup is not None:
         raise ConfigError("prc.closeup", "only the finite PRC has a close-up; remove it "
                           "(or use kind = \"finite\")", path)
@@ -465,13 +474,13 @@ def _check_iprc(cfg: Config, model, path: str) -> None:
 
 
 def _check_phase_gradient(cfg: Config, model, path: str) -> None:
-    """phase.gradient: an ODE, g a state variable, the fixed horizon."""
+    """phase.gradient: an ODE, g differentiable, the fixed horizon."""
     if model.kind != "ode":
         raise ConfigError("phase.gradient", f"the phase gradient ∇Θ integrates the variational "
                           f"system of an ODE; model '{model.name}' is a map: set gradient = "
                           "false (allowed: true for ODE models only)", path)
-    _require_variable_observable(cfg, model, "phase.gradient = true",
-                                 "; give a variable or set gradient = false", path)
+    _require_differentiable_observable(cfg, model, "phase.gradient = true",
+                                       ", or set gradient = false", path)
     if cfg.phase.adaptive:
         raise ConfigError("phase.gradient", "the phase gradient averages over one fixed "
                           "horizon for every point, and phase.adaptive = true stops each "

@@ -111,8 +111,8 @@ class PhaseSpec(_Strict):
     min_horizon: NonNegativeFloat = 0.0
     gradient: bool = Field(False, description="`fractaliso phase` on an ODE: also ∇Θ at every "
                            "grid point, Im(∇A / A) from the Fourier averages of the variational "
-                           "system over the same fixed horizon and window (g a state variable; "
-                           "not with adaptive)")
+                           "system over the same fixed horizon and window (g a state variable or "
+                           "a differentiable expression; not with adaptive)")
 
 
 class CheckSpec(_Strict):

@@ -36,7 +36,7 @@ def _gradient_rows(problem: PhaseProblem, rows: np.ndarray) -> dict[str, np.ndar
     the reasons of a NaN gradient that the kernels leave at status 0 (a zero or non-finite
     A, a non-finite derivative) set as a phase's."""
     g = gradient_prc(problem.model, np.asarray(problem.params), rows, omega=problem.omega0,
-                     variable=problem.observable.index, t_end=problem.horizon,
+                     observable=problem.observable, t_end=problem.horizon,
                      t_window=problem.window_start, integrator=problem.integrator,
                      lanes=problem.lanes)
     status = phase_status(g.average, g.status, rows)
@@ -45,9 +45,9 @@ def _gradient_rows(problem: PhaseProblem, rows: np.ndarray) -> dict[str, np.ndar
 
 
 def phase_gradient(problem: PhaseProblem, x0: np.ndarray, **run_options) -> GradientPrc:
-    """∇Θ = Im(∇A / A) at every row of ``x0`` (N, n), A the Fourier average of g = x_j over
-    the problem's fixed window and ∂A/∂x_k that of Φ_jk (n + 1 averages of the variational
-    system per point), chunked like the phases; ``run_options`` those of
+    """∇Θ = Im(∇A / A) at every row of ``x0`` (N, n), A the Fourier average of g over the
+    problem's fixed window and ∂A/∂x_k that of Σ_j ∂g/∂x_j Φ_jk (n + 1 averages of the
+    variational system per point), chunked like the phases; ``run_options`` those of
     :func:`~fractaliso_cli.execution.engine.run_chunked`.  ``average`` is left NaN."""
     fields = {"z": (np.float64, np.nan, problem.model.dim), "status": (np.int64, 0)}
     out, _ = run_chunked(partial(_gradient_rows, problem), np.ascontiguousarray(x0), fields,
@@ -77,7 +77,7 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     res, stats = run_phases(problem, x0, **ex.chunked(), checkpoint_for=checkpoint_for,
                             resolved=resolved, fresh=fresh, label=cfg.name)
     gradient = None
-    if cfg.phase.gradient:  # an ODE and a variable g (config.checks)
+    if cfg.phase.gradient:  # an ODE, g differentiable (config.checks)
         t0 = time.perf_counter()
         gradient = phase_gradient(
             problem, x0, **ex.chunked(),

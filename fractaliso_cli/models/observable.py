@@ -51,7 +51,9 @@ class Observable:
     variable's position, or -1 for an expression; ``is_complex``: whether Im g can be non-zero;
     ``module``: the generated module defining ``observe`` ("" for a state variable);
     ``parts``: numba source of Re g and Im g (empty for a state variable); ``source``: the
-    generated module's text, so that another process (a worker) can load it again.
+    generated module's text, so that another process (a worker) can load it again; ``spec``:
+    the expression as the config gives it (a string, or a pair as a tuple), for its
+    derivatives (:func:`derivative_parts`).
     """
 
     text: str
@@ -60,6 +62,7 @@ class Observable:
     module: str = ""
     parts: tuple[str, ...] = ()
     source: str = field(default="", repr=False)
+    spec: str | tuple[str, str] | None = field(default=None, repr=False, compare=False)
 
     @property
     def is_variable(self) -> bool:
@@ -125,8 +128,7 @@ def observable_of(model, spec, field: str = "phase.observable") -> Observable:
 def _build(model, spec, field: str) -> Observable:
     if isinstance(spec, str) and spec.strip() in model.variables:
         return variable_observable(model, spec.strip())
-    scope = {**{v: "variable" for v in model.variables},
-             **{p: "parameter" for p in model.parameters}}
+    scope = _scope(model)
     if isinstance(spec, str) and spec.strip().isidentifier() and spec.strip() not in scope:
         raise UserModelError(field, f"unknown variable {spec.strip()!r}; allowed: "
                                     f"{', '.join(model.variables)}")
@@ -137,12 +139,18 @@ def _build(model, spec, field: str) -> Observable:
         checked = [parse_expression(f"{field}[{i}]", t, scope) for i, t in enumerate(spec)]
         parts = tuple(kernel_code(c.tree) for c in checked)
         text = ", ".join(c.text for c in checked)
-        return _compiled(model, text, parts, is_complex=True)
+        return compiled_observable(model, text, parts, is_complex=True, spec=tuple(spec))
     checked = parse_expression(field, spec, scope, allow_complex=True)
     if not _has_imaginary(checked.tree):
-        return _compiled(model, checked.text, (kernel_code(checked.tree),), is_complex=False)
-    return _compiled(model, checked.text, _split_complex(field, checked, model),
-                     is_complex=True)
+        return compiled_observable(model, checked.text, (kernel_code(checked.tree),),
+                                   is_complex=False, spec=spec)
+    return compiled_observable(model, checked.text, _split_complex(field, checked, model),
+                               is_complex=True, spec=spec)
+
+
+def _scope(model) -> dict[str, str]:
+    return {**{v: "variable" for v in model.variables},
+            **{p: "parameter" for p in model.parameters}}
 
 
 def _has_imaginary(tree) -> bool:
@@ -167,6 +175,40 @@ def _split_complex(field: str, checked, model) -> tuple[str, str]:
                                     "[\"real part\", \"imaginary part\"]") from None
 
 
+def derivative_parts(model, spec, field: str = "phase.observable") -> list[tuple[str, str]]:
+    """numba source of (Re, Im) of ∂g/∂x_j for each state variable x_j of ``model``, g the
+    expression or pair ``spec`` (sympy's derivatives; Re and Im split as for g itself).
+
+    Raises :class:`UserModelError` naming ``field`` where a derivative cannot be compiled.
+    """
+    from .user.symbolic import _blame, namespace, sym_code, to_sympy
+
+    sp = namespace().sp
+    scope = _scope(model)
+    syms = {n: sp.Symbol(n, real=True) for n in (*model.variables, *model.parameters)}
+    if isinstance(spec, (list, tuple)):
+        checked = [parse_expression(f"{field}[{i}]", t, scope) for i, t in enumerate(spec)]
+        with _blame(checked[0]):
+            re = to_sympy(checked[0].tree, syms)
+        with _blame(checked[1]):
+            im = to_sympy(checked[1].tree, syms)
+    else:
+        checked = [parse_expression(field, spec, scope, allow_complex=True)]
+        with _blame(checked[0]):
+            g = to_sympy(checked[0].tree, syms)
+            re, im = (sp.expand_complex(g).as_real_imag() if _has_imaginary(checked[0].tree)
+                      else (g, sp.Integer(0)))
+    code = {s: n for n, s in syms.items()}
+    out = []
+    for v in model.variables:
+        with _blame(checked[0], v):
+            d_re = sym_code(sp.diff(re, syms[v]), code)
+        with _blame(checked[-1], v):
+            d_im = sym_code(sp.diff(im, syms[v]), code)
+        out.append((d_re, d_im))
+    return out
+
+
 def module_source(model, parts: tuple[str, ...], text: str) -> str:
     """Text of the generated module: ``observe(_x, _p, _obs, _g, _k)``."""
     unpack = [f"    {v} = _x[{i}]" for i, v in enumerate(model.variables)]
@@ -181,7 +223,10 @@ def module_source(model, parts: tuple[str, ...], text: str) -> str:
     return "\n".join(lines)
 
 
-def _compiled(model, text: str, parts: tuple[str, ...], *, is_complex: bool) -> Observable:
+def compiled_observable(model, text: str, parts: tuple[str, ...], *, is_complex: bool,
+                        spec=None) -> Observable:
+    """The expression observable of numba source ``parts`` (Re g, and Im g if complex) over
+    ``model``'s variables and parameters, its module generated and imported once per text."""
     source = module_source(model, parts, text)
     digest = hashlib.sha256(source.encode()).hexdigest()[:16]
     module = f"fractaliso_observable_{digest}"
@@ -189,7 +234,7 @@ def _compiled(model, text: str, parts: tuple[str, ...], *, is_complex: bool) -> 
         found = _COMPILED.get(module)
         if found is None:
             found = Observable(text=text, index=-1, is_complex=is_complex, module=module,
-                               parts=parts, source=source)
+                               parts=parts, source=source, spec=spec)
             found.load()
             _COMPILED[module] = found
     return found
