@@ -237,6 +237,18 @@ def test_recording_stores_the_platform_and_the_spread_run_stores_the_spread(tmp_
     job_runner.record_expectations([Row("psc:a", "S", "β", 0.5 + 1e-12, job="psc:a"),
                                     rows[1]], path, platform="p1")
     assert "spread" not in json.loads(path.read_text())["psc:a"]
+    # recorded on another platform with the same bits: the entry, its platform and spread
+    # with it, stays as it was; a row that moved there is this platform's, without a spread
+    job_runner.record_spread(spread_run, "p1", path)  # 2e-12 from the moved value
+    same = [Row("psc:a", "S", "β", 0.5 + 1e-12, job="psc:a"), rows[1]]
+    job_runner.record_expectations(same + [Row("cycle:c", "S", "ω0", 2.5, job="cycle:c")], path,
+                                   platform="p0", accept=["*"])
+    job_runner.record_expectations(same + [Row("cycle:c", "S", "ω0", 2.6, job="cycle:c")], path,
+                                   platform="p2", accept=["*"])
+    stored = json.loads(path.read_text())
+    assert stored["psc:a"]["platform"] == "p1"
+    assert stored["psc:a"]["spread"] == pytest.approx(2e-12)
+    assert stored["cycle:c"] == {"value": 2.6, "job": "cycle:c", "platform": "p2"}
     # a spread run on another platform stores nothing
     assert "not recorded on this platform" in job_runner.record_spread(spread_run, "p2",
                                                                         path)[0]

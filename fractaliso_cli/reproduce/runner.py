@@ -324,9 +324,10 @@ def record_expectations(rows: list[Row], path: Path | None = None,
 
     Returns (the diff, one line per row that changed; the ids refused).  Nothing is written
     when a change is refused.  Rows of jobs not run now are kept as stored; rows of jobs run now
-    that no longer exist are removed (a change that needs accepting too).  Each row records
-    ``platform`` (its id); a measured spread is kept while the row's value stays the same
-    bits on the same platform."""
+    that no longer exist are removed (a change that needs accepting too).  A row that
+    changed records ``platform`` (its id) and no spread; a row with the same bits keeps its
+    entry as stored, the platform that recorded it and the spread measured there included
+    (the value is the same here, so they still describe it)."""
     import fnmatch
 
     path = path or EXPECTATIONS
@@ -344,21 +345,16 @@ def record_expectations(rows: list[Row], path: Path | None = None,
         seen.add(r.id)
         e = expectation_of(r, platform)
         o = old.get(r.id)
-        if o is not None and "spread" in o and o.get("value") == e["value"] \
-                and o.get("platform") == platform:
-            e["spread"] = o["spread"]
+        if o is not None and o.get("value") == e["value"]:
+            kept = {k: v for k, v in o.items() if k != "count"}
+            new[r.id] = {**kept, **{k: e[k] for k in ("job", "count") if k in e}}
+            continue
         if o is None:
             line, beyond = f"+ {r.id}: {e['value']!r} (new row)", True
         elif o.get("value") is None or e["value"] is None:
-            if o.get("value") == e["value"]:
-                new[r.id] = e
-                continue
             line, beyond = f"~ {r.id}: {o.get('value')!r} -> {e['value']!r}", True
         else:
             delta = e["value"] - o["value"]
-            if delta == 0:
-                new[r.id] = e
-                continue
             tol = quick_tolerance(r.id, o["value"])
             beyond = abs(delta) > tol
             line = (f"~ {r.id}: {o['value']!r} -> {e['value']!r} (change {delta:+.3g}, limit "

@@ -218,9 +218,11 @@ def _record_spread(rows, here, description, spread_settings, echo) -> None:
         echo(line, err=True)
     platforms.save_platform(here, description, runner.platforms_path(),
                             spread_settings=spread_settings)
-    echo(f"spread stored for the rows of {len(rows)} recorded on {here} "
-         f"({sum('spread ' in x for x in lines)} nonzero); the rows below are judged with the "
-         "cross-platform band", err=True)
+    nonzero = sum(": spread " in x for x in lines)
+    skipped = sum("no spread stored" in x for x in lines)
+    echo(f"spread stored for the {len(rows) - skipped} of {len(rows)} rows recorded on {here} "
+         f"({nonzero} nonzero); the rows below are judged with the cross-platform band",
+         err=True)
 
 
 def _judge(rows, req, here) -> None:
