@@ -28,7 +28,7 @@ LAYERS = {
     "integrate": 1,
     "models": 0.5,
     "portable": 0.25, "fingerprint": 0.25,
-    "paper": 0, "__init__": 0,
+    "paper": 0, "closed_forms": 0, "__init__": 0,
 }
 # Compute packages take arrays and return dataclasses: no CLI, schema, file or figure library.
 COMPUTE = ["models", "integrate", "analysis"]

@@ -94,6 +94,11 @@ def rows(job, result, attrs, section):
     from ..models import get_model
     from ..paper import REFERENCE
 
+    if job.closed_form:
+        from . import closed_form_rows
+
+        return closed_form_rows.cycle(job, result, attrs, section)
+
     model = get_model(str(attrs["model"]))
     ref = model.reference.omega0 if model.reference else None
     if model.kind == "map":

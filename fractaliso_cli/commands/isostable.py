@@ -88,11 +88,20 @@ def estimate(ctx):
     return isostable_cost(ctx.cfg, ctx.workers)
 
 
+def rows(job, result, attrs, section):
+    """Rows only where a closed form is known (the eigenvalue and ψ against it)."""
+    if not job.closed_form:
+        return []
+    from . import closed_form_rows
+
+    return closed_form_rows.isostable(job, result, attrs, section)
+
+
 COMMAND = Command(
     order=95,
     figures=(".isostable.png",), read=read, keeps=keeps, estimate=estimate,
     name="isostable", suffix=".isostable.h5", requires=requires, run=run, write=write,
-    draw=draw, show=show,
+    draw=draw, show=show, rows=rows,
     help="The slowest isostable coordinate psi(x) of a stable limit cycle (ODEs) on a grid: "
          "the Koopman eigenfunction of the slowest Floquet exponent, psi = lim e^(-lambda t) "
          "w . (x(t) - gamma), its eigenvalue checked against the trajectories; Theta beside "

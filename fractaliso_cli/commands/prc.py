@@ -112,6 +112,10 @@ def rows(job, result, attrs, section):
     """The box-counting dimension against 1 + β, β from the psc result this run read (the
     paper's 1 + β shown beside it)."""
     a = attrs
+    if job.closed_form:
+        from . import closed_form_rows
+
+        return closed_form_rows.prc(job, result, attrs, section)
     if str(a.get("prc_kind", "finite")) == "infinitesimal":
         return []
     dim, se = float(a["box_dimension"][0]), float(a["box_dimension_stderr"][0])

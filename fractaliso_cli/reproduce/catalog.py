@@ -18,6 +18,7 @@ SECTIONS = {
     "IV": "IV. Phase sensitivity coefficient and fractal dimension (Figs. 8, 9, 10)",
     "V": "V. Bursting neurons (Figs. 11, 12)",
     "D": "Appendix D. Network reliability (Fig. 13, Tables III-IV)",
+    "R": "Phase reduction beyond the paper: Stuart-Landau against its closed forms",
 }
 
 @dataclass(frozen=True)
@@ -39,6 +40,8 @@ class Job:
     paper_setting: float | None = None
     # jobs whose results in the same --out this one reads (run first; a change reruns it)
     needs: tuple[str, ...] = ()
+    # the closed forms its rows are compared with (a model of fractaliso_cli/closed_forms.py)
+    closed_form: str | None = None
 
 
 _BURSTING = ("ml_parabolic", "plant", "hindmarsh_rose", "ml_square_wave", "ml_elliptic",
@@ -116,6 +119,12 @@ JOBS: list[Job] = [
     # Appendix D: one draw of 100 neurons per model, as in the paper
     Job("network:fig13", "D", "network", "configs/network_bursting.toml",
         caption="Fig. 13: phase errors of six networks of bursting neurons"),
+    # R: the phase reduction of a model with closed forms (not in the paper)
+    *[Job(f"{c}:stuart_landau", "R", c, "configs/reduction_stuart_landau.toml",
+          caption=f"Stuart-Landau: {what}", closed_form="stuart_landau")
+      for c, what in (("cycle", "omega0 and the Floquet exponent"),
+                      ("prc", "the infinitesimal PRC by both methods"),
+                      ("isostable", "the slowest isostable coordinate and its eigenvalue"))],
 ]
 
 BY_ID = {j.id: j for j in JOBS}

@@ -267,11 +267,14 @@ def apply_expectations(rows: list[Row], expected: dict, here: str | None = None,
 
     ``here`` is this platform's id: a row recorded on it gets the determinism band, a row
     recorded elsewhere (or ``here`` None) the cross-platform band; the evidence says which and
-    why (``platforms``: the stored descriptions, for the platform's name)."""
+    why (``platforms``: the stored descriptions, for the platform's name).  A row compared
+    with a closed form keeps that band, which holds at every size."""
     from .platform import summary
 
     platforms = platforms or {}
     for r in rows:
+        if r.closed_form:  # its band holds at the quick sizes too
+            continue
         r.band, r.evidence, r.expected = None, "", None
         e = expected.get(r.id)
         v = _value(r.value)
@@ -342,6 +345,8 @@ def record_expectations(rows: list[Row], path: Path | None = None,
 
     seen = set()
     for r in rows:
+        if r.closed_form:  # judged by its closed form, quick or not: nothing to store
+            continue
         seen.add(r.id)
         e = expectation_of(r, platform)
         o = old.get(r.id)

@@ -213,6 +213,7 @@ def _record(rows, runs, jobs, req, here, description, echo) -> None:
 
 
 def _record_spread(rows, here, description, spread_settings, echo) -> None:
+    rows = [r for r in rows if not r.closed_form]  # judged by their closed forms
     lines = runner.record_spread(rows, here)
     for line in lines:
         echo(line, err=True)

@@ -68,6 +68,7 @@ class Row:
     expected: float | None = None  # --quick: the stored expectation the band is around
     count: int | None = None  # the counted points an estimate rests on, where it matters
     required: bool = False  # a band is required (--quick): without one the row is "missing"
+    closed_form: bool = False  # the band is a closed form at every size: --quick keeps it
     verdict: str = field(default="", init=False)
 
     def judge(self) -> str:
