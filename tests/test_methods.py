@@ -22,6 +22,21 @@ from . import naive
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
 
+def test_dormand_prince_coefficients_are_scipys_bit_for_bit():
+    """The tableaus module writes them out (so that it does not import scipy); they are
+    scipy's doubles, every one."""
+    from scipy.integrate._ivp import dop853_coefficients as dop
+    from scipy.integrate._ivp.rk import RK45
+
+    n = dop.N_STAGES
+    d, r = tableaus.DOP853, tableaus.RK45
+    for ours, theirs in ((d.A, dop.A[:n, :n]), (d.B, dop.B), (d.C, dop.C[:n]), (d.E, dop.E5),
+                         (d.E3, dop.E3), (r.A[:, :RK45.A.shape[1]], RK45.A), (r.B, RK45.B),
+                         (r.C, RK45.C), (r.E, RK45.E)):
+        assert ours.dtype == np.float64 and np.array_equal(ours, theirs)
+    assert np.all(r.A[:, RK45.A.shape[1]:] == 0.0)
+
+
 @pytest.mark.parametrize("name", tableaus.METHODS)
 def test_tableau_is_consistent(name):
     """Row sums of A are the nodes c, the weights sum to 1, the error weights to 0."""
