@@ -5,9 +5,9 @@ field's time per Fourier average of the variational system), with the CPU flags.
     python benchmarks/bench_gradient.py                   # 40 x 40, 1 worker
     python benchmarks/bench_gradient.py --num 80 --workers 2 --repeat 3
 
-The gradient integrates the variational system (n + n² components) n + 1 times, each at the
-phase's tolerance with its error norm over every component, so a ratio above n + 1 is the
-price of the larger system's steps.
+The gradient integrates the variational system (n + n² components) once, at the phase's
+tolerance with its error norm over every component, accumulating the n + 1 Fourier averages
+on the same steps; the target n + 1 is what n + 1 separate phase-sized runs would cost.
 """
 
 from __future__ import annotations

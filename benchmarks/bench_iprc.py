@@ -1,8 +1,8 @@
 """Cost of the infinitesimal PRC Z(θ) = ∇Θ on the cycle (`prc` with kind = "infinitesimal"):
 the wall time of (a) the adjoint method (monodromy matrix, N short propagators in one batch,
-the backward sweep) and of (b) the gradient of the Fourier average (n + 1 averages of the
-variational system per phase), with warm kernels (a first run compiles them and is not
-timed), on this machine, with the CPU flags.  Target: (a) within 1 s at 1000 phases.
+the backward sweep) and of (b) the gradient of the Fourier average (n + 1 averages over one
+integration of the variational system per phase), with warm kernels (a first run compiles
+them and is not timed), on this machine, with the CPU flags.  Target: (a) within 1 s at 1000 phases.
 
     python benchmarks/bench_iprc.py                  # VdP and Lorenz, 1000 phases
     python benchmarks/bench_iprc.py --points 200 --repeats 1

@@ -127,6 +127,45 @@ def test_lanes_match_scalar_for_expressions():
             assert np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True), (text, f)
 
 
+def test_several_observables_in_one_integration_equal_each_one_alone():
+    """An observable of several values (the gradient's n + 1) is accumulated on the steps of
+    one integration: each value's average has the bits of that value integrated alone as a
+    complex observable (the steps follow the state only, the quadrature does the same
+    operations), on 1, 4 and 8 lanes, a trajectory that escapes included; other kernels
+    refuse it."""
+    from fractaliso_cli.models.observable import compiled_observable, compiled_observables
+
+    m = get_model("vdp")
+    p = m.parameter_vector()
+    rng = np.random.default_rng(5)
+    x0 = np.vstack([rng.normal(0.0, 2.0, size=(11, 2)), [[40.0, 40.0]]])
+    # numba source as the expression lowering writes it
+    parts = [("x", "0.0"), observable_of(m, "x*y + 1j*sin(y)").parts,
+             observable_of(m, "exp(1j*x/3)").parts]
+    several = compiled_observables(m, "three", parts)
+    assert several.count == 3
+    # a large ω makes some steps take the direct sums (|ω h| > 0.3)
+    kw = dict(omega=3.0, t_end=12.0, t_window=4.0, integrator=Integrator("DOP853", 1e-9),
+              radius=30.0)
+    runs = {lanes: api.ode_fourier_averages(m, x0, p, observable=several, lanes=lanes, **kw)
+            for lanes in (1, 4, 8)}
+    assert runs[1].average.shape == (12, 3) and list(runs[1].status).count(1) == 1
+    for lanes in (4, 8):
+        for f in ("average", "status", "nfev", "final_state"):
+            assert np.array_equal(getattr(runs[lanes], f), getattr(runs[1], f),
+                                  equal_nan=True), (lanes, f)
+    for j, pair in enumerate(parts):
+        alone = api.ode_fourier_averages(
+            m, x0, p, observable=compiled_observable(m, f"part {j}", pair, is_complex=True),
+            lanes=8, **kw)
+        assert np.array_equal(runs[8].average[:, j], alone.average, equal_nan=True), j
+        assert np.array_equal(runs[8].nfev, alone.nfev)
+    with pytest.raises(ValueError, match="only for ode_fourier_averages"):
+        api.ode_adaptive_averages(m, x0[:3], p, omega=1.0, t_min=0.0, t_max=10.0, tol=1e-4,
+                                  settle=2, integrator=Integrator("DOP853", 1e-9),
+                                  observable=several)
+
+
 def test_map_lanes_match_scalar_for_expressions():
     m = get_model("mezic_map")
     p = m.parameter_vector()

@@ -29,7 +29,7 @@ from .cycle import CycleNotFound, CycleResult
 from .floquet import FloquetFailed, monodromy, real_eigenvector
 from .phase import PhaseProblem
 from .prc import finite_prc
-from .variational import gradient_observables, variational_model
+from .variational import gradient_observable, variational_model
 
 
 def vector_field(model: Model, params, states) -> np.ndarray:
@@ -95,8 +95,8 @@ def adjoint_prc(model: Model, params, states: np.ndarray, period: float,
 @dataclass
 class GradientPrc:
     """Z = Im(∇A / A) by the variational system: ``z`` (N, n) (NaN where it failed),
-    ``average`` A (N,) complex, ``status`` (N,) the first non-zero status of the n + 1
-    averages of each point (0: all finished)."""
+    ``average`` A (N,) complex, ``status`` (N,) the status of each point's integration (0:
+    finished)."""
 
     z: np.ndarray
     average: np.ndarray
@@ -108,21 +108,19 @@ def gradient_prc(model: Model, params, states: np.ndarray, *, omega: float,
                  integrator: Integrator, lanes="auto") -> GradientPrc:
     """∇Θ at each row of ``states`` (N, n) for g = ``observable`` (an int: that state
     variable): n + 1 Fourier averages of the variational system over [t_window, t_end] (A,
-    then ∂A/∂x_k; :func:`.variational.gradient_observables`)."""
+    then ∂A/∂x_k), accumulated in one integration (:func:`.variational.gradient_observable`)."""
     states = np.ascontiguousarray(states, dtype=np.float64)
     n_pts, n = states.shape
     if not isinstance(observable, Observable):
         observable = Observable(text=model.variables[int(observable)], index=int(observable))
     aug = variational_model(model)
     y0 = np.hstack([states, np.tile(np.eye(n).ravel(), (n_pts, 1))])
-    status = np.zeros(n_pts, dtype=np.int64)
-    averages = []
-    for obs in gradient_observables(model, observable):
-        res = api.ode_fourier_averages(aug, y0, params, omega=omega, observable=obs,
-                                       t_end=t_end, t_window=t_window, integrator=integrator,
-                                       radius=math.inf, lanes=lanes)
-        status = np.where(status == 0, res.status, status)
-        averages.append(res.average)
+    res = api.ode_fourier_averages(aug, y0, params, omega=omega,
+                                   observable=gradient_observable(model, observable),
+                                   t_end=t_end, t_window=t_window, integrator=integrator,
+                                   radius=math.inf, lanes=lanes)
+    status = res.status
+    averages = res.average.T
     a = averages[0]
     with np.errstate(invalid="ignore", divide="ignore"):
         z = np.column_stack([np.imag(d / a) for d in averages[1:]])

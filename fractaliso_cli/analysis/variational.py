@@ -2,11 +2,11 @@
 
 Y = (x, Φ) with x' = F(x), Φ' = J(x) Φ, Φ(0) = I, Φ stored row-major after x (n + n²
 components): Φ_{jk}(t) = ∂φ_j(t, x)/∂x_k is state component n + j n + k.  The kernels then
-give, for g = x_j, the Fourier averages of Φ_{jk}, i.e. ∂A/∂x_k with no kernel code of its own.
+give, for g = x_j, the Fourier averages of Φ_{jk}, i.e. ∂A/∂x_k.
 
-For an expression g, ∂A/∂x_k is the Fourier average of Σ_j ∂g/∂x_j(x) Φ_jk, an expression
-observable of the variational system built from sympy's derivatives of g
-(:func:`gradient_observables`).
+For an expression g, ∂A/∂x_k is the Fourier average of Σ_j ∂g/∂x_j(x) Φ_jk, built from sympy's
+derivatives of g.  A and the n derivatives are one observable of n + 1 values
+(:func:`gradient_observable`), accumulated together in one integration.
 
 Its ``rhs`` calls the model's compiled ``rhs`` and ``jac``, J(x) in a stack array
 (:mod:`~fractaliso_cli.models.stack`: no allocation per evaluation, 3.9× faster for Van der
@@ -29,7 +29,7 @@ from ..integrate.codegen import kernel_key
 from ..models import stack
 from ..models.base import Model
 from ..models.generated import load_generated
-from ..models.observable import Observable, compiled_observable, derivative_parts
+from ..models.observable import Observable, compiled_observables, derivative_parts
 
 RHS_NAME = "variational_rhs"
 JAC_NAME = "variational_jac"
@@ -115,32 +115,34 @@ def variational_model(model: Model) -> Model:
         return out
 
 
-def gradient_observables(model: Model, observable: Observable) -> list[Observable | int]:
-    """The observables of :func:`variational_model` whose Fourier averages are A and then
-    ∂A/∂x_k, k = 0..n−1, for g = ``observable`` of ``model``: for g = x_j the state components
-    x_j and Φ_jk; for an expression g itself and Σ_j ∂g/∂x_j Φ_jk.  Raises UserModelError
-    (naming phase.observable) where a derivative of g cannot be compiled."""
-    n = model.dim
-    if observable.is_variable:
-        j = observable.index
-        return [j] + [phi_index(n, j, k) for k in range(n)]
+def gradient_observable(model: Model, observable: Observable) -> Observable:
+    """The observable of :func:`variational_model` writing n + 1 values whose Fourier
+    averages, accumulated on the same steps of one integration, are A and then ∂A/∂x_k,
+    k = 0..n−1, for g = ``observable`` of ``model``: for g = x_j the state components x_j and
+    Φ_jk; for an expression g itself and Σ_j ∂g/∂x_j Φ_jk.  Raises UserModelError (naming
+    phase.observable) where a derivative of g cannot be compiled."""
     aug = variational_model(model)
-    key = (aug.module, observable.module)
+    key = (aug.module, observable.module or observable.index)
     with _LOCK:
         found = _GRADIENT_OBSERVABLES.get(key)
         if found is not None:
             return found
-        d = derivative_parts(model, observable.spec)
-        found = [compiled_observable(aug, observable.text, observable.parts,
-                                     is_complex=observable.is_complex)]
         names = model.variables
-        for k in range(n):
-            sums = []
-            for part in (0, 1):
-                terms = [f"{d[j][part]} * Phi_{names[j]}_{names[k]}" for j in range(n)
-                         if d[j][part] != "0.0"]
-                sums.append(" + ".join(terms) or "0.0")
-            found.append(compiled_observable(
-                aug, f"d({observable.text})/d{names[k]}", tuple(sums), is_complex=True))
+        if observable.is_variable:
+            j = names[observable.index]
+            parts = [(j, "0.0")] + [(f"Phi_{j}_{k}", "0.0") for k in names]
+        else:
+            d = derivative_parts(model, observable.spec)
+            parts = [(observable.parts[0], observable.parts[1] if observable.is_complex
+                      else "0.0")]
+            for k in names:
+                sums = []
+                for part in (0, 1):
+                    terms = [f"{d[j][part]} * Phi_{names[j]}_{k}" for j in range(len(names))
+                             if d[j][part] != "0.0"]
+                    sums.append(" + ".join(terms) or "0.0")
+                parts.append(tuple(sums))
+        text = f"{observable.text} and its gradient in {', '.join(names)}"
+        found = compiled_observables(aug, text, parts)
         _GRADIENT_OBSERVABLES[key] = found
         return found

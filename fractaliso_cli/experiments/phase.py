@@ -46,9 +46,10 @@ def _gradient_rows(problem: PhaseProblem, rows: np.ndarray) -> dict[str, np.ndar
 
 def phase_gradient(problem: PhaseProblem, x0: np.ndarray, **run_options) -> GradientPrc:
     """∇Θ = Im(∇A / A) at every row of ``x0`` (N, n), A the Fourier average of g over the
-    problem's fixed window and ∂A/∂x_k that of Σ_j ∂g/∂x_j Φ_jk (n + 1 averages of the
-    variational system per point), chunked like the phases; ``run_options`` those of
-    :func:`~fractaliso_cli.execution.engine.run_chunked`.  ``average`` is left NaN."""
+    problem's fixed window and ∂A/∂x_k that of Σ_j ∂g/∂x_j Φ_jk (n + 1 averages over one
+    integration of the variational system per point), chunked like the phases;
+    ``run_options`` those of :func:`~fractaliso_cli.execution.engine.run_chunked`.
+    ``average`` is left NaN."""
     fields = {"z": (np.float64, np.nan, problem.model.dim), "status": (np.int64, 0)}
     out, _ = run_chunked(partial(_gradient_rows, problem), np.ascontiguousarray(x0), fields,
                          label="gradient", **run_options)

@@ -44,9 +44,14 @@ def kernels(model: Model, method: str = "DOP853", lanes: int = 1,
                        getattr(model, "cache_key", ""), observable, method, lanes)
 
 
-def _observed(observable: Observable | int) -> tuple[int, Observable | None]:
+def _observed(observable: Observable | int,
+              several: bool = True) -> tuple[int, Observable | None]:
     """(the kernels' ``obs`` index, the expression or None) for g, a state variable (an index
-    or a variable :class:`Observable`) or an expression."""
+    or a variable :class:`Observable`) or an expression; ``several``: whether the kernel
+    accumulates an observable of several values (only the fixed-horizon Fourier average)."""
+    if isinstance(observable, Observable) and observable.count > 1 and not several:
+        raise ValueError(f"an observable of {observable.count} values is only for "
+                         "ode_fourier_averages")
     if isinstance(observable, Observable):
         if not observable.is_variable:
             return 0, observable
@@ -103,7 +108,8 @@ class Integrator:
 class FourierAverages:
     """Result of a batch of Fourier averages.
 
-    ``average`` (m,) complex: (1/L) times the sum or integral over the window of length L;
+    ``average`` (m,) complex: (1/L) times the sum or integral over the window of length L
+    ((m, count) for an observable of several values, each averaged on the same steps);
     ``status`` (m,) int (see STATUS_NAMES); ``nfev`` (m,) RHS (or map) evaluations;
     ``final_state`` (m, n); ``lanes``: the lane count of the kernels used (1: scalar).
     """
@@ -131,25 +137,29 @@ def ode_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
 
     The paper's eq. (Fourier_av) over [0, T] (``t_window`` = 0) or its last-period variant of
     Appendix C (``t_window`` = T - T0), with g = x[observable] or an expression
-    (:mod:`fractaliso_cli.models.observable`).  ``lanes``: "auto", 1 (the scalar kernels),
+    (:mod:`fractaliso_cli.models.observable`; one of several values, ``count``, gives each
+    one's average on the same steps).  ``lanes``: "auto", 1 (the scalar kernels),
     4 or 8 trajectories in lockstep (see :func:`.lanes.resolve_lanes`); the results are
     bitwise the same for every choice.
     """
     x0 = _as_batch(model, x0)
     m = x0.shape[0]
-    acc = np.zeros((m, 2))
+    obs, expression = _observed(observable)
+    count = expression.count if expression is not None else 1
+    acc = np.zeros((m, 2 * count))
     status = np.zeros(m, dtype=np.int64)
     nfev = np.zeros(m, dtype=np.int64)
     state = np.empty_like(x0)
-    obs, expression = _observed(observable)
     n_lanes = _run(model, integrator.method, lanes, "fourier_batch", expression,
-                   x0, np.zeros(m), np.full(m, float(integrator.first_step)), np.zeros((m, 2)),
+                   x0, np.zeros(m), np.full(m, float(integrator.first_step)),
+                   np.zeros((m, 2 * count)),
                    np.ascontiguousarray(params, dtype=np.float64), integrator.rtol, integrator.atol,
                    float(t_end), float(t_window), float(omega), obs,
                    float(radius or model.domain_radius), int(integrator.max_steps),
                    float(integrator.max_step), acc, status, nfev, state, np.zeros(m))
-    average = (acc[:, 0] + 1j * acc[:, 1]) / (t_end - t_window)
-    return FourierAverages(average, status, nfev, state, n_lanes)
+    average = (acc[:, 0::2] + 1j * acc[:, 1::2]) / (t_end - t_window)
+    return FourierAverages(average[:, 0] if count == 1 else average, status, nfev, state,
+                           n_lanes)
 
 
 @dataclass
@@ -201,7 +211,7 @@ def ode_fourier_continue(model: Model, prev: FourierContinuation, params: np.nda
     nfev = np.zeros(m, dtype=np.int64)
     state = np.empty((m, model.dim))
     h = np.zeros(m)
-    obs, expression = _observed(observable)
+    obs, expression = _observed(observable, several=False)
     n_lanes = _run(model, integrator.method, lanes, "fourier_batch", expression,
                    np.ascontiguousarray(prev.state[ok]), np.ascontiguousarray(prev.t[ok]),
                    np.ascontiguousarray(prev.h[ok]), np.ascontiguousarray(prev.acc[ok]),
@@ -229,7 +239,7 @@ def map_fourier_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     acc = np.zeros((m, 2))
     status = np.zeros(m, dtype=np.int64)
     state = np.empty_like(x0)
-    obs, expression = _observed(observable)
+    obs, expression = _observed(observable, several=False)
     n_lanes = _run(model, MAP_METHOD, lanes, "map_fourier_batch", expression,
                    x0, np.ascontiguousarray(params, dtype=np.float64), model.modulus_vector(),
                    int(n_iter), int(n_window), float(omega), obs,
@@ -366,7 +376,7 @@ def ode_adaptive_averages(model: Model, x0, params: np.ndarray, *, omega: float,
     horizon = np.zeros(m)
     converged = np.zeros(m, dtype=np.int64)
     period = 2.0 * np.pi / omega
-    obs, expression = _observed(observable)
+    obs, expression = _observed(observable, several=False)
     n_lanes = _run(model, integrator.method, lanes, "adaptive_batch", expression,
                    x0, np.ascontiguousarray(params, dtype=np.float64), integrator.rtol,
                    integrator.atol, float(period), float(t_min), float(t_max), float(tol),

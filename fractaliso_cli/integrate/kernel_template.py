@@ -4,7 +4,8 @@ This file is a template: :func:`fractaliso_cli.integrate.codegen.kernels_for` wr
 made of this text followed by the generated definitions of one model, one method and one lane
 count (:mod:`.unrolled`): the model's ``rhs``/``jac`` and the observable ``_observe``
 imported, the constants ``LANES``, ``METHOD``, ``N_STAGES``, ``STRIDE``, ``ERROR_EXPONENT``,
-``START_EXPONENT``, ``EXPRESSION_OBSERVABLE``, ``COMPLEX_OBSERVABLE``, and the functions
+``START_EXPONENT``, ``EXPRESSION_OBSERVABLE``, ``COMPLEX_OBSERVABLE``, ``N_OBS`` (how many
+observables the Fourier kernel accumulates: 1, or the n + 1 of a gradient), and the functions
 ``_lane_attempt``, ``_lane_attempt_var``, ``_lane_error``, ``_lane_quad``, ``_quad_direct``.
 numba's on-disk cache then holds one compiled module per (model, method, lanes, observable),
 and a run compiles only the kernels it calls.
@@ -302,18 +303,20 @@ def _lane_begin(l, y1, span, first_step, p, rtol, atol, K, S, f1, w1, w2, sysid,
 
 @njit(cache=True, nogil=True)
 def _lane_scratch(n):
-    """Lane arrays of an n-vector: stages K, states Y, Yt, Yn, the observable per stage G
-    (Re g in G[i], Im g in G[STRIDE + i]), the solver state S and the quadrature sums ACC."""
+    """Lane arrays of an n-vector: stages K, states Y, Yt, Yn, the observables per stage G
+    (observable j: Re g in G[2 j STRIDE + i], Im g in G[(2 j + 1) STRIDE + i]), the solver
+    state S and the quadrature sums ACC (observable j's in ACC[2 j], ACC[2 j + 1])."""
     return (np.zeros((N_STAGES + 1, n, LANES)), np.zeros((n, LANES)), np.zeros((n, LANES)),
-            np.zeros((n, LANES)), np.zeros((2 * STRIDE, LANES)),
-            np.zeros((N_SLOTS, LANES)), np.zeros((2, LANES)))
+            np.zeros((n, LANES)), np.zeros((2 * STRIDE * N_OBS, LANES)),
+            np.zeros((N_SLOTS, LANES)), np.zeros((2 * N_OBS, LANES)))
 
 
 @njit(cache=True, nogil=True)
 def _lane_step_scratch():
     """Per-lane step arrays: error norms, cos/sin of ωt, quadrature weights QW, the accept,
     quadrature and escape masks, and the row each lane holds (IDLE: none)."""
-    return (np.zeros(LANES), np.zeros(LANES), np.zeros(LANES), np.zeros((3, LANES)),
+    return (np.zeros(LANES), np.zeros(LANES), np.zeros(LANES),
+            np.zeros((1 + 2 * N_OBS, LANES)),
             np.zeros(LANES), np.zeros(LANES), np.zeros(LANES),
             np.full(LANES, IDLE, dtype=np.int64))
 
@@ -338,6 +341,8 @@ def _load_fourier(i, l, x0s, t0s, h0s, acc0s, p, rtol, atol, t_end, t_window, ra
         y1[k] = x0s[i, k]
     t = t0s[i]
     _lane_take_row(l, y1, t, acc0s[i, 0], acc0s[i, 1], Y, S, ACC)
+    for q in range(2, 2 * N_OBS):
+        ACC[q, l] = acc0s[i, q]
     if _escaped(y1, radius):
         return ESCAPED
     if not t < t_end:
@@ -356,8 +361,8 @@ def _load_fourier(i, l, x0s, t0s, h0s, acc0s, p, rtol, atol, t_end, t_window, ra
 def _finish_fourier(i, l, status, h0, Y, S, ACC, out_acc, out_status, out_nfev, out_state,
                     out_h):
     n = Y.shape[0]
-    out_acc[i, 0] = ACC[0, l]
-    out_acc[i, 1] = ACC[1, l]
+    for q in range(2 * N_OBS):
+        out_acc[i, q] = ACC[q, l]
     out_status[i] = status
     out_nfev[i] = int(S[NFEV_L, l])
     out_h[i] = S[HPROP, l] if S[HPROP, l] > 0.0 else h0
@@ -393,10 +398,11 @@ def fourier_batch(x0s, t0s, h0s, acc0s, p, rtol, atol, t_end, t_window, omega, o
 
     Row i starts at time t0s[i] from state x0s[i] with step proposal h0s[i] (0: Hairer's
     heuristic chooses it) and the quadrature acc0s[i] already accumulated (all zero: a fresh
-    start); g = x[obs] or the expression observable.
+    start); g = x[obs] or the expression observable, which may write N_OBS values (the sums
+    of each accumulated together, on the same steps).
 
-    out_acc (m, 2): real and imaginary part; out_status, out_nfev (m,) int64 (RHS
-    evaluations); out_state (m, n): the state at t_end (or where the trajectory stopped);
+    out_acc (m, 2 N_OBS): real and imaginary part of each; out_status, out_nfev (m,) int64
+    (RHS evaluations); out_state (m, n): the state at t_end (or where the trajectory stopped);
     out_h (m,): the step proposal at t_end, so that a later call can continue.
     """
     m, n = x0s.shape

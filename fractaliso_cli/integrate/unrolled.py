@@ -115,24 +115,49 @@ def _term(b: float, i: int, cos: str, sin: str, complex_observable: bool) -> lis
             f"    im += {b!r} * (gst[STRIDE + {i}] * c_ - gst[{i}] * s_)"]
 
 
-def _quad_direct(tab: Tableau, complex_observable: bool) -> list[str]:
+def _sum_rows(j: int) -> tuple[int, int]:
+    """The rows of the quadrature's work array W holding observable j's real and imaginary
+    sums (W[2] holds ωh): 0 and 1 for the first, then 3, 4, 5, 6, ..."""
+    return (0, 1) if j == 0 else (1 + 2 * j, 2 + 2 * j)
+
+
+def _quad_direct(tab: Tableau, complex_observable: bool, n_obs: int = 1) -> list[str]:
     """``_quad_direct(gst, t, h, omega, acc)``: one lane's h Σ b_i g_i e^{-iω(t + c_i h)},
-    one cos/sin per stage."""
-    lines = ["@njit(cache=True, nogil=True)", "def _quad_direct(gst, t, h, omega, acc):",
-             "    re = 0.0", "    im = 0.0"]
+    one cos/sin per stage, for each of the ``n_obs`` observables (observable j: Re g at
+    gst[2 j STRIDE + i], Im g at gst[(2 j + 1) STRIDE + i]; its sums in acc[2j], acc[2j + 1])."""
+    if n_obs == 1:
+        lines = ["@njit(cache=True, nogil=True)", "def _quad_direct(gst, t, h, omega, acc):",
+                 "    re = 0.0", "    im = 0.0"]
+        for i in range(tab.n_stages):
+            b, c = float(tab.B[i]), float(tab.C[i])
+            if b != 0.0:
+                lines += [f"    ang = omega * (t + {c!r} * h)",
+                          *_term(b, i, "math.cos(ang)", "math.sin(ang)", complex_observable)]
+        return lines + ["    acc[0] += h * re", "    acc[1] += h * im", "", ""]
+    lines = ["@njit(cache=True, nogil=True)", "def _quad_direct(gst, t, h, omega, acc):"]
+    lines += [f"    re{j} = 0.0\n    im{j} = 0.0" for j in range(n_obs)]
     for i in range(tab.n_stages):
         b, c = float(tab.B[i]), float(tab.C[i])
-        if b != 0.0:
-            lines += [f"    ang = omega * (t + {c!r} * h)",
-                      *_term(b, i, "math.cos(ang)", "math.sin(ang)", complex_observable)]
-    return lines + ["    acc[0] += h * re", "    acc[1] += h * im", "", ""]
+        if b == 0.0:
+            continue
+        lines += [f"    ang = omega * (t + {c!r} * h)", "    c_, s_ = math.cos(ang), math.sin(ang)"]
+        for j in range(n_obs):
+            u, v = f"gst[{2 * j} * STRIDE + {i}]", f"gst[{2 * j + 1} * STRIDE + {i}]"
+            lines += [f"    re{j} += {b!r} * ({u} * c_ + {v} * s_)",
+                      f"    im{j} += {b!r} * ({v} * c_ - {u} * s_)"]
+    for j in range(n_obs):
+        lines += [f"    acc[{2 * j}] += h * re{j}", f"    acc[{2 * j + 1}] += h * im{j}"]
+    return lines + ["", ""]
 
 
-def _quad(tab: Tableau, lanes: int, complex_observable: bool) -> list[str]:
-    # The sums live in W[0] (real), W[1] (imaginary), ωh in W[2]; each stage is written out
-    # in groups of SLP_GROUP lanes so that its loads and stores stay close enough for the
-    # vectorizer.  cos and sin of every lane's ωt come from one branch-free loop (LLVM fuses
-    # each pair into one sincos call); lanes with nothing to add compute them unused.
+def _quad(tab: Tableau, lanes: int, complex_observable: bool, n_obs: int = 1) -> list[str]:
+    # The sums live in W[0] (real), W[1] (imaginary), ωh in W[2], further observables' sums
+    # in W[3], W[4], ... (_sum_rows); each stage is written out in groups of SLP_GROUP lanes
+    # so that its loads and stores stay close enough for the vectorizer.  cos and sin of
+    # every lane's ωt come from one branch-free loop (LLVM fuses each pair into one sincos
+    # call); lanes with nothing to add compute them unused.  Several observables share each
+    # stage's e^{-iω(t + c_i h)} and are taken as complex (as _term).
+    multi = n_obs > 1
     lines = [_DECO, "def _lane_quad(G, S, omega, ACC, mask, ct, st, W):",
              "    for l in range(LANES):",
              "        W[0, l] = omega * S[T, l]",
@@ -141,13 +166,14 @@ def _quad(tab: Tableau, lanes: int, complex_observable: bool) -> list[str]:
              "        a = W[0, l]",
              "        ct[l] = math.cos(a)",
              "        st[l] = math.sin(a)",
-             "    for l in range(LANES):",
-             "        W[0, l] = 0.0",
-             "        W[1, l] = 0.0",
-             "    for l in range(LANES):",
-             "        if mask[l] != 0.0 and abs(W[2, l]) > SMALL_ANGLE:",
-             "            _quad_direct(G[:, l], S[T, l], S[HH, l], omega, ACC[:, l])",
-             "            mask[l] = 0.0"]
+             "    for l in range(LANES):"]
+    for j in range(n_obs):
+        re_row, im_row = _sum_rows(j)
+        lines += [f"        W[{re_row}, l] = 0.0", f"        W[{im_row}, l] = 0.0"]
+    lines += ["    for l in range(LANES):",
+              "        if mask[l] != 0.0 and abs(W[2, l]) > SMALL_ANGLE:",
+              "            _quad_direct(G[:, l], S[T, l], S[HH, l], omega, ACC[:, l])",
+              "            mask[l] = 0.0"]
     groups = [range(g, min(g + SLP_GROUP, lanes)) for g in range(0, lanes, SLP_GROUP)]
     for i in range(tab.n_stages):
         b, c = float(tab.B[i]), float(tab.C[i])
@@ -155,6 +181,19 @@ def _quad(tab: Tableau, lanes: int, complex_observable: bool) -> list[str]:
             continue
         for grp in groups:
             lines += [f"    cs{l}, sn{l} = _cis_small({c!r} * W[2, {l}])" for l in grp]
+            if multi:
+                lines += [f"    c{l} = ct[{l}] * cs{l} - st[{l}] * sn{l}" for l in grp]
+                lines += [f"    s{l} = st[{l}] * cs{l} + ct[{l}] * sn{l}" for l in grp]
+                for j in range(n_obs):
+                    re_row, im_row = _sum_rows(j)
+                    u, v = f"{2 * j} * STRIDE + {i}", f"{2 * j + 1} * STRIDE + {i}"
+                    lines += [f"    re{l} = W[{re_row}, {l}] + {b!r} * (G[{u}, {l}] * c{l} + "
+                              f"G[{v}, {l}] * s{l})" for l in grp]
+                    lines += [f"    im{l} = W[{im_row}, {l}] + {b!r} * (G[{v}, {l}] * c{l} - "
+                              f"G[{u}, {l}] * s{l})" for l in grp]
+                    lines += [f"    W[{re_row}, {l}] = re{l}" for l in grp]
+                    lines += [f"    W[{im_row}, {l}] = im{l}" for l in grp]
+                continue
             if complex_observable:  # as _term: b(u cos + v sin), b(v cos - u sin)
                 lines += [f"    c{l} = ct[{l}] * cs{l} - st[{l}] * sn{l}" for l in grp]
                 lines += [f"    s{l} = st[{l}] * cs{l} + ct[{l}] * sn{l}" for l in grp]
@@ -170,19 +209,29 @@ def _quad(tab: Tableau, lanes: int, complex_observable: bool) -> list[str]:
             lines += [f"    W[0, {l}] = re{l}" for l in grp]
             lines += [f"    W[1, {l}] = im{l}" for l in grp]
     for grp in groups:
-        lines += [f"    a0_{l} = ACC[0, {l}] + S[HH, {l}] * W[0, {l}]" for l in grp]
-        lines += [f"    a1_{l} = ACC[1, {l}] + S[HH, {l}] * W[1, {l}]" for l in grp]
+        # the new sums of observable j in a0_l, a1_l (j = 0) or a<j>r_l, a<j>i_l
+        names = [("a0_", "a1_") if j == 0 else (f"a{j}r_", f"a{j}i_") for j in range(n_obs)]
+        for j, (a_re, a_im) in enumerate(names):
+            re_row, im_row = _sum_rows(j)
+            lines += [f"    {a_re}{l} = ACC[{2 * j}, {l}] + S[HH, {l}] * W[{re_row}, {l}]"
+                      for l in grp]
+            lines += [f"    {a_im}{l} = ACC[{2 * j + 1}, {l}] + S[HH, {l}] * W[{im_row}, {l}]"
+                      for l in grp]
         lines += [f"    on{l} = mask[{l}] != 0.0" for l in grp]
-        lines += [f"    ACC[0, {l}] = a0_{l} if on{l} else ACC[0, {l}]" for l in grp]
-        lines += [f"    ACC[1, {l}] = a1_{l} if on{l} else ACC[1, {l}]" for l in grp]
+        for j, (a_re, a_im) in enumerate(names):
+            lines += [f"    ACC[{2 * j}, {l}] = {a_re}{l} if on{l} else ACC[{2 * j}, {l}]"
+                      for l in grp]
+            lines += [f"    ACC[{2 * j + 1}, {l}] = {a_im}{l} if on{l} else "
+                      f"ACC[{2 * j + 1}, {l}]" for l in grp]
     return lines + [""]
 
 
 def method_source(tab: Tableau, lanes: int, observe: str = "variable",
-                  complex_observable: bool = False) -> str:
+                  complex_observable: bool = False, n_obs: int = 1) -> str:
     """The constants and functions of method ``tab`` with ``lanes`` lanes (see the module
     docstring); ``observe`` as in :func:`_attempt`, ``complex_observable`` for a g with an
-    imaginary part."""
+    imaginary part, ``n_obs`` observables accumulated together (an expression observable
+    writing that many complex values; the Fourier kernel's sums of each)."""
     constants = [f"METHOD = {tab.name!r}",
                  f"N_STAGES = {tab.n_stages}",
                  f"STRIDE = {tab.n_stages}  # G[STRIDE + i]: Im g at stage i",
@@ -194,6 +243,6 @@ def method_source(tab: Tableau, lanes: int, observe: str = "variable",
     lines += _attempt(tab, lanes, "_lane_attempt_var", "_variational({y}, p, {k}, JW[l])",
                       "JW", "")
     lines += _error(tab, lanes)
-    lines += _quad_direct(tab, complex_observable)
-    lines += _quad(tab, lanes, complex_observable)
+    lines += _quad_direct(tab, complex_observable, n_obs)
+    lines += _quad(tab, lanes, complex_observable, n_obs)
     return "\n".join(lines) + "\n"

@@ -44,8 +44,8 @@ _KNOWN = {
     "gradient": ("phase gradient ∂Θ/∂x_k along each state variable: Im(∂A/∂x_k / A) from the "
                  "Fourier averages of the variational system over the phase's fixed window "
                  "(NaN where it failed)", "rad / model units"),
-    "gradient_status": ("integration status of the phase gradient (the first non-zero of its "
-                        "n + 1 averages)", "1"),
+    "gradient_status": ("integration status of the phase gradient (the variational system's "
+                        "integration)", "1"),
     "iprc_adjoint": ("infinitesimal PRC Z(θ) = ∇Θ on the cycle, by the adjoint equation",
                      "rad / model units"),
     "iprc_gradient": ("infinitesimal PRC Z(θ) = ∇Θ on the cycle, by the gradient of the "

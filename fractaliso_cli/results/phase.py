@@ -16,7 +16,7 @@ from .check import ConvergenceCheck
 class PhaseResult:
     """Θ on a grid: ``phase`` has shape (num of axis 1[, num of axis 2]), NaN off the basin.
     With ``phase.gradient``: ``gradient`` (grid shape + (n,)) ∂Θ/∂x_k, NaN where it failed,
-    ``gradient_status`` (grid shape) the first non-zero status of its n + 1 averages."""
+    ``gradient_status`` (grid shape) the status of its integration."""
 
     problem: PhaseProblem
     omega0_source: str
