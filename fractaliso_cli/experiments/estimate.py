@@ -138,7 +138,7 @@ def calibrate(problem: PhaseProblem, rows: np.ndarray, n_total: int, check_point
         t0 = time.perf_counter()
         run(rows[order[:1]])
         compile_s += time.perf_counter() - t0
-        extras.append(("phase gradient (the variational system, n + 1 Fourier averages)",
+        extras.append(("phase gradient (n + 1 averages, one run of the variational system)",
                        *_timed(run, rows, order, workers)))
     peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0  # KiB on Linux
     return CostEstimate(n_total, check_points * check_factor, per_row, workers, k, compile_s,
