@@ -166,23 +166,13 @@ def test_cycles_without_a_real_slowest_mode_are_refused():
 
 
 def test_bad_input_is_refused_before_any_trajectory(tmp_path):
-    cfg = tmp_path / "map.toml"
-    cfg.write_text(textwrap.dedent("""
-        name = "t_iso_map"
-        [model]
-        name = "mezic_map"
-        [grid.axes.x]
-        start = 0.0
-        stop = 1.0
-        num = 4
-        [grid.axes.y]
-        start = 0.0
-        stop = 1.0
-        num = 4
-    """))
+    from .test_circle_isostable import skew_map
+
+    cfg = tmp_path / "map.toml"  # a circle whose normal direction flips each iteration
+    cfg.write_text(skew_map("t_iso_map", g=-0.5))
     r = runner.invoke(app, ["isostable", str(cfg), "--out", str(tmp_path / "o")])
     assert r.exit_code == 2, r.output
-    assert "model" in r.output and "ODEs" in r.output and "Traceback" not in r.output
+    assert "model" in r.output and "0 < mu < 1" in r.output and "Traceback" not in r.output
     assert not (tmp_path / "o" / "t_iso_map.isostable.h5").exists()
 
     text = textwrap.dedent(STUART_LANDAU)

@@ -143,12 +143,16 @@ MAX_SUBSTEPS = 2000
 @dataclass(frozen=True)
 class Ladder:
     """How each point is followed: sub-steps of ``step`` / ``substeps``, until |P| ≤
-    ``distance``, then ``step`` = k T0 further (``ratio`` r = μ^k over it)."""
+    ``distance``, then ``step`` = k T0 further (``ratio`` r = μ^k over it).  ``shared_phase``:
+    the two samples have the same phase (a cycle's whole periods), so the Richardson step
+    removes the first-order bias; a map's circle has no period, its samples' phases differ by
+    k ω0, and the bias stays of first order (its distance is chosen for that)."""
 
     step: float
     substeps: int
     ratio: float
     distance: float
+    shared_phase: bool = True
 
 
 def ladder(mode: SlowMode, period: float, error: float,
@@ -177,3 +181,21 @@ def projection(states: np.ndarray, theta: np.ndarray, cycle_and_left: PeriodicIn
     gw = cycle_and_left(theta)
     gamma, w = gw[:, :n], gw[:, n:]
     return np.sum(w * (states - gamma), axis=1), np.sqrt(np.sum(w * w, axis=1))
+
+
+class CycleProjector:
+    """P = w(θ) · (y − γ(θ)) near a cycle (:func:`projection`), ``cycle_and_left``
+    interpolating [γ, w]."""
+
+    def __init__(self, cycle_and_left: PeriodicInterpolant, n: int):
+        self.cycle_and_left, self.n = cycle_and_left, n
+
+    def project(self, states: np.ndarray, theta: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return projection(states, theta, self.cycle_and_left, self.n)
+
+
+def wrapped_difference(x: np.ndarray, y: np.ndarray, moduli: np.ndarray) -> np.ndarray:
+    """x − y with each variable of modulus M > 0 taken into [−M/2, M/2)."""
+    d = x - y
+    m = np.where(moduli > 0.0, moduli, 1.0)
+    return np.where(moduli > 0.0, d - m * np.floor(d / m + 0.5), d)

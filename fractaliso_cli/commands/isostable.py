@@ -61,8 +61,11 @@ def show(res, ctx):
     for w in res.warnings:
         _echo(f"warning: {w}", err=True)
     m = res.mode
-    _echo(f"slowest Floquet multiplier mu = {m.multiplier:.10g}: eigenvalue lambda = "
-          f"log(mu)/T0 = {res.eigenvalue:.10g}; from the trajectories "
+    circle = ph.problem.model.kind == "map"
+    what = ("the circle's normal multiplier mu = {:.10g} per iteration: eigenvalue lambda = "
+            "log(mu)" if circle else "slowest Floquet multiplier mu = {:.10g}: eigenvalue "
+            "lambda = log(mu)/T0").format(m.multiplier)
+    _echo(f"{what} = {res.eigenvalue:.10g}; from the trajectories "
           f"{res.eigenvalue_trajectories:.10g} (median over {res.eigenvalue_points} points, "
           f"relative difference {res.eigenvalue_difference:.1e})")
     ok = np.isfinite(res.psi)
@@ -78,8 +81,14 @@ def show(res, ctx):
                  f"{np.median(rel):.1e})")
     failed = failures(res.status)
     _echo(line + (f"; {failed}" if failed else ""))
-    _echo(f"w(theta) on {len(res.theta)} cycle points: closure after one period "
-          f"{res.closure:.1e}, cycle interpolation {res.interpolation_error:.1e} (relative)")
+    if circle:
+        _echo(f"w(theta) on {len(res.theta)} circle points: its normal exponent within "
+              f"{res.closure:.1e} of the circle's (relative); the circle's Fourier series fits "
+              f"its orbit to {res.interpolation_error:.1e} (relative)")
+    else:
+        _echo(f"w(theta) on {len(res.theta)} cycle points: closure after one period "
+              f"{res.closure:.1e}, cycle interpolation {res.interpolation_error:.1e} "
+              "(relative)")
 
 
 def estimate(ctx):
@@ -102,7 +111,8 @@ COMMAND = Command(
     figures=(".isostable.png",), read=read, keeps=keeps, estimate=estimate,
     name="isostable", suffix=".isostable.h5", requires=requires, run=run, write=write,
     draw=draw, show=show, rows=rows,
-    help="The slowest isostable coordinate psi(x) of a stable limit cycle (ODEs) on a grid: "
+    help="The slowest isostable coordinate psi(x) of a stable limit cycle (an ODE) or "
+         "invariant circle (a two-dimensional map) on a grid: "
          "the Koopman eigenfunction of the slowest Floquet exponent, psi = lim e^(-lambda t) "
          "w . (x(t) - gamma), its eigenvalue checked against the trajectories; Theta beside "
          "it; write <name>.isostable.h5 and <name>.isostable.png (checkpointed and resumable "

@@ -385,7 +385,8 @@ class PrcSpec(_Strict):
 
 
 class IsostableSpec(_Strict):
-    """The slowest isostable coordinate ψ on cfg.grid (`fractaliso isostable`; ODEs)."""
+    """The slowest isostable coordinate ψ on cfg.grid (`fractaliso isostable`; ODEs and
+    two-dimensional maps with an invariant circle)."""
 
     points: int = Field(1024, ge=64, le=1_000_000, description="cycle points carrying the left "
                         "Floquet vector w(θ) and γ(θ) (interpolated between them)")
@@ -393,7 +394,9 @@ class IsostableSpec(_Strict):
         "auto", description="each point is followed until |P| = |w · (x − γ)|, its distance "
                             "from the cycle in ψ's units, is below this; auto: (cycle.rtol / "
                             "r)^(1/3), where the bias left by the extrapolation and the "
-                            "amplified integration error are of one size")
+                            "amplified integration error are of one size (a map's circle: the "
+                            "square root of its error, where the first-order bias and the "
+                            "amplified error are)")
 
 
 class NetworkSpec(_Strict):

@@ -7,6 +7,12 @@ unless the slowest non-trivial one is real, 0 < μ < 1), Z and w(θ).  Then Θ o
 phase command's run, checkpointed) and each point followed in steps of k T0 until it is
 close enough to the cycle (the tight integrator, chunked and checkpointed beside the result
 as <name>.isostable.h5.psi).
+
+A two-dimensional map's invariant circle instead: the circle, its normal multiplier per
+iteration (refused unless 0 < μ < 1), its Fourier series γ(θ), w(θ) from the cohomological
+equation and the slow vectors v(θ) (:mod:`fractaliso_cli.analysis.circle_isostable`); then
+each grid point iterated k at a time (μ^k ≤ 1/2), its phase near the circle corrected along
+v, to the distance where the first-order bias and the amplified error balance.
 """
 
 from __future__ import annotations
@@ -21,11 +27,22 @@ from pathlib import Path
 import numpy as np
 
 from .. import portable
+from ..analysis.circle_isostable import (
+    CircleProjector,
+    NoCircleIsostable,
+    circle_curve,
+    circle_size,
+    fit_residual,
+    normal_left_field,
+    slow_vectors,
+)
 from ..analysis.cycle import CycleResult
 from ..analysis.floquet import floquet_of
 from ..analysis.iprc import adjoint_prc, vector_field
 from ..analysis.isostable import (
     MAX_SUBSTEPS,
+    SEPARATION,
+    CycleProjector,
     Ladder,
     NoIsostable,
     PeriodicInterpolant,
@@ -33,7 +50,6 @@ from ..analysis.isostable import (
     interpolation_error,
     ladder,
     left_floquet_vectors,
-    projection,
     richardson,
     slow_mode,
 )
@@ -60,8 +76,13 @@ RATIO_TOL = 0.1
 far from the cycle, P = w · (x − γ) can pass near 0 by chance."""
 CLOSURE_TOL = 1e-6
 INTERPOLATION_TOL = 1e-6
-"""Above these, the summary warns: w(θ) did not close after a period / the cycle points do
-not resolve the cycle (raise isostable.points)."""
+"""Above these, the summary warns: w(θ) did not close after a period (a map: the normal
+exponent of the cohomological equation differs from the circle's) / the cycle points do not
+resolve the cycle (raise isostable.points; a map: its circle series does not fit the orbit)."""
+MAP_ROUNDOFF = 1e-15
+"""The relative error of a map's iterate, for the extrapolation distance and psi_error."""
+CIRCLE_ORBIT = 20_000
+"""Iterates on a map's circle from which its Fourier series is taken."""
 
 
 def psi_path(result_path: Path) -> Path:
@@ -69,13 +90,29 @@ def psi_path(result_path: Path) -> Path:
     return result_path.with_name(f"{result_path.name}.psi")
 
 
-def _psi_rows(model, params, integrator: Integrator, lad: Ladder, exponent: float,
-              omega0: float, interpolant: PeriodicInterpolant, lanes, rows: np.ndarray) -> dict:
-    """ψ at the rows [x, Θ(x), status of Θ] (one chunk): each point followed in sub-steps
-    until |P| ≤ ``lad.distance`` (or :data:`MAX_SUBSTEPS`), then ``lad.step`` further, and one
-    Richardson step over the two samples (:mod:`fractaliso_cli.analysis.isostable`), taken
-    again later where P did not decay by r between them (:data:`RATIO_TOL`)."""
-    n = model.dim
+def _advance_flow(model, params, integrator: Integrator, lanes, states, duration: float):
+    """(φ(duration, x) at each row of ``states``, status)."""
+    moved, status = api.sample_trajectories(model, states, params, [duration],
+                                            integrator=integrator, lanes=lanes)
+    return moved[:, 0], status
+
+
+def _advance_map(model, params, lanes, states, iterations: float):
+    """(T^iterations(x) at each row of ``states``, status)."""
+    res = api.map_fourier_averages(model, states, params, omega=0.0, observable=0,
+                                   n_iter=int(round(iterations)), lanes=lanes)
+    return res.final_state, res.status
+
+
+def _psi_rows(advance, noise: tuple[float, float], lad: Ladder, exponent: float,
+              omega0: float, projector, rows: np.ndarray) -> dict:
+    """ψ at the rows [x, Θ(x), status of Θ] (one chunk): each point followed (``advance``: the
+    flow or the map's iterates) in sub-steps until |P| ≤ ``lad.distance`` (or
+    :data:`MAX_SUBSTEPS`), then ``lad.step`` further, and one Richardson step over the two
+    samples (:mod:`fractaliso_cli.analysis.isostable`), taken again later where P did not
+    decay by r between them (:data:`RATIO_TOL`).  ``noise`` (rtol, atol): the error of a
+    state; ``projector.project(states, θ)``: (P, |w|)."""
+    n = rows.shape[1] - 2
     x0, theta, phase_status = rows[:, :n], rows[:, n], rows[:, n + 1].astype(np.int64)
     m = len(rows)
     out = {k: np.full(m, np.nan) for k in ("psi", "psi_early", "psi_error", "psi_time",
@@ -85,8 +122,8 @@ def _psi_rows(model, params, integrator: Integrator, lad: Ladder, exponent: floa
     rows_ok = np.flatnonzero(np.isfinite(theta) & (phase_status == 0))
     count = len(rows_ok)
     state, th = x0[rows_ok].copy(), theta[rows_ok]
-    p_now, w_now = projection(state, th, interpolant, n)
-    noise_now = _noise(integrator, state, w_now)
+    p_now, w_now = projector.project(state, th)
+    noise_now = _noise(noise, state, w_now)
     found = np.full(count, -1)  # the sub-step of the first sample, once |P| <= distance
     first_p, first_noise = np.zeros(count), np.zeros(count)
     sub = lad.step / lad.substeps
@@ -100,6 +137,8 @@ def _psi_rows(model, params, integrator: Integrator, lad: Ladder, exponent: floa
         last = pending[(found[pending] >= 0) & (j - found[pending] == lad.substeps)]
         with np.errstate(invalid="ignore", divide="ignore"):
             decayed = np.abs(p_now[last] / (lad.ratio * first_p[last]) - 1.0) <= RATIO_TOL
+        # P at the noise from the start (a point on the cycle, ψ ≈ 0) cannot decay: taken
+        decayed |= np.abs(first_p[last]) < NOISE_FACTOR * first_noise[last]
         found[last[~decayed & (j < MAX_SUBSTEPS)]] = -1  # P near 0 by chance: go on
         last = last[decayed | (j >= MAX_SUBSTEPS)]
         _finish(out, rows_ok, last, found, first_p, first_noise, p_now, noise_now, 0,
@@ -107,18 +146,15 @@ def _psi_rows(model, params, integrator: Integrator, lad: Ladder, exponent: floa
         pending = pending[~np.isin(pending, last)]
         if not len(pending):
             break
-        moved, status = api.sample_trajectories(model, state[pending], params, [sub],
-                                                integrator=integrator, lanes=lanes)
-        moved = moved[:, 0]
-        p_next, w_next = projection(moved, th[pending] + omega0 * (j + 1) * sub, interpolant,
-                                    n)
+        moved, status = advance(state[pending], sub)
+        p_next, w_next = projector.project(moved, th[pending] + omega0 * (j + 1) * sub)
         failed = pending[status != 0]
         _finish(out, rows_ok, failed, found, first_p, first_noise, p_now, noise_now,
                 status[status != 0], exponent, sub, lad)
         ok = status == 0
         pending, moved, p_next, w_next = pending[ok], moved[ok], p_next[ok], w_next[ok]
         state[pending], p_now[pending] = moved, p_next
-        noise_now[pending] = _noise(integrator, moved, w_next)
+        noise_now[pending] = _noise(noise, moved, w_next)
     return out
 
 
@@ -141,7 +177,7 @@ def _finish(out, rows_ok, which, found, first_p, first_noise, p_now, noise_now, 
                  + lad.ratio * first_noise[which] * portable.exp(-exponent * t1)) \
         / (1.0 - lad.ratio)
     with np.errstate(invalid="ignore", divide="ignore"):
-        bias = (early - psi) ** 2 / np.abs(psi)
+        bias = (early - psi) ** 2 / np.abs(psi) if lad.shared_phase else np.abs(early - psi)
         rate = portable.log(np.abs(p_now[which] / first_p[which])) / lad.step
     rate[(np.abs(p_now[which]) < NOISE_FACTOR * noise_now[which])
          | (np.sign(first_p[which]) != np.sign(p_now[which]))] = np.nan
@@ -150,16 +186,21 @@ def _finish(out, rows_ok, which, found, first_p, first_noise, p_now, noise_now, 
     out["psi_time"][at] = t1
 
 
-def _noise(integrator: Integrator, states: np.ndarray, w_norm: np.ndarray) -> np.ndarray:
-    """The integration error of P at ``states``: (rtol |y| + atol) |w|."""
-    return (integrator.rtol * np.sqrt(np.sum(states * states, axis=1)) + integrator.atol) * w_norm
+def _noise(noise: tuple[float, float], states: np.ndarray, w_norm: np.ndarray) -> np.ndarray:
+    """The error of P at ``states``: (rtol |y| + atol) |w|."""
+    rtol, atol = noise
+    return (rtol * np.sqrt(np.sum(states * states, axis=1)) + atol) * w_norm
 
 
 @dataclass
 class Prepared:
     """What ψ needs before the grid: the cycle and its N points ``nodes`` at phases
     ``theta``, the slow ``mode``, w at the points (``left``) with its ``closure``, the
-    interpolant of [γ, w], the ``ladder`` and the tight integrator."""
+    ``projector`` giving P (:class:`~fractaliso_cli.analysis.isostable.CycleProjector`, a
+    map's :class:`~fractaliso_cli.analysis.circle_isostable.CircleProjector`), the ``ladder``
+    and the tight integrator (None for a map), and ``spread``: how well the N points (a map's
+    circle series) represent the cycle; ``noise`` (rtol, atol) the error of a state and of γ
+    (the integrator's tolerances; a map's roundoff and its circle series' fit)."""
 
     model: Model
     params: np.ndarray
@@ -169,14 +210,20 @@ class Prepared:
     mode: SlowMode
     left: np.ndarray
     closure: float
-    interpolant: PeriodicInterpolant
+    projector: object
     ladder: Ladder
-    integrator: Integrator
+    integrator: Integrator | None
+    spread: float
+    noise: tuple[float, float]
 
     def rows_function(self, lanes):
         """ψ of the rows [x, Θ(x), status of Θ] (picklable, for the execution layer)."""
-        return partial(_psi_rows, self.model, self.params, self.integrator, self.ladder,
-                       self.mode.exponent, self.cycle.omega0, self.interpolant, lanes)
+        if self.integrator is None:
+            advance = partial(_advance_map, self.model, self.params, lanes)
+        else:
+            advance = partial(_advance_flow, self.model, self.params, self.integrator, lanes)
+        return partial(_psi_rows, advance, self.noise, self.ladder, self.mode.exponent,
+                       self.cycle.omega0, self.projector)
 
 
 def prepare(cfg: Config) -> Prepared:
@@ -184,9 +231,8 @@ def prepare(cfg: Config) -> Prepared:
     for a map, a model without a cycle start, or no real slowest multiplier 0 < μ < 1)."""
     spec = cfg.isostable or IsostableSpec()
     model, params = resolve_model(cfg)
-    if model.kind != "ode":
-        raise ConfigError("model", f"the isostable coordinate is computed for ODEs; model "
-                          f"'{model.name}' is a map")
+    if model.kind == "map":
+        return _prepare_map(cfg, model, params, spec)
     if not has_cycle_start(cfg, model):
         raise ConfigError("cycle.start", "the isostable coordinate needs the limit cycle: give "
                           "cycle.start (a point in its basin)")
@@ -207,7 +253,54 @@ def prepare(cfg: Config) -> Prepared:
     lad = ladder(mode, cycle.period, cy.rtol,
                  None if spec.distance == "auto" else float(spec.distance))
     return Prepared(model, params, cycle, theta, nodes, mode, left, closure,
-                    PeriodicInterpolant(np.hstack([nodes, left])), lad, tight)
+                    CycleProjector(PeriodicInterpolant(np.hstack([nodes, left])), model.dim),
+                    lad, tight, interpolation_error(nodes), (tight.rtol, tight.atol))
+
+
+def _prepare_map(cfg: Config, model: Model, params: np.ndarray, spec) -> Prepared:
+    """:func:`prepare` for a map's invariant circle (two variables; the circle series, w(θ)
+    from the cohomological equation, :mod:`fractaliso_cli.analysis.circle_isostable`)."""
+    if model.dim != 2:
+        raise ConfigError("model", f"the isostable coordinate of an invariant circle is "
+                          f"computed for two-dimensional maps; '{model.name}' has {model.dim} "
+                          "variables")
+    check_observable(cfg, model, params)
+    cycle = find_cycle(cfg, model, params, with_floquet=True)
+    mu = complex(cycle.floquet.multipliers[1])
+    if not 0.0 < mu.real < 1.0:
+        raise ConfigError("model", f"the circle's normal multiplier per iteration is "
+                          f"{mu.real:.6g}: an isostable coordinate needs 0 < mu < 1 (an "
+                          "attracting circle whose normal direction does not flip); "
+                          "`fractaliso cycle` prints it")
+    orbit = api.map_orbit(model, cycle.point, params, CIRCLE_ORBIT)
+    curve = circle_curve(orbit, cycle.phase_of_point, cycle.omega0, model.modulus_vector())
+    try:
+        field = normal_left_field(model, params, curve, curve.omega, spec.points)
+    except NoCircleIsostable as exc:
+        raise ConfigError("model", str(exc)) from None
+    left_of = PeriodicInterpolant(field.left)
+    right = slow_vectors(model, params, curve, field.theta, curve.omega, mu.real)
+    right_of = PeriodicInterpolant(right)
+    at = np.array([cycle.phase_of_point])
+    v = right_of(at)[0]
+    v = v / portable.norm(v)
+    v = v if v[np.argmax(np.abs(v))] > 0 else -v
+    scale = 1.0 / math.fsum(left_of(at)[0] * v)
+    left = field.left * scale
+    exponent = portable.log(mu.real)
+    mode = SlowMode(mu.real, exponent, v, left_of(at)[0] * scale)
+    closure = abs(field.log_mu - exponent) / abs(exponent)
+    residual = fit_residual(curve, orbit, cycle.phase_of_point)
+    size = circle_size(orbit)
+    noise = (MAP_ROUNDOFF, residual * size)
+    # the samples' phases differ (no period): the bias b P stays, balanced with noise / P
+    k = max(1, math.ceil(portable.log(SEPARATION) / portable.log(mu.real)))
+    distance = float(spec.distance) if spec.distance != "auto" else \
+        math.sqrt((MAP_ROUNDOFF * size + noise[1]) * size)
+    lad = Ladder(float(k), 1, mu.real ** k, distance, shared_phase=False)
+    return Prepared(model, params, cycle, field.theta, curve(field.theta), mode, left, closure,
+                    CircleProjector(curve, PeriodicInterpolant(left), right_of), lad, None,
+                    residual, noise)
 
 
 def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None,
@@ -241,13 +334,17 @@ def run(cfg: Config, *, workers: int | None = None, scheduler: str | None = None
     shape = phase.phase.shape
     notes = omega0_notes(phase.problem, phase.omega0_source, cycle,
                           "the phase of φ(t, x) is off by (δω0) t, a second-order error of ψ")
-    spread = interpolation_error(pre.nodes)
+    spread = pre.spread
+    circle = model.kind == "map"
     if pre.closure > CLOSURE_TOL:
-        notes.append(f"w(θ) changed by {pre.closure:.2e} (relative) over one period: raise "
-                     "isostable.points or tighten cycle.rtol")
+        notes.append(f"the circle's normal exponent from w(θ) differs from its Lyapunov "
+                     f"exponent by {pre.closure:.2e} (relative): raise isostable.points"
+                     if circle else f"w(θ) changed by {pre.closure:.2e} (relative) over one "
+                     "period: raise isostable.points or tighten cycle.rtol")
     if spread > INTERPOLATION_TOL:
-        notes.append(f"the {spec.points} cycle points resolve the cycle to {spread:.2e} "
-                     "(relative): raise isostable.points")
+        notes.append(f"the circle's Fourier series fits its orbit to {spread:.2e} (relative)"
+                     if circle else f"the {spec.points} cycle points resolve the cycle to "
+                     f"{spread:.2e} (relative): raise isostable.points")
     unreached = int(out["unreached"].sum())
     if unreached:
         notes.append(f"{unreached} points were still farther than {lad.distance:.3g} from the "

@@ -45,7 +45,7 @@ class IsostableResult:
 
     @property
     def eigenvalue(self) -> float:
-        """λ = log(μ) / T0 of the monodromy matrix."""
+        """λ = log(μ) / T0 of the monodromy matrix (a map's circle: log μ per iteration)."""
         return self.mode.exponent
 
     @property
