@@ -38,8 +38,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .. import portable
-from .cycle import birkhoff_weights
-from .floquet import jacobians
+from .floquet import birkhoff_weights, jacobians
 from .isostable import wrapped_difference
 
 TWO_PI = 2.0 * math.pi

@@ -24,7 +24,7 @@ from ..integrate import api
 from ..integrate.api import Integrator
 from ..models.base import Model
 from ..models.observable import Observable
-from .floquet import Floquet, FloquetFailed, circle_floquet, floquet
+from .floquet import Floquet, FloquetFailed, birkhoff_weights, circle_floquet, floquet
 
 TWO_PI = 2.0 * math.pi
 
@@ -224,16 +224,6 @@ def _rotation(model, params, start, angle_variable, n_transient, n_average):
     if not math.isfinite(nu) or nu == 0.0:
         raise CycleNotFound(f"rotation number is {nu}: no invariant circle found")
     return nu % 1.0, x_c
-
-
-def birkhoff_weights(n: int) -> np.ndarray:
-    """w(s) = exp(-1/(s(1-s))) at s = t/n, t = 0..n-1, summing to 1: the weighted Birkhoff
-    average of an orbit of a quasi-periodic circle converges faster than any power of 1/n
-    (Das, Sander & Yorke 2017; the kernels' rotation number uses the same weight)."""
-    s = np.arange(n) / n
-    with np.errstate(divide="ignore"):
-        w = np.where(s > 0.0, np.exp(-1.0 / (s * (1.0 - s))), 0.0)
-    return w / w.sum()
 
 
 def map_cycle_sample(model: Model, params: np.ndarray, start: np.ndarray, *,

@@ -89,15 +89,30 @@ def floquet(model: Model, params, point, period: float, integrator: Integrator) 
     return floquet_of(monodromy(model, params, point, period, integrator), period)
 
 
-def jacobians(model: Model, params, states) -> np.ndarray:
-    """J(x) at each row of ``states`` (m, n) -> (m, n, n)."""
-    _, jac = model.compiled()
+def at_rows(function, params, states, shape: tuple[int, ...]) -> np.ndarray:
+    """``function(x, p, out)`` (a model's compiled rhs or jac) at each row of ``states``
+    (m, n) -> (m, *shape)."""
     p = np.ascontiguousarray(params, dtype=np.float64)
     states = np.ascontiguousarray(states, dtype=np.float64)
-    out = np.zeros((len(states), model.dim, model.dim))
+    out = np.zeros((len(states), *shape))
     for k in range(len(states)):
-        jac(states[k], p, out[k])
+        function(states[k], p, out[k])
     return out
+
+
+def jacobians(model: Model, params, states) -> np.ndarray:
+    """J(x) at each row of ``states`` (m, n) -> (m, n, n)."""
+    return at_rows(model.compiled()[1], params, states, (model.dim, model.dim))
+
+
+def birkhoff_weights(n: int) -> np.ndarray:
+    """w(s) = exp(-1/(s(1-s))) at s = t/n, t = 0..n-1, summing to 1: the weighted Birkhoff
+    average of an orbit of a quasi-periodic circle converges faster than any power of 1/n
+    (Das, Sander & Yorke 2017; the kernels' rotation number uses the same weight)."""
+    s = np.arange(n) / n
+    with np.errstate(divide="ignore"):
+        w = np.where(s > 0.0, np.exp(-1.0 / (s * (1.0 - s))), 0.0)
+    return w / w.sum()
 
 
 def lyapunov_logs(jacs: np.ndarray) -> np.ndarray:
@@ -115,8 +130,6 @@ def circle_floquet(model: Model, params, orbit: np.ndarray) -> Floquet:
     """The multipliers per iteration of a map's invariant circle from an ``orbit`` (m, n) on
     it: e^{λ_k} with λ_k the weighted Birkhoff averages of Benettin's log |R_kk|, the trivial
     (tangent) one first.  ``monodromy`` is None."""
-    from .cycle import birkhoff_weights
-
     jacs = jacobians(model, params, orbit)
     weights = birkhoff_weights(len(orbit))
     exponents = weights @ lyapunov_logs(jacs)

@@ -26,7 +26,7 @@ from ..integrate.api import Integrator
 from ..models.base import Model
 from ..models.observable import Observable
 from .cycle import CycleNotFound, CycleResult
-from .floquet import FloquetFailed, monodromy, real_eigenvector
+from .floquet import FloquetFailed, at_rows, monodromy, real_eigenvector
 from .phase import PhaseProblem
 from .prc import finite_prc
 from .variational import gradient_observable, variational_model
@@ -34,13 +34,7 @@ from .variational import gradient_observable, variational_model
 
 def vector_field(model: Model, params, states) -> np.ndarray:
     """F(x) at each row of ``states`` (m, n) -> (m, n)."""
-    rhs, _ = model.compiled()
-    p = np.ascontiguousarray(params, dtype=np.float64)
-    states = np.ascontiguousarray(states, dtype=np.float64)
-    out = np.empty_like(states)
-    for k in range(len(states)):
-        rhs(states[k], p, out[k])
-    return out
+    return at_rows(model.compiled()[0], params, states, (model.dim,))
 
 
 @dataclass

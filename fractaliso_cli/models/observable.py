@@ -161,16 +161,29 @@ def _has_imaginary(tree) -> bool:
     return any(isinstance(n, ast.Constant) and type(n.value) is complex for n in ast.walk(tree))
 
 
+def _real_symbols(model) -> dict:
+    """name -> a real sympy symbol, for every variable and parameter of ``model``."""
+    from .user.symbolic import namespace
+
+    sp = namespace().sp
+    return {n: sp.Symbol(n, real=True) for n in (*model.variables, *model.parameters)}
+
+
+def _real_imag(expr) -> tuple:
+    """(Re, Im) of a sympy expression over real symbols."""
+    from .user.symbolic import namespace
+
+    return namespace().sp.expand_complex(expr).as_real_imag()
+
+
 def _split_complex(field: str, checked, model) -> tuple[str, str]:
     """numba source of Re g and Im g of a complex expression (all names real)."""
     from .user.symbolic import _NotCompilable, namespace, sym_code, to_sympy
 
     sp = namespace().sp
-    names = (*model.variables, *model.parameters)
-    syms = {n: sp.Symbol(n, real=True) for n in names}
+    syms = _real_symbols(model)
     try:
-        expr = to_sympy(checked.tree, syms)
-        re, im = (sp.simplify(part) for part in sp.expand_complex(expr).as_real_imag())
+        re, im = (sp.simplify(part) for part in _real_imag(to_sympy(checked.tree, syms)))
         code = {s: n for n, s in syms.items()}
         return sym_code(re, code), sym_code(im, code)
     except (_NotCompilable, TypeError, ValueError) as exc:
@@ -189,7 +202,7 @@ def derivative_parts(model, spec, field: str = "phase.observable") -> list[tuple
 
     sp = namespace().sp
     scope = _scope(model)
-    syms = {n: sp.Symbol(n, real=True) for n in (*model.variables, *model.parameters)}
+    syms = _real_symbols(model)
     if isinstance(spec, (list, tuple)):
         checked = [parse_expression(f"{field}[{i}]", t, scope) for i, t in enumerate(spec)]
         with _blame(checked[0]):
@@ -200,8 +213,7 @@ def derivative_parts(model, spec, field: str = "phase.observable") -> list[tuple
         checked = [parse_expression(field, spec, scope, allow_complex=True)]
         with _blame(checked[0]):
             g = to_sympy(checked[0].tree, syms)
-            re, im = (sp.expand_complex(g).as_real_imag() if _has_imaginary(checked[0].tree)
-                      else (g, sp.Integer(0)))
+            re, im = _real_imag(g) if _has_imaginary(checked[0].tree) else (g, sp.Integer(0))
     code = {s: n for n, s in syms.items()}
     out = []
     for v in model.variables:
