@@ -13,6 +13,8 @@ from fractaliso_cli.cli import app
 from fractaliso_cli.integrate.api import Integrator
 from fractaliso_cli.models import get_model
 
+from .test_circle_isostable import skew_map
+
 TIGHT = Integrator("DOP853", 1e-12, 1e-14)
 
 
@@ -115,25 +117,6 @@ def test_the_cycle_sweep_figure_draws_the_floquet_modulus(tmp_path):
 
 # A map's invariant circle: multipliers per iteration from the Lyapunov exponents.
 
-_SKEW_MAP = """name = "skew"
-[model]
-name = "skew_map"
-kind = "map"
-variables = ["x", "y"]
-parameters = {{ g = {g}, c = 0.05, omega = 0.6180339887498949, b = 0.02 }}
-moduli = {{ y = 1.0 }}
-observable = "y"
-start = [0.3, 0.1]
-horizon = 100
-[model.auxiliary]
-yn = "y + omega + b * sin(2 * pi * y)"
-[model.equations]
-x = "g * (x - 0.3 - c * cos(2 * pi * y)) + 0.3 + c * cos(2 * pi * yn)"
-y = "yn"
-[phase]
-omega0 = "computed"
-"""
-
 
 def test_a_conjugated_skew_map_has_its_normal_multiplier_and_a_neutral_tangent(tmp_path):
     """x' = g (x − h(y)) + h(y'), y' = y + Ω + b sin 2πy with h(y) = 0.3 + c cos 2πy: in
@@ -142,7 +125,7 @@ def test_a_conjugated_skew_map_has_its_normal_multiplier_and_a_neutral_tangent(t
     tangent one 1 (a circle map conjugate to an irrational rotation has exponent 0)."""
     for g in (0.5, -0.5):
         cfg = tmp_path / f"skew{g}.toml"
-        cfg.write_text(_SKEW_MAP.format(g=g))
+        cfg.write_text(skew_map("skew", g=g))
         r = CliRunner().invoke(app, ["cycle", str(cfg), "--out", str(tmp_path)])
         assert r.exit_code == 0, r.output
         assert "multipliers per iteration (Lyapunov; stable circle" in r.output
