@@ -1,9 +1,11 @@
-"""What `phase.gradient = true` costs: a Van der Pol grid's phases with and without ∇Θ (warm
-kernels, the best of a few runs each), their ratio beside the design target n + 1 (one phase
-field's time per Fourier average of the variational system), with the CPU flags.
+"""What `phase.gradient = true` costs: a Van der Pol (or Lorenz) grid's phases with and
+without ∇Θ (warm kernels, the best of a few runs each), their ratio beside the design target
+n + 1 (one phase field's time per Fourier average of the variational system), with the CPU
+flags.
 
-    python benchmarks/bench_gradient.py                   # 40 x 40, 1 worker
+    python benchmarks/bench_gradient.py                   # VdP 40 x 40, 1 worker
     python benchmarks/bench_gradient.py --num 80 --workers 2 --repeat 3
+    python benchmarks/bench_gradient.py --model lorenz --num 20
 
 The gradient integrates the variational system (n + n² components) once, at the phase's
 tolerance with its error norm over every component, accumulating the n + 1 Fourier averages
@@ -23,9 +25,20 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 from bench_estimate import cpu_flags  # noqa: E402
 
 
-def config(num: int, gradient: bool):
+def config(num: int, gradient: bool, model: str = "vdp"):
+    """VdP on [-3, 3]², or Lorenz on the cross-section z = 319 of Fig. 2(c) with the paper's
+    phase settings (g = x, T = 50, rtol 1e-9)."""
     from fractaliso_cli.config import validate_config
 
+    if model == "lorenz":
+        return validate_config({
+            "name": "bench_gradient", "model": {"name": "lorenz"},
+            "phase": {"omega0": "computed", "window": "last_period", "horizon": 50.0,
+                      "rtol": 1e-9, "gradient": gradient},
+            "plot": {"show_cycle": False},
+            "grid": {"axes": {"x": {"start": -60.0, "stop": 60.0, "num": num},
+                              "y": {"start": -160.0, "stop": 160.0, "num": num}},
+                     "fixed": {"z": 319.0}}})
     return validate_config({
         "name": "bench_gradient", "model": {"name": "vdp"},
         "phase": {"omega0": "computed", "window": "last_period", "horizon": 60.0,
@@ -35,14 +48,15 @@ def config(num: int, gradient: bool):
                           "y": {"start": -3.0, "stop": 3.0, "num": num}}}})
 
 
-def best(num: int, gradient: bool, workers: int, repeat: int) -> tuple[float, float, float]:
+def best(num: int, gradient: bool, workers: int, repeat: int,
+         model: str = "vdp") -> tuple[float, float, float]:
     """The best of ``repeat`` runs: (whole run, the phases' batch, the gradient's) seconds."""
     from fractaliso_cli.experiments import phase
 
     runs = []
     for _ in range(repeat):
         t0 = time.perf_counter()
-        res = phase.run(config(num, gradient), workers=workers, progress=False)
+        res = phase.run(config(num, gradient, model), workers=workers, progress=False)
         runs.append((time.perf_counter() - t0, res.stats.wall_s, res.gradient_seconds))
     return min(runs)
 
@@ -52,17 +66,21 @@ def main() -> None:
     ap.add_argument("--num", type=int, default=40, help="points per axis")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--repeat", type=int, default=2)
+    ap.add_argument("--model", choices=("vdp", "lorenz"), default="vdp")
     args = ap.parse_args()
-    best(4, True, args.workers, 1)  # compile or load every kernel first
-    plain, phases, _ = best(args.num, False, args.workers, args.repeat)
-    both, _, grad = best(args.num, True, args.workers, args.repeat)
-    n = 2
-    print(f"CPU flags: {cpu_flags()}; {args.workers} worker(s); VdP {args.num} x {args.num}, "
-          f"T = 60, last-period window, rtol 1e-10")
+    best(4, True, args.workers, 1, args.model)  # compile or load every kernel first
+    plain, phases, _ = best(args.num, False, args.workers, args.repeat, args.model)
+    both, _, grad = best(args.num, True, args.workers, args.repeat, args.model)
+    n = 2 if args.model == "vdp" else 3
+    settings = ("T = 60, last-period window, rtol 1e-10" if args.model == "vdp" else
+                "z = 319, T = 50, last-period window, rtol 1e-9")
+    print(f"CPU flags: {cpu_flags()}; {args.workers} worker(s); {args.model} {args.num} x "
+          f"{args.num}, {settings}")
     print(f"without gradient: {plain:8.3f} s (the phases' batch {phases:.3f} s)")
     print(f"with gradient:    {both:8.3f} s (the gradient's batch {grad:.3f} s)")
     print(f"gradient / phases: {grad / phases:.2f} phase fields' time (design target "
           f"<= n + 1 = {n + 1}); whole runs {both / plain:.2f}")
+
 
 if __name__ == "__main__":
     main()
