@@ -24,28 +24,23 @@ sys.path.insert(0, str(ROOT / "benchmarks"))
 
 from bench_estimate import cpu_flags  # noqa: E402
 
+# model -> (horizon, rtol, x range, y range, fixed variables): VdP on [-3, 3]², Lorenz on the
+# cross-section z = 319 of Fig. 2(c) with the paper's phase settings (g = x, T = 50, rtol 1e-9)
+CASES = {"vdp": (60.0, 1e-10, (-3.0, 3.0), (-3.0, 3.0), {}),
+         "lorenz": (50.0, 1e-9, (-60.0, 60.0), (-160.0, 160.0), {"z": 319.0})}
+
 
 def config(num: int, gradient: bool, model: str = "vdp"):
-    """VdP on [-3, 3]², or Lorenz on the cross-section z = 319 of Fig. 2(c) with the paper's
-    phase settings (g = x, T = 50, rtol 1e-9)."""
     from fractaliso_cli.config import validate_config
 
-    if model == "lorenz":
-        return validate_config({
-            "name": "bench_gradient", "model": {"name": "lorenz"},
-            "phase": {"omega0": "computed", "window": "last_period", "horizon": 50.0,
-                      "rtol": 1e-9, "gradient": gradient},
-            "plot": {"show_cycle": False},
-            "grid": {"axes": {"x": {"start": -60.0, "stop": 60.0, "num": num},
-                              "y": {"start": -160.0, "stop": 160.0, "num": num}},
-                     "fixed": {"z": 319.0}}})
+    horizon, rtol, (x0, x1), (y0, y1), fixed = CASES[model]
     return validate_config({
-        "name": "bench_gradient", "model": {"name": "vdp"},
-        "phase": {"omega0": "computed", "window": "last_period", "horizon": 60.0,
-                  "rtol": 1e-10, "gradient": gradient},
+        "name": "bench_gradient", "model": {"name": model},
+        "phase": {"omega0": "computed", "window": "last_period", "horizon": horizon,
+                  "rtol": rtol, "gradient": gradient},
         "plot": {"show_cycle": False},
-        "grid": {"axes": {"x": {"start": -3.0, "stop": 3.0, "num": num},
-                          "y": {"start": -3.0, "stop": 3.0, "num": num}}}})
+        "grid": {"axes": {"x": {"start": x0, "stop": x1, "num": num},
+                          "y": {"start": y0, "stop": y1, "num": num}}, "fixed": fixed}})
 
 
 def best(num: int, gradient: bool, workers: int, repeat: int,
@@ -66,14 +61,15 @@ def main() -> None:
     ap.add_argument("--num", type=int, default=40, help="points per axis")
     ap.add_argument("--workers", type=int, default=1)
     ap.add_argument("--repeat", type=int, default=2)
-    ap.add_argument("--model", choices=("vdp", "lorenz"), default="vdp")
+    ap.add_argument("--model", choices=tuple(CASES), default="vdp")
     args = ap.parse_args()
     best(4, True, args.workers, 1, args.model)  # compile or load every kernel first
     plain, phases, _ = best(args.num, False, args.workers, args.repeat, args.model)
     both, _, grad = best(args.num, True, args.workers, args.repeat, args.model)
     n = 2 if args.model == "vdp" else 3
-    settings = ("T = 60, last-period window, rtol 1e-10" if args.model == "vdp" else
-                "z = 319, T = 50, last-period window, rtol 1e-9")
+    horizon, rtol, _, _, fixed = CASES[args.model]
+    settings = "".join(f"{k} = {v:g}, " for k, v in fixed.items()) + \
+        f"T = {horizon:g}, last-period window, rtol {rtol:g}"
     print(f"CPU flags: {cpu_flags()}; {args.workers} worker(s); {args.model} {args.num} x "
           f"{args.num}, {settings}")
     print(f"without gradient: {plain:8.3f} s (the phases' batch {phases:.3f} s)")
