@@ -34,16 +34,15 @@ from ..models.observable import Observable, compiled_observables, derivative_par
 RHS_NAME = "variational_rhs"
 JAC_NAME = "variational_jac"
 
-_STACK_SOURCE = Path(stack.__file__).read_text()  # compiled into the generated rhs
-
 _LOCK = threading.RLock()
 _MODELS: dict[tuple, Model] = {}
-_GRADIENT_OBSERVABLES: dict[tuple, list] = {}
+_GRADIENT_OBSERVABLES: dict[tuple, Observable] = {}
 
 
-def phi_index(n: int, j: int, k: int) -> int:
-    """The state component of Φ_{jk} in Y = (x, Φ) of an n-dimensional model."""
-    return n + j * n + k
+def phi_name(j: str, k: str) -> str:
+    """The variable of the variational model holding Φ_jk = ∂φ_j/∂x_k (j, k variable names);
+    it is state component n + j n + k (row-major after x)."""
+    return f"Phi_{j}_{k}"
 
 
 def variational_source(model: Model) -> str:
@@ -99,10 +98,11 @@ def variational_model(model: Model) -> Model:
             return cached
         source = variational_source(model)
         base_key = kernel_key(model.module, model.rhs_name, model.jac_name, model.cache_key)
-        digest = hashlib.sha256((source + base_key + _STACK_SOURCE).encode()).hexdigest()[:16]
+        stack_source = Path(stack.__file__).read_text()  # compiled into the generated rhs
+        digest = hashlib.sha256((source + base_key + stack_source).encode()).hexdigest()[:16]
         module = f"fractaliso_variational_{digest}"
         load_generated(module, lambda: source)
-        names = tuple(f"Phi_{a}_{b}" for a in model.variables for b in model.variables)
+        names = tuple(phi_name(a, b) for a in model.variables for b in model.variables)
         # a plain Model (not a copy of a user-defined model, whose source is its own)
         base = {f.name: getattr(model, f.name) for f in fields(Model)}
         base.update(name=f"{model.name}_variational", variables=model.variables + names,
@@ -130,7 +130,7 @@ def gradient_observable(model: Model, observable: Observable) -> Observable:
         names = model.variables
         if observable.is_variable:
             j = names[observable.index]
-            parts = [(j, "0.0")] + [(f"Phi_{j}_{k}", "0.0") for k in names]
+            parts = [(j, "0.0")] + [(phi_name(j, k), "0.0") for k in names]
         else:
             d = derivative_parts(model, observable.spec)
             parts = [(observable.parts[0], observable.parts[1] if observable.is_complex
@@ -138,8 +138,8 @@ def gradient_observable(model: Model, observable: Observable) -> Observable:
             for k in names:
                 sums = []
                 for part in (0, 1):
-                    terms = [f"{d[j][part]} * Phi_{names[j]}_{k}" for j in range(len(names))
-                             if d[j][part] != "0.0"]
+                    terms = [f"{d[j][part]} * {phi_name(names[j], k)}"
+                             for j in range(len(names)) if d[j][part] != "0.0"]
                     sums.append(" + ".join(terms) or "0.0")
                 parts.append(tuple(sums))
         text = f"{observable.text} and its gradient in {', '.join(names)}"

@@ -263,30 +263,26 @@ def compiled_observables(model, text: str, parts: list[tuple[str, str]]) -> Obse
     ``model``'s variables and parameters): the kernels accumulate the Fourier average of each,
     on the same steps of one integration."""
     flat = tuple(p for pair in parts for p in pair)
-    source = several_module_source(model, flat, text)
-    module = f"fractaliso_observables_{hashlib.sha256(source.encode()).hexdigest()[:16]}"
-    with _LOCK:
-        found = _COMPILED.get(module)
-        if found is None:
-            found = Observable(text=text, index=-1, is_complex=True, module=module,
-                               parts=flat, source=source, count=len(parts))
-            found.load()
-            _COMPILED[module] = found
-    return found
+    return _compiled("fractaliso_observables", several_module_source(model, flat, text),
+                     text=text, is_complex=True, parts=flat, count=len(parts))
 
 
 def compiled_observable(model, text: str, parts: tuple[str, ...], *, is_complex: bool,
                         spec=None) -> Observable:
     """The expression observable of numba source ``parts`` (Re g, and Im g if complex) over
     ``model``'s variables and parameters, its module generated and imported once per text."""
-    source = module_source(model, parts, text)
-    digest = hashlib.sha256(source.encode()).hexdigest()[:16]
-    module = f"fractaliso_observable_{digest}"
+    return _compiled("fractaliso_observable", module_source(model, parts, text), text=text,
+                     is_complex=is_complex, parts=parts, spec=spec)
+
+
+def _compiled(prefix: str, source: str, **fields) -> Observable:
+    """The :class:`Observable` of a generated module's ``source`` (named ``prefix`` and a hash
+    of it), imported once per process."""
+    module = f"{prefix}_{hashlib.sha256(source.encode()).hexdigest()[:16]}"
     with _LOCK:
         found = _COMPILED.get(module)
         if found is None:
-            found = Observable(text=text, index=-1, is_complex=is_complex, module=module,
-                               parts=parts, source=source, spec=spec)
+            found = Observable(index=-1, module=module, source=source, **fields)
             found.load()
             _COMPILED[module] = found
     return found
