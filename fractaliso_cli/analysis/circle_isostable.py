@@ -236,10 +236,7 @@ class CircleLeft:
 def normal_left_field(model, params, curve: CircleCurve, omega0: float,
                       n_points: int) -> CircleLeft:
     """w(θ) at θ_j = 2πj/N, up to a constant factor (module docstring)."""
-    if model.dim != 2:
-        raise NoCircleIsostable(f"the isostable coordinate of an invariant circle is computed "
-                                f"for two-dimensional maps; '{model.name}' has {model.dim} "
-                                "variables")
+    require_plane(model)
     theta = TWO_PI * np.arange(n_points) / n_points
     normal = _normal(curve.tangent(theta))
     ahead = _normal(curve.tangent(theta + omega0))
@@ -261,6 +258,14 @@ def normal_left_field(model, params, curve: CircleCurve, omega0: float,
     sigma = np.fft.irfft(sigma_hat * n_points, n=n_points)
     s = portable.exp(sigma - float(np.max(sigma)))
     return CircleLeft(theta, s[:, None] * normal, float(spectrum[0].real))
+
+
+def require_plane(model) -> None:
+    """NoCircleIsostable unless ``model`` has two variables (the method's normal n(θ))."""
+    if model.dim != 2:
+        raise NoCircleIsostable(f"the isostable coordinate of an invariant circle is computed "
+                                f"for two-dimensional maps; '{model.name}' has {model.dim} "
+                                "variables")
 
 
 def _normal(tangent: np.ndarray) -> np.ndarray:

@@ -76,10 +76,16 @@ def slow_mode(floquet: Floquet, period: float) -> SlowMode:
                           "cycle, not flipping sides each period)")
     m = floquet.monodromy
     right, left = real_eigenvector(m, slow.real)[0], real_eigenvector(m.T, slow.real)[0]
+    right, pairing = scale_of(right, left)
+    return SlowMode(slow.real, portable.log(slow.real) / period, right, left / pairing)
+
+
+def scale_of(right: np.ndarray, left: np.ndarray) -> tuple[np.ndarray, float]:
+    """(v, w · v): the slow vector ``right`` made a unit vector with its largest component
+    positive, and the pairing that ``left`` is divided by so that w · v = 1."""
     right = right / portable.norm(right)
     right = right if right[np.argmax(np.abs(right))] > 0 else -right
-    left = left / math.fsum(left * right)
-    return SlowMode(slow.real, portable.log(slow.real) / period, right, left)
+    return right, math.fsum(left * right)
 
 
 def left_floquet_vectors(mode: SlowMode, propagators: np.ndarray, field: np.ndarray,

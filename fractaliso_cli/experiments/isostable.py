@@ -34,6 +34,7 @@ from ..analysis.circle_isostable import (
     circle_size,
     fit_residual,
     normal_left_field,
+    require_plane,
     slow_vectors,
 )
 from ..analysis.cycle import CycleResult
@@ -51,6 +52,7 @@ from ..analysis.isostable import (
     ladder,
     left_floquet_vectors,
     richardson,
+    scale_of,
     slow_mode,
 )
 from ..analysis.prc import cycle_states
@@ -260,10 +262,10 @@ def prepare(cfg: Config) -> Prepared:
 def _prepare_map(cfg: Config, model: Model, params: np.ndarray, spec) -> Prepared:
     """:func:`prepare` for a map's invariant circle (two variables; the circle series, w(θ)
     from the cohomological equation, :mod:`fractaliso_cli.analysis.circle_isostable`)."""
-    if model.dim != 2:
-        raise ConfigError("model", f"the isostable coordinate of an invariant circle is "
-                          f"computed for two-dimensional maps; '{model.name}' has {model.dim} "
-                          "variables")
+    try:
+        require_plane(model)
+    except NoCircleIsostable as exc:
+        raise ConfigError("model", str(exc)) from None
     check_observable(cfg, model, params)
     cycle = find_cycle(cfg, model, params, with_floquet=True)
     mu = complex(cycle.floquet.multipliers[1])
@@ -282,13 +284,11 @@ def _prepare_map(cfg: Config, model: Model, params: np.ndarray, spec) -> Prepare
     right = slow_vectors(model, params, curve, field.theta, curve.omega, mu.real)
     right_of = PeriodicInterpolant(right)
     at = np.array([cycle.phase_of_point])
-    v = right_of(at)[0]
-    v = v / portable.norm(v)
-    v = v if v[np.argmax(np.abs(v))] > 0 else -v
-    scale = 1.0 / math.fsum(left_of(at)[0] * v)
-    left = field.left * scale
+    w_at = left_of(at)[0]
+    v, pairing = scale_of(right_of(at)[0], w_at)
+    left = field.left / pairing
     exponent = portable.log(mu.real)
-    mode = SlowMode(mu.real, exponent, v, left_of(at)[0] * scale)
+    mode = SlowMode(mu.real, exponent, v, w_at / pairing)
     closure = abs(field.log_mu - exponent) / abs(exponent)
     residual = fit_residual(curve, orbit, cycle.phase_of_point)
     size = circle_size(orbit)
