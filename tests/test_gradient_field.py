@@ -215,3 +215,32 @@ def test_bad_gradient_input_exits_2_naming_the_field(case, tmp_path):
     assert field in r.output and words in r.output, r.output
     assert "Traceback" not in r.output
     assert not (tmp_path / "o").exists()
+
+
+@pytest.mark.parametrize("name", ["vdp", "lorenz"])
+def test_the_variational_system_takes_the_model_s_own_steps(name):
+    """The gradient's integration weighs x only in its step control: its steps, x at the
+    end and A (its first value) are bitwise those of the model integrated alone, on 1 and
+    8 lanes; Φ rides on those steps."""
+    from fractaliso_cli.analysis.variational import gradient_observable, variational_model
+    from fractaliso_cli.integrate import api
+    from fractaliso_cli.integrate.api import Integrator
+    from fractaliso_cli.models import get_model
+    from fractaliso_cli.models.observable import Observable
+
+    m = get_model(name)
+    p, n = m.parameter_vector(), m.dim
+    x0 = np.asarray(m.reference.point) + np.random.default_rng(7).normal(0.0, 0.5, (9, n))
+    aug = variational_model(m)
+    y0 = np.hstack([x0, np.tile(np.eye(n).ravel(), (len(x0), 1))])
+    kw = dict(omega=m.omega0_paper, t_end=3.0, t_window=1.0,
+              integrator=Integrator("DOP853", 1e-10))
+    several = gradient_observable(m, Observable(text=m.variables[0], index=0))
+    for lanes in (1, 8):
+        alone = api.ode_fourier_averages(m, x0, p, observable=0, lanes=lanes, **kw)
+        both = api.ode_fourier_averages(aug, y0, p, observable=several, lanes=lanes,
+                                        radius=math.inf, **kw)
+        assert np.array_equal(both.average[:, 0], alone.average), lanes
+        assert np.array_equal(both.nfev, alone.nfev), lanes
+        assert np.array_equal(both.final_state[:, :n], alone.final_state), lanes
+        assert np.isfinite(both.average).all()

@@ -166,6 +166,29 @@ def test_several_observables_in_one_integration_equal_each_one_alone():
                                   observable=several)
 
 
+def test_real_values_in_one_integration_equal_each_one_alone_as_real():
+    """Several real values take the real quadrature: each value's average has the bits of
+    that value integrated alone as a real observable (its Im not computed)."""
+    from fractaliso_cli.models.observable import compiled_observables
+
+    m = get_model("vdp")
+    p = m.parameter_vector()
+    x0 = np.random.default_rng(6).normal(0.0, 2.0, size=(9, 2))
+    texts = ["x*y", "sin(y) + x"]
+    several = compiled_observables(m, "two", [(observable_of(m, t).parts[0], "0.0")
+                                              for t in texts])
+    assert several.count == 2 and not several.is_complex
+    kw = dict(omega=3.0, t_end=12.0, t_window=4.0, integrator=Integrator("DOP853", 1e-9))
+    runs = {lanes: api.ode_fourier_averages(m, x0, p, observable=several, lanes=lanes, **kw)
+            for lanes in (1, 8)}
+    assert np.array_equal(runs[1].average, runs[8].average)
+    for j, text in enumerate(texts):
+        alone = api.ode_fourier_averages(m, x0, p, observable=observable_of(m, text), lanes=8,
+                                         **kw)
+        assert not observable_of(m, text).is_complex
+        assert np.array_equal(runs[8].average[:, j], alone.average), j
+
+
 def test_map_lanes_match_scalar_for_expressions():
     m = get_model("mezic_map")
     p = m.parameter_vector()

@@ -88,7 +88,9 @@ def variational_source(model: Model) -> str:
 def variational_model(model: Model) -> Model:
     """The model Y' = (F(x), J(x) Φ) of :func:`variational_source` (an ODE of dimension
     n + n², variables x..., then Phi_<j>_<k>; domain radius inf: Φ is not bounded by the
-    state's domain)."""
+    state's domain).  Its step control weighs x only (``error_dim`` = n), as the FTLE
+    kernels do: the steps, and x, are bitwise those of the model integrated alone, and Φ
+    rides on them."""
     if model.kind != "ode":
         raise ValueError("the variational system is for ODEs")
     ident = (model.module, model.rhs_name, model.jac_name, model.cache_key, model.dim)
@@ -109,7 +111,7 @@ def variational_model(model: Model) -> Model:
                     module=module, rhs_name=RHS_NAME, jac_name=JAC_NAME,
                     observable=model.variables[0], domain_radius=math.inf, reference=None,
                     title=f"{model.title or model.name}: variational system",
-                    cache_key=f"{model.cache_key}+{digest}")
+                    cache_key=f"{model.cache_key}+{digest}", error_dim=model.dim)
         out = Model(**base)
         _MODELS[ident] = out
         return out

@@ -41,7 +41,8 @@ def kernels(model: Model, method: str = "DOP853", lanes: int = 1,
     specialised to an expression ``observable`` (None or a state variable: the model's common
     module)."""
     return kernels_for(model.module, model.rhs_name, model.jac_name,
-                       getattr(model, "cache_key", ""), observable, method, lanes)
+                       getattr(model, "cache_key", ""), observable, method, lanes,
+                       getattr(model, "error_dim", 0))
 
 
 def _observed(observable: Observable | int,

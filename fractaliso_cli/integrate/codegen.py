@@ -42,11 +42,11 @@ def _template_source() -> str:
 
 
 def module_source(rhs_module: str, rhs_name: str, jac_name: str, method: str, lanes: int,
-                  observable: Observable | None = None) -> str:
+                  observable: Observable | None = None, error_dim: int = 0) -> str:
     """Source text of the kernel module for the model functions ``rhs_module.rhs_name``,
     the Runge–Kutta ``method``, ``lanes`` lanes and the observable (None or a state variable:
-    g = x[obs], the template's default): the template followed by the generated
-    definitions."""
+    g = x[obs], the template's default), the step control weighing the first ``error_dim``
+    components (0: all): the template followed by the generated definitions."""
     from .tableaus import TABLEAUS  # imports scipy: only when generating
     from .unrolled import method_source
 
@@ -67,6 +67,7 @@ def module_source(rhs_module: str, rhs_name: str, jac_name: str, method: str, la
         f"EXPRESSION_OBSERVABLE = {expression}",
         f"COMPLEX_OBSERVABLE = {is_complex}",
         f"N_OBS = {n_obs}",
+        f"ERROR_DIM = {int(error_dim)}",
         "", "",
         method_source(TABLEAUS[method], int(lanes),
                       "expression" if expression else "variable", is_complex, n_obs)]
@@ -131,16 +132,17 @@ def observable_key(extra_key: str, observable: Observable | None) -> tuple[str, 
 
 def kernels_for(rhs_module: str, rhs_name: str, jac_name: str, extra_key: str = "",
                 observable: Observable | None = None, method: str = "DOP853",
-                lanes: int = 1) -> ModuleType:
+                lanes: int = 1, error_dim: int = 0) -> ModuleType:
     """Import (writing it first if needed) the kernel module of one model's functions for
     one ``method`` and lane count.
 
     ``extra_key`` is folded into the hash; user-defined models pass their content hash.  An
     expression ``observable`` gets its own module (its generated module's name, a hash of its
-    text, goes into the key); a state variable uses the model's common one.
+    text, goes into the key); a state variable uses the model's common one.  ``error_dim``:
+    the leading components the step control weighs (0: all; a variational model's n).
     """
     extra_key, expression = observable_key(extra_key, observable)
-    ident = (rhs_module, rhs_name, jac_name, extra_key, method, int(lanes))
+    ident = (rhs_module, rhs_name, jac_name, extra_key, method, int(lanes), int(error_dim))
     module = _BY_KEY.get(ident)
     if module is None:
         key = kernel_key(rhs_module, rhs_name, jac_name, extra_key)
@@ -148,10 +150,11 @@ def kernels_for(rhs_module: str, rhs_name: str, jac_name: str, extra_key: str = 
         label += "s)" if int(lanes) > 1 else ")"
         if expression:
             label += f" with g = {observable.text}"
+        controlled = f"_e{int(error_dim)}" if error_dim else ""
         module = load_generated(
-            f"_fractaliso_kernels_{rhs_name}_{method.lower()}_l{int(lanes)}_{key}",
+            f"_fractaliso_kernels_{rhs_name}_{method.lower()}_l{int(lanes)}{controlled}_{key}",
             lambda: module_source(rhs_module, rhs_name, jac_name, method, lanes,
-                                  observable if expression else None),
+                                  observable if expression else None, error_dim),
             label=label)
         _BY_KEY[ident] = module
     return module

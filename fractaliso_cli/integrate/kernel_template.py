@@ -102,6 +102,14 @@ def _f(y, p, out, sysid, JW):
 
 
 @njit(cache=True, nogil=True)
+def _controlled(n):
+    """How many leading components of an n-vector the step control weighs: ERROR_DIM, or
+    all of them (ERROR_DIM = 0).  A variational model controls its state x only, so that
+    its steps, and x, are bitwise those of the model integrated alone."""
+    return n if ERROR_DIM == 0 else ERROR_DIM
+
+
+@njit(cache=True, nogil=True)
 def _rms_scaled(v, scale):
     acc = 0.0
     for k in range(v.shape[0]):
@@ -118,15 +126,16 @@ def _initial_step(y, f0, p, rtol, atol, span, ytmp, ftmp, sysid, JW):
     state component does not give an infinite derivative norm and a zero step.
     """
     n = y.shape[0]
+    ne = n if sysid == 1 else _controlled(n)
     ymax = 0.0
-    for k in range(n):
+    for k in range(ne):
         ymax = max(ymax, abs(y[k]))
     floor = rtol * 1e-3 * (ymax if ymax > 0.0 else 1.0)
-    scale = np.empty(n)
-    for k in range(n):
+    scale = np.empty(ne)
+    for k in range(ne):
         scale[k] = max(atol + rtol * abs(y[k]), floor)
-    d0 = _rms_scaled(y, scale)
-    d1 = _rms_scaled(f0, scale)
+    d0 = _rms_scaled(y[:ne], scale)
+    d1 = _rms_scaled(f0[:ne], scale)
     if d0 < 1e-5 or d1 < 1e-5 or not math.isfinite(d1):
         h0 = 1e-6
     else:
@@ -137,7 +146,7 @@ def _initial_step(y, f0, p, rtol, atol, span, ytmp, ftmp, sysid, JW):
     _f(ytmp, p, ftmp, sysid, JW)
     for k in range(n):
         ftmp[k] = ftmp[k] - f0[k]
-    d2 = _rms_scaled(ftmp, scale) / h0
+    d2 = _rms_scaled(ftmp[:ne], scale) / h0
     if not math.isfinite(d2):
         h1 = 1e-6 * span
     elif d1 <= 1e-15 and d2 <= 1e-15:
@@ -406,6 +415,7 @@ def fourier_batch(x0s, t0s, h0s, acc0s, p, rtol, atol, t_end, t_window, omega, o
     out_h (m,): the step proposal at t_end, so that a later call can continue.
     """
     m, n = x0s.shape
+    ne = _controlled(n)  # the components the step control weighs
     K, Y, Yt, Yn, G, S, ACC = _lane_scratch(n)
     err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
     y1, f1, w1, w2, JW = _start_scratch(n, n)
@@ -416,7 +426,7 @@ def fourier_batch(x0s, t0s, h0s, acc0s, p, rtol, atol, t_end, t_window, omega, o
                             JW, out_acc, out_status, out_nfev, out_state, out_h)
     while _lane_mirror(Y, K, S, rows):
         _lane_attempt(Y, S, p, K, Yt, Yn, G, obs)
-        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, n, omega, radius, err, acc_mask,
+        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, ne, omega, radius, err, acc_mask,
                      quad_mask, esc, ct, st, QW)
         for l in range(LANES):
             i = rows[l]
@@ -504,6 +514,7 @@ def sample_batch(x0s, p, rtol, atol, times, radius, max_steps, first_step, max_s
     (NaN after a failure); out_status (m,) written.
     """
     m, n = x0s.shape
+    ne = _controlled(n)  # the components the step control weighs
     K, Y, Yt, Yn, G, S, ACC = _lane_scratch(n)
     err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
     y1, f1, w1, w2, JW = _start_scratch(n, n)
@@ -515,7 +526,7 @@ def sample_batch(x0s, p, rtol, atol, times, radius, max_steps, first_step, max_s
                            out_status)
     while _lane_mirror(Y, K, S, rows):
         _lane_attempt(Y, S, p, K, Yt, Yn, G, 0)
-        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, n, 0.0, radius, err, acc_mask,
+        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, ne, 0.0, radius, err, acc_mask,
                      quad_mask, esc, ct, st, QW)
         for l in range(LANES):
             i = rows[l]
@@ -544,6 +555,7 @@ def section_crossings(x0, p, rtol, atol, t_end, var, level, radius, max_steps, o
     up to their length; returns (count, status).
     """
     n = x0.shape[0]
+    ne = _controlled(n)  # the components the step control weighs
     K, Y, Yt, Yn, G, S, ACC = _lane_scratch(n)
     err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
     y1, f1, w1, w2, JW = _start_scratch(n, n)
@@ -568,7 +580,7 @@ def section_crossings(x0, p, rtol, atol, t_end, var, level, radius, max_steps, o
                 Y0[k, l] = Y[k, l]
                 Kc[0, k, l] = K[0, k, l]
         _lane_attempt(Y, S, p, K, Yt, Yn, G, var)
-        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, n, 0.0, radius, err, acc_mask,
+        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, ne, 0.0, radius, err, acc_mask,
                      quad_mask, esc, ct, st, QW)
         if acc_mask[0] != 0.0:
             hh = S[HH, 0]
@@ -705,6 +717,7 @@ def adaptive_batch(x0s, p, rtol, atol, period, t_min, t_max, tol, settle, omega,
     1 where the estimate settled.
     """
     m, n = x0s.shape
+    ne = _controlled(n)  # the components the step control weighs
     n_max = max(1, int(math.floor(t_max / period + 1e-9)))
     K, Y, Yt, Yn, G, S, ACC = _lane_scratch(n)
     err, ct, st, QW, acc_mask, quad_mask, esc, rows = _lane_step_scratch()
@@ -717,7 +730,7 @@ def adaptive_batch(x0s, p, rtol, atol, period, t_min, t_max, tol, settle, omega,
                              out_horizon, out_converged)
     while _lane_mirror(Y, K, S, rows):
         _lane_attempt(Y, S, p, K, Yt, Yn, G, obs)
-        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, n, omega, radius, err, acc_mask,
+        _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, ne, omega, radius, err, acc_mask,
                      quad_mask, esc, ct, st, QW)
         for l in range(LANES):
             i = rows[l]

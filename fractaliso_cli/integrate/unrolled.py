@@ -143,8 +143,11 @@ def _quad_direct(tab: Tableau, complex_observable: bool, n_obs: int = 1) -> list
         lines += [f"    ang = omega * (t + {c!r} * h)", "    c_, s_ = math.cos(ang), math.sin(ang)"]
         for j in range(n_obs):
             u, v = f"gst[{2 * j} * STRIDE + {i}]", f"gst[{2 * j + 1} * STRIDE + {i}]"
-            lines += [f"    re{j} += {b!r} * ({u} * c_ + {v} * s_)",
-                      f"    im{j} += {b!r} * ({v} * c_ - {u} * s_)"]
+            if complex_observable:
+                lines += [f"    re{j} += {b!r} * ({u} * c_ + {v} * s_)",
+                          f"    im{j} += {b!r} * ({v} * c_ - {u} * s_)"]
+            else:  # as _term's real g
+                lines += [f"    re{j} += {b!r} * {u} * c_", f"    im{j} -= {b!r} * {u} * s_"]
     for j in range(n_obs):
         lines += [f"    acc[{2 * j}] += h * re{j}", f"    acc[{2 * j + 1}] += h * im{j}"]
     return lines + ["", ""]
@@ -156,7 +159,7 @@ def _quad(tab: Tableau, lanes: int, complex_observable: bool, n_obs: int = 1) ->
     # so that its loads and stores stay close enough for the vectorizer.  cos and sin of
     # every lane's ωt come from one branch-free loop (LLVM fuses each pair into one sincos
     # call); lanes with nothing to add compute them unused.  Several observables share each
-    # stage's e^{-iω(t + c_i h)} and are taken as complex (as _term).
+    # stage's e^{-iω(t + c_i h)}, each term as _term's.
     multi = n_obs > 1
     lines = [_DECO, "def _lane_quad(G, S, omega, ACC, mask, ct, st, W):",
              "    for l in range(LANES):",
@@ -187,10 +190,16 @@ def _quad(tab: Tableau, lanes: int, complex_observable: bool, n_obs: int = 1) ->
                 for j in range(n_obs):
                     re_row, im_row = _sum_rows(j)
                     u, v = f"{2 * j} * STRIDE + {i}", f"{2 * j + 1} * STRIDE + {i}"
-                    lines += [f"    re{l} = W[{re_row}, {l}] + {b!r} * (G[{u}, {l}] * c{l} + "
-                              f"G[{v}, {l}] * s{l})" for l in grp]
-                    lines += [f"    im{l} = W[{im_row}, {l}] + {b!r} * (G[{v}, {l}] * c{l} - "
-                              f"G[{u}, {l}] * s{l})" for l in grp]
+                    if complex_observable:
+                        lines += [f"    re{l} = W[{re_row}, {l}] + {b!r} * (G[{u}, {l}] * c{l}"
+                                  f" + G[{v}, {l}] * s{l})" for l in grp]
+                        lines += [f"    im{l} = W[{im_row}, {l}] + {b!r} * (G[{v}, {l}] * c{l}"
+                                  f" - G[{u}, {l}] * s{l})" for l in grp]
+                    else:  # real values, as one real observable's terms below
+                        lines += [f"    re{l} = W[{re_row}, {l}] + {b!r} * G[{u}, {l}] * c{l}"
+                                  for l in grp]
+                        lines += [f"    im{l} = W[{im_row}, {l}] - {b!r} * G[{u}, {l}] * s{l}"
+                                  for l in grp]
                     lines += [f"    W[{re_row}, {l}] = re{l}" for l in grp]
                     lines += [f"    W[{im_row}, {l}] = im{l}" for l in grp]
                 continue

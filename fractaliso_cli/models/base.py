@@ -54,6 +54,8 @@ class Model:
     domain_radius : a trajectory with any |x_i| above this has escaped (NaN phase).
     title : human-readable name; summary : equations and paper section.
     cache_key : folded into the kernel module's hash (user-defined models: their content hash).
+    error_dim : how many leading state components the step control weighs (0: all; the
+        variational system of :mod:`fractaliso_cli.analysis.variational`: its x).
     """
 
     name: str
@@ -75,6 +77,7 @@ class Model:
     title: str = ""
     summary: str = ""
     cache_key: str = ""
+    error_dim: int = 0
 
     @property
     def dim(self) -> int:

@@ -261,10 +261,11 @@ def several_module_source(model, parts: tuple[str, ...], text: str) -> str:
 def compiled_observables(model, text: str, parts: list[tuple[str, str]]) -> Observable:
     """One observable writing the complex values (Re, Im) of ``parts`` (numba source over
     ``model``'s variables and parameters): the kernels accumulate the Fourier average of each,
-    on the same steps of one integration."""
+    on the same steps of one integration; real (each Im "0.0") when every value is."""
     flat = tuple(p for pair in parts for p in pair)
+    is_complex = any(im != "0.0" for _, im in parts)
     return _compiled("fractaliso_observables", several_module_source(model, flat, text),
-                     text=text, is_complex=True, parts=flat, count=len(parts))
+                     text=text, is_complex=is_complex, parts=flat, count=len(parts))
 
 
 def compiled_observable(model, text: str, parts: tuple[str, ...], *, is_complex: bool,
