@@ -161,3 +161,19 @@ def test_lane_selection(monkeypatch):
     assert lanes_mod.resolve_lanes(8) == 8
     with pytest.raises(ValueError):
         lanes_mod.resolve_lanes(3)
+
+
+@pytest.mark.parametrize("features, expected", [
+    ({"avx512f": True, "avx2": True}, 8), ({"avx512f": False, "avx2": True}, 8),
+    ({"avx2": False, "sse4.2": True}, 4), ({}, 4)])
+def test_auto_lanes_follow_the_measured_table(monkeypatch, features, expected):
+    """auto's count by the widest vector extension (lanes.AUTO_LANES, measured with
+    benchmarks/bench_lane_count.py)."""
+    import llvmlite.binding as llvm
+
+    monkeypatch.setattr(llvm, "get_host_cpu_features", lambda: features)
+    lanes_mod.host_lanes.cache_clear()
+    try:
+        assert lanes_mod.host_lanes() == expected
+    finally:
+        lanes_mod.host_lanes.cache_clear()

@@ -477,8 +477,9 @@ class ExecutionSpec(_Strict):
                             "phase kernels (ODEs with a fixed or adaptive horizon, maps; any "
                             "observable), the FTLE and trajectory-sampling kernels (1: one at "
                             "a time; the numbers are the same for every count); auto: 8 "
-                            "with AVX-512, else 4; more (16, or 8 on AVX2) can run faster "
-                            "per core but compiles each kernel module more slowly")
+                            "with AVX2 or AVX-512 (the fastest measured, 16 aside), else 4; "
+                            "16 can run faster per core on AVX-512 for models of three "
+                            "variables or more but compiles each kernel module more slowly")
 
 
 class SweepSpec(_Strict):

@@ -17,8 +17,17 @@ LANE_CHOICES = (1, 4, 8, 16)
 ENV_VAR = "FRACTALISO_LANES"
 """Environment override of ``lanes="auto"``: auto, 1, 4, 8 or 16."""
 
-AVX512_LANES = 8  # float64 per 512-bit register
-AVX2_LANES = 4  # float64 per 256-bit register; also the default without either
+AUTO_LANES = (("avx512f", 8), ("avx2", 8))
+"""``lanes = "auto"`` by the widest vector extension of the CPU, measured with
+``benchmarks/bench_lane_count.py`` (one thread, the fixed-horizon phase of VdP, Lorenz, FR):
+
+- AVX2 (kernels compiled for haswell): 8 lanes, two vectors a step, run 1.22x, 1.25x, 1.16x
+  faster than 4; measured on an AVX2 machine with ``bench_lanes.py`` as 1.17x, 1.26x, 1.25x.
+- AVX-512: 16 lanes run 1.00x, 1.25x, 1.16x faster than 8, but every kernel module takes
+  about twice as long to compile, and a first run compiles several: 8 (``lanes = 16`` in a
+  config for long runs of a model of three variables or more)."""
+FALLBACK_LANES = 4
+"""Without AVX2: two 128-bit vectors."""
 _LOCK = threading.Lock()
 
 
@@ -48,14 +57,11 @@ def slp_vectorized():
 
 @functools.cache
 def host_lanes() -> int:
-    """Lane count for this CPU: 8 with AVX-512F, else 4 (one register of float64).  More lanes
-    can run faster (16 on AVX-512: 1.00x VdP, 1.25x Lorenz, 1.16x FR over 8 per core), but
-    each doubling of the lanes makes every kernel module slower to compile, and a first run
-    compiles several: ``lanes = 16`` (or 8 on AVX2) is the user's choice."""
+    """Lane count of ``lanes = "auto"`` on this CPU (:data:`AUTO_LANES`)."""
     import llvmlite.binding as llvm
 
     features = llvm.get_host_cpu_features()
-    return AVX512_LANES if features.get("avx512f", False) else AVX2_LANES
+    return next((n for flag, n in AUTO_LANES if features.get(flag, False)), FALLBACK_LANES)
 
 
 def _parse(value) -> int | str:

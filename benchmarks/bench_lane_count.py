@@ -1,0 +1,73 @@
+"""Which lane count is fastest: the fixed-horizon phase workloads of ``bench_lanes.py`` run
+with each lane count of ``--counts``, alternately, on one thread (thread CPU time, best of
+``--repeat``), with the CPU flags; the ratios are against the count ``lanes = "auto"`` picks
+on this CPU (:func:`fractaliso_cli.integrate.lanes.host_lanes`).  Every count gives the same
+bits, which it checks.
+
+    python benchmarks/bench_lane_count.py --counts 4,8,16
+    NUMBA_CPU_NAME=haswell python benchmarks/bench_lane_count.py --counts 4,8   # AVX2 code
+
+With ``NUMBA_CPU_NAME`` the kernels are compiled for that CPU (haswell: AVX2 and FMA, no
+AVX-512) and run on this one: the AVX2 code paths measured on an AVX-512 machine.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import sys
+from pathlib import Path
+
+import numpy as np
+
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from bench_estimate import cpu_flags  # noqa: E402
+from bench_lanes import WORKLOADS, points, problem_of, run_once  # noqa: E402
+
+from fractaliso_cli.integrate.lanes import host_lanes  # noqa: E402
+
+
+def compare(key: str, counts: list[int], repeat: int) -> dict[int, float]:
+    """Best thread CPU seconds per lane count for workload ``key`` (asserting equal bits)."""
+    w = WORKLOADS[key]
+    problem = problem_of(w)
+    x0 = points(w, problem.model)
+    for nl in counts:  # compile or load outside the timings
+        run_once(problem, x0[:2], nl)
+    best = dict.fromkeys(counts, math.inf)
+    res = {}
+    for _ in range(repeat):
+        for nl in counts:
+            secs, res[nl] = run_once(problem, x0, nl)
+            best[nl] = min(best[nl], secs)
+    first = res[counts[0]]
+    for nl in counts[1:]:
+        for f in ("average", "status", "nfev", "final_state"):
+            if not np.array_equal(getattr(res[nl], f), getattr(first, f), equal_nan=True):
+                raise SystemExit(f"{key}: {nl} lanes differ from {counts[0]} in {f}")
+    return best
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--counts", default="4,8,16")
+    ap.add_argument("--workloads", default="vdp,lorenz,fr")
+    ap.add_argument("--repeat", type=int, default=5)
+    args = ap.parse_args()
+    counts = [int(c) for c in args.counts.split(",")]
+    auto = host_lanes()
+    target = os.environ.get("NUMBA_CPU_NAME", "host")
+    print(f"CPU flags: {cpu_flags()}; kernels compiled for: {target}; auto picks {auto} "
+          f"lanes here; best of {args.repeat}, one thread")
+    ref = auto if auto in counts else counts[0]
+    print(f"{'workload':9}" + "".join(f"{f'{c} lanes s':>12}" for c in counts)
+          + "".join(f"{f'speed {c}:{ref}':>12}" for c in counts if c != ref))
+    for key in args.workloads.split(","):
+        best = compare(key.strip(), counts, args.repeat)
+        print(f"{key:9}" + "".join(f"{best[c]:12.4f}" for c in counts)
+              + "".join(f"{best[ref] / best[c]:11.2f}x" for c in counts if c != ref))
+
+
+if __name__ == "__main__":
+    main()
