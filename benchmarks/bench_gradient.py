@@ -8,8 +8,9 @@ flags.
     python benchmarks/bench_gradient.py --model lorenz --num 20
 
 The gradient integrates the variational system (n + n² components) once, at the phase's
-tolerance with its error norm over every component, accumulating the n + 1 Fourier averages
-on the same steps; the target n + 1 is what n + 1 separate phase-sized runs would cost.
+tolerance with its error norm over x only (the phase run's own steps), accumulating the n + 1
+Fourier averages on the same steps; the target n + 1 is what n + 1 separate phase-sized runs
+would cost.
 """
 
 from __future__ import annotations
