@@ -18,14 +18,15 @@ ENV_VAR = "FRACTALISO_LANES"
 """Environment override of ``lanes="auto"``: auto, 1, 4, 8 or 16."""
 
 AUTO_LANES = (("avx512f", 8), ("avx2", 8))
-"""``lanes = "auto"`` by the widest vector extension of the CPU, measured with
-``benchmarks/bench_lane_count.py`` (one thread, the fixed-horizon phase of VdP, Lorenz, FR):
+"""``lanes = "auto"`` by the widest vector extension of the CPU, as measured per core on the
+fixed-horizon phase of VdP, Lorenz and FR (``benchmarks/bench_lane_count.py``, one thread):
 
-- AVX2 (kernels compiled for haswell): 8 lanes, two vectors a step, run 1.22x, 1.25x, 1.16x
-  faster than 4; measured on an AVX2 machine with ``bench_lanes.py`` as 1.17x, 1.26x, 1.25x.
-- AVX-512: 16 lanes run 1.00x, 1.25x, 1.16x faster than 8, but every kernel module takes
-  about twice as long to compile, and a first run compiles several: 8 (``lanes = 16`` in a
-  config for long runs of a model of three variables or more)."""
+- AVX2: 8 lanes, two vectors a step, run 1.22x, 1.25x, 1.16x faster than 4 (kernels compiled
+  for haswell on an AVX-512 machine), and 1.17x, 1.26x, 1.25x on an AVX2 machine
+  (``bench_lanes.py`` with 4 and with 8 lanes).
+- AVX-512: 16 lanes run 1.00x, 1.25x, 1.16x faster than 8 (``bench_lanes.py``), but every
+  kernel module takes about twice as long to compile, and a first run compiles several: 8
+  (``lanes = 16`` in a config for long runs of a model of three variables or more)."""
 FALLBACK_LANES = 4
 """Without AVX2: two 128-bit vectors."""
 _LOCK = threading.Lock()
