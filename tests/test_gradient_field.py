@@ -244,3 +244,9 @@ def test_the_variational_system_takes_the_model_s_own_steps(name):
         assert np.array_equal(both.nfev, alone.nfev), lanes
         assert np.array_equal(both.final_state[:, :n], alone.final_state), lanes
         assert np.isfinite(both.average).all()
+    # the iPRC's check weighs Φ too: shorter steps, the same derivatives to the tolerance
+    full = api.ode_fourier_averages(variational_model(m, state_control=False), y0, p,
+                                    observable=several, lanes=8, radius=math.inf, **kw)
+    assert full.nfev.sum() > alone.nfev.sum()
+    np.testing.assert_allclose(full.average, both.average, rtol=1e-6,
+                               atol=1e-7 * np.abs(both.average).max())

@@ -99,15 +99,17 @@ class GradientPrc:
 
 def gradient_prc(model: Model, params, states: np.ndarray, *, omega: float,
                  observable: Observable | int, t_end: float, t_window: float,
-                 integrator: Integrator, lanes="auto") -> GradientPrc:
+                 integrator: Integrator, lanes="auto", state_control: bool = True
+                 ) -> GradientPrc:
     """∇Θ at each row of ``states`` (N, n) for g = ``observable`` (an int: that state
     variable): n + 1 Fourier averages of the variational system over [t_window, t_end] (A,
-    then ∂A/∂x_k), accumulated in one integration (:func:`.variational.gradient_observable`)."""
+    then ∂A/∂x_k), accumulated in one integration (:func:`.variational.gradient_observable`);
+    ``state_control`` as :func:`.variational.variational_model`'s."""
     states = np.ascontiguousarray(states, dtype=np.float64)
     n_pts, n = states.shape
     if not isinstance(observable, Observable):
         observable = Observable(text=model.variables[int(observable)], index=int(observable))
-    aug = variational_model(model)
+    aug = variational_model(model, state_control)
     y0 = np.hstack([states, np.tile(np.eye(n).ravel(), (n_pts, 1))])
     res = api.ode_fourier_averages(aug, y0, params, omega=omega,
                                    observable=gradient_observable(model, observable),

@@ -85,15 +85,17 @@ def variational_source(model: Model) -> str:
     ])
 
 
-def variational_model(model: Model) -> Model:
+def variational_model(model: Model, state_control: bool = True) -> Model:
     """The model Y' = (F(x), J(x) Φ) of :func:`variational_source` (an ODE of dimension
     n + n², variables x..., then Phi_<j>_<k>; domain radius inf: Φ is not bounded by the
-    state's domain).  Its step control weighs x only (``error_dim`` = n), as the FTLE
-    kernels do: the steps, and x, are bitwise those of the model integrated alone, and Φ
-    rides on them."""
+    state's domain).  With ``state_control`` its step control weighs x only (``error_dim`` =
+    n), as the FTLE kernels do: the steps, and x, are bitwise those of the model integrated
+    alone, and Φ rides on them.  Without, it weighs every component of (x, Φ): steps short
+    enough for the transverse modes that Φ carries and x, on a cycle, does not excite."""
     if model.kind != "ode":
         raise ValueError("the variational system is for ODEs")
-    ident = (model.module, model.rhs_name, model.jac_name, model.cache_key, model.dim)
+    ident = (model.module, model.rhs_name, model.jac_name, model.cache_key, model.dim,
+             state_control)
     with _LOCK:
         cached = _MODELS.get(ident)
         if cached is not None:
@@ -111,7 +113,8 @@ def variational_model(model: Model) -> Model:
                     module=module, rhs_name=RHS_NAME, jac_name=JAC_NAME,
                     observable=model.variables[0], domain_radius=math.inf, reference=None,
                     title=f"{model.title or model.name}: variational system",
-                    cache_key=f"{model.cache_key}+{digest}", error_dim=model.dim)
+                    cache_key=f"{model.cache_key}+{digest}",
+                    error_dim=model.dim if state_control else 0)
         out = Model(**base)
         _MODELS[ident] = out
         return out

@@ -31,28 +31,31 @@ def gradient_path(result_path: Path) -> Path:
     return result_path.with_name(f"{result_path.name}.gradient")
 
 
-def _gradient_rows(problem: PhaseProblem, rows: np.ndarray) -> dict[str, np.ndarray]:
+def _gradient_rows(problem: PhaseProblem, state_control: bool,
+                   rows: np.ndarray) -> dict[str, np.ndarray]:
     """One chunk of :func:`gradient_prc` as the execution layer's arrays (picklable), with
     the reasons of a NaN gradient that the kernels leave at status 0 (a zero or non-finite
     A, a non-finite derivative) set as a phase's."""
     g = gradient_prc(problem.model, np.asarray(problem.params), rows, omega=problem.omega0,
                      observable=problem.observable, t_end=problem.horizon,
                      t_window=problem.window_start, integrator=problem.integrator,
-                     lanes=problem.lanes)
+                     lanes=problem.lanes, state_control=state_control)
     status = phase_status(g.average, g.status, rows)
     status[(status == 0) & ~np.isfinite(g.z).all(axis=1)] = NONFINITE_AVERAGE
     return {"z": g.z, "status": status}
 
 
-def phase_gradient(problem: PhaseProblem, x0: np.ndarray, **run_options) -> GradientPrc:
+def phase_gradient(problem: PhaseProblem, x0: np.ndarray, state_control: bool = True,
+                   **run_options) -> GradientPrc:
     """∇Θ = Im(∇A / A) at every row of ``x0`` (N, n), A the Fourier average of g over the
     problem's fixed window and ∂A/∂x_k that of Σ_j ∂g/∂x_j Φ_jk (n + 1 averages over one
     integration of the variational system per point), chunked like the phases;
-    ``run_options`` those of :func:`~fractaliso_cli.execution.engine.run_chunked`.
-    ``average`` is left NaN."""
+    ``state_control``: the steps those of the phases (the default) or also controlling Φ
+    (:func:`~fractaliso_cli.analysis.variational.variational_model`); ``run_options`` those
+    of :func:`~fractaliso_cli.execution.engine.run_chunked`.  ``average`` is left NaN."""
     fields = {"z": (np.float64, np.nan, problem.model.dim), "status": (np.int64, 0)}
-    out, _ = run_chunked(partial(_gradient_rows, problem), np.ascontiguousarray(x0), fields,
-                         label="gradient", **run_options)
+    out, _ = run_chunked(partial(_gradient_rows, problem, state_control),
+                         np.ascontiguousarray(x0), fields, label="gradient", **run_options)
     return GradientPrc(out["z"], np.full(len(x0), np.nan + 0j), out["status"])
 
 

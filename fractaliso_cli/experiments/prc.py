@@ -127,7 +127,9 @@ def run_infinitesimal(cfg: Config, workers: int | None = None,
     adjoint = adjoint_prc(model, params, states, cycle.period, tight, lanes=problem.lanes)
     t1 = time.perf_counter()
     ex = execution_of(cfg.execution, workers, scheduler)
-    gradient = phase_gradient(problem, states, **{**ex.chunked(), "progress": False})
+    # Φ error-controlled too: on the cycle x does not excite the transverse modes Φ carries
+    gradient = phase_gradient(problem, states, state_control=False,
+                              **{**ex.chunked(), "progress": False})
     t2 = time.perf_counter()
     multipliers = floquet_of(adjoint.monodromy, cycle.period).multipliers
     slowest = float(np.abs(multipliers[1])) if len(multipliers) > 1 else 0.0
