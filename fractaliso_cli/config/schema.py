@@ -478,8 +478,8 @@ class ExecutionSpec(_Strict):
                             "observable), the FTLE and trajectory-sampling kernels (1: one at "
                             "a time; the numbers are the same for every count); auto: 8 "
                             "with AVX2 or AVX-512 (the fastest measured, 16 aside), else 4; "
-                            "16 can run faster per core on AVX-512 for models of three "
-                            "variables or more but compiles each kernel module more slowly")
+                            "16 runs 1.1-1.4x faster per core on AVX-512 but compiles each "
+                            "kernel module about twice as slowly: for long runs")
 
 
 class SweepSpec(_Strict):

@@ -24,9 +24,9 @@ fixed-horizon phase of VdP, Lorenz and FR (``benchmarks/bench_lane_count.py``, o
 - AVX2: 8 lanes, two vectors a step, run 1.22x, 1.25x, 1.16x faster than 4 (kernels compiled
   for haswell on an AVX-512 machine), and 1.17x, 1.26x, 1.25x on an AVX2 machine
   (``bench_lanes.py`` with 4 and with 8 lanes).
-- AVX-512: 16 lanes run 1.00x, 1.25x, 1.16x faster than 8 (``bench_lanes.py``), but every
-  kernel module takes about twice as long to compile, and a first run compiles several: 8
-  (``lanes = 16`` in a config for long runs of a model of three variables or more)."""
+- AVX-512: 16 lanes run 1.11x, 1.39x, 1.13x faster than 8 (``bench_lane_count.py``), but
+  every kernel module takes about twice as long to compile, and a first run compiles several:
+  8 (``lanes = 16`` in a config for long runs)."""
 FALLBACK_LANES = 4
 """Without AVX2: two 128-bit vectors."""
 _LOCK = threading.Lock()
