@@ -67,7 +67,9 @@ def main() -> None:
     best(4, True, args.workers, 1, args.model)  # compile or load every kernel first
     plain, phases, _ = best(args.num, False, args.workers, args.repeat, args.model)
     both, _, grad = best(args.num, True, args.workers, args.repeat, args.model)
-    n = 2 if args.model == "vdp" else 3
+    from fractaliso_cli.models import get_model
+
+    n = get_model(args.model).dim
     horizon, rtol, _, _, fixed = CASES[args.model]
     settings = "".join(f"{k} = {v:g}, " for k, v in fixed.items()) + \
         f"T = {horizon:g}, last-period window, rtol {rtol:g}"

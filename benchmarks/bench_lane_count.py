@@ -19,11 +19,9 @@ import os
 import sys
 from pathlib import Path
 
-import numpy as np
-
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_estimate import cpu_flags  # noqa: E402
-from bench_lanes import WORKLOADS, points, problem_of, run_once  # noqa: E402
+from bench_lanes import WORKLOADS, _same, points, problem_of, run_once  # noqa: E402
 
 from fractaliso_cli.integrate.lanes import host_lanes  # noqa: E402
 
@@ -41,11 +39,9 @@ def compare(key: str, counts: list[int], repeat: int) -> dict[int, float]:
         for nl in counts:
             secs, res[nl] = run_once(problem, x0, nl)
             best[nl] = min(best[nl], secs)
-    first = res[counts[0]]
     for nl in counts[1:]:
-        for f in ("average", "status", "nfev", "final_state"):
-            if not np.array_equal(getattr(res[nl], f), getattr(first, f), equal_nan=True):
-                raise SystemExit(f"{key}: {nl} lanes differ from {counts[0]} in {f}")
+        if not _same(res[nl], res[counts[0]], ("average", "status", "nfev", "final_state")):
+            raise SystemExit(f"{key}: {nl} lanes differ from {counts[0]}")
     return best
 
 
