@@ -6,10 +6,11 @@ records every ``numba:compile`` event (numba.core.event) and prints the compile 
 function (its own time: nested compilations are counted once, in the function that compiled
 them), the total compile time and the wall time of the whole run, then the same run warm on
 those caches; per run also when its first and last phase chunks finished, how many rows
-ran on which lane count, and when the process ended (a background compile of the lane kernels,
-:mod:`fractaliso_cli.integrate.warmup`, finishes before the exit).  ``--edit`` then changes
-one term of a user model's equations (a coefficient of its first equation) and times the
-rerun on the same caches: what a researcher pays per edit.
+ran on which lane count, and when the process ended; before the warm run it waits for the
+background process compiling the lane kernels (:mod:`fractaliso_cli.integrate.warmup`), which
+outlives the cold run, and says how long that took after the cold run's exit.  ``--edit``
+then changes one term of a user model's equations (a coefficient of its first equation) and
+times the rerun on the same caches: what a researcher pays per edit.
 ``--baseline DIR`` runs the same measurements first with the package of another checkout
 (``PYTHONPATH=DIR``), side by side on this machine, and prints the ratios.
 
@@ -85,6 +86,24 @@ def _run(config: str, out: str, env: dict, profile: str = "quick") -> dict:
             "exit_s": time.perf_counter() - t0}
 
 
+def _wait_for_children() -> float:
+    """Wait until no background compile process (``fractaliso_cli.integrate.warmup``) is
+    left on this machine; the seconds waited."""
+    t0 = time.perf_counter()
+    while any(b"fractaliso_cli.integrate.warmup" in p.read_bytes()
+              for p in Path("/proc").glob("[0-9]*/cmdline") if _readable(p)):
+        time.sleep(0.2)
+    return time.perf_counter() - t0
+
+
+def _readable(path: Path) -> bool:
+    try:
+        path.read_bytes()
+        return True
+    except OSError:
+        return False
+
+
 def cpu_flags() -> str:
     import llvmlite.binding as llvm
 
@@ -103,8 +122,9 @@ def measure(config: str, pythonpath: str | None, edit: bool = False,
         env = {**os.environ, "FRACTALISO_CACHE_DIR": kernels, "NUMBA_CACHE_DIR": nb}
         if pythonpath:
             env["PYTHONPATH"] = pythonpath
-        result = {"cold": _run(config, f"{outs}/1", env, profile),
-                  "warm": _run(config, f"{outs}/2", env, profile)}
+        cold = _run(config, f"{outs}/1", env, profile)
+        cold["children_s"] = _wait_for_children()
+        result = {"cold": cold, "warm": _run(config, f"{outs}/2", env, profile)}
         if edit:
             text = (ROOT / "configs" / f"{config}.toml").read_text()
             head, eqs = text.split("[model.equations]", 1)
@@ -130,8 +150,10 @@ def _report(label: str, config: str, res: dict, top: int) -> None:
         chunks = r.get("chunks") or [[float("nan"), 0, []]]
         runs = [f"{n} ({rows} rows) on {lanes}" for lanes, n, rows in _runs(chunks)]
         print(f"  {kind}: first chunk done at {chunks[0][0]:.1f} s, last at {chunks[-1][0]:.1f}"
-              f" s, process exit {r.get('exit_s', float('nan')):.1f} s; chunks by lanes: "
-              + " ".join(runs))
+              f" s, process exit {r.get('exit_s', float('nan')):.1f} s"
+              + (f", background compile done {r['children_s']:.1f} s after"
+                 if "children_s" in r else "")
+              + "; chunks by lanes: " + " ".join(runs))
     for name, s in comp[:top]:
         print(f"  {s:6.1f} s  {name}")
 

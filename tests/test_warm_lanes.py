@@ -2,6 +2,11 @@
 
 from __future__ import annotations
 
+import json
+import os
+import pickle
+import subprocess
+import sys
 import threading
 import time
 
@@ -12,7 +17,7 @@ from fractaliso_cli.analysis.phase import PhaseProblem
 from fractaliso_cli.execution.phases import run_phases
 from fractaliso_cli.integrate import api, warmup
 from fractaliso_cli.integrate.api import Integrator, ode_fourier_averages
-from fractaliso_cli.integrate.lanes import ENV_VAR, auto_lanes, host_lanes
+from fractaliso_cli.integrate.lanes import ENV_VAR, auto_lanes, host_lanes, slp_vectorized
 from fractaliso_cli.models import get_model
 
 MODEL = get_model("vdp")
@@ -34,25 +39,36 @@ def _same(a, b):
         np.testing.assert_array_equal(getattr(a, field), getattr(b, field))
 
 
+class _GatedChild:
+    """A background compile that runs in this process, from the pickled request a real
+    child gets, once ``gate`` is set; until then it is running (poll() is None)."""
+
+    def __init__(self, payload: bytes, gate: threading.Event):
+        self.request = pickle.loads(payload)
+        self.done = threading.Event()
+        threading.Thread(target=self._compile, args=(gate,), daemon=True).start()
+
+    def _compile(self, gate):
+        gate.wait(60)
+        model, method, lanes, observable, name, sig = self.request
+        with slp_vectorized():
+            getattr(api.kernels(model, method, lanes, observable), name).compile(sig)
+        self.done.set()
+
+    def poll(self):
+        return 0 if self.done.is_set() else None
+
+
 @pytest.fixture
 def cold(monkeypatch):
-    """Lane kernels "not compiled" until their background compile has started; the compile
-    holds numba's compiler lock, as a real one does, until ``gate`` is set (the real
-    readiness check afterwards)."""
-    from numba.core.compiler_lock import global_compiler_lock
-
+    """Lane kernels "not compiled" until their background compile has started; that compile
+    finishes once ``gate`` is set (the real readiness check afterwards)."""
     monkeypatch.delenv(ENV_VAR, raising=False)
-    monkeypatch.setattr(warmup, "_THREADS", {})
-    real_ready, real_compile = warmup.ready, warmup._compile
+    monkeypatch.setattr(warmup, "_CHILDREN", {})
     gate = threading.Event()
-
-    def gated(*args):
-        with global_compiler_lock:
-            gate.wait(60)
-            real_compile(*args)
-
-    monkeypatch.setattr(warmup, "ready", lambda k: k in warmup._THREADS and real_ready(k))
-    monkeypatch.setattr(warmup, "_compile", gated)
+    real_ready = warmup.ready
+    monkeypatch.setattr(warmup, "_spawn", lambda payload: _GatedChild(payload, gate))
+    monkeypatch.setattr(warmup, "ready", lambda k: k in warmup._CHILDREN and real_ready(k))
     yield gate
     gate.set()
     warmup.wait(60)
@@ -62,12 +78,14 @@ def test_auto_lanes_start_on_one_lane_then_switch(cold):
     x0 = _x0()
     ref = _averages(x0, host_lanes())
     first = _averages(x0, "auto")
-    assert first.lanes == 1 and len(warmup._THREADS) == 1
+    assert first.lanes == 1 and len(warmup._CHILDREN) == 1
+    (child,) = warmup._CHILDREN.values()
+    assert child.request[1:3] == (INTEG.method, host_lanes())
     _same(first, ref)
     t0 = time.perf_counter()
-    assert _averages(x0, "auto").lanes == 1  # still compiling: no second thread
-    assert time.perf_counter() - t0 < 30  # nor a wait for the compiler lock
-    assert len(warmup._THREADS) == 1
+    assert _averages(x0, "auto").lanes == 1  # still compiling: no second child
+    assert time.perf_counter() - t0 < 30
+    assert len(warmup._CHILDREN) == 1
     cold.set()
     assert warmup.wait(60)
     later = _averages(x0, "auto")
@@ -83,7 +101,7 @@ def test_explicit_lanes_and_env_never_start_on_one_lane(cold, monkeypatch):
     assert _averages(x0, "auto").lanes == 4
     monkeypatch.setenv(ENV_VAR, "auto")
     assert auto_lanes("auto") and not auto_lanes(8)
-    assert not warmup._THREADS
+    assert not warmup._CHILDREN
 
 
 def test_chunks_record_the_lanes_they_ran(cold, monkeypatch):
@@ -96,7 +114,7 @@ def test_chunks_record_the_lanes_they_ran(cold, monkeypatch):
         if len(calls) == 3:
             cold.set()
             warmup.wait(60)
-        return kernel in warmup._THREADS and not warmup._THREADS[kernel].is_alive()
+        return kernel in warmup._CHILDREN and warmup._CHILDREN[kernel].poll() is not None
 
     monkeypatch.setattr(warmup, "ready", ready)
     pb = PhaseProblem(MODEL, tuple(MODEL.parameter_vector()), 0.942958, 1, 20.0, "full",
@@ -119,12 +137,34 @@ def test_a_compiled_lane_kernel_is_seen_on_disk():
     assert warmup.ready(kernel)
 
 
-def test_exit_waits_for_a_compile_in_progress(monkeypatch, capsys):
-    done = threading.Event()
-    worker = threading.Thread(target=lambda: (time.sleep(0.3), done.set()), daemon=True)
-    monkeypatch.setattr(warmup, "_THREADS", {"kernel": worker})
-    worker.start()
-    warmup._finish_at_exit()
-    assert done.is_set() and "finishing the background compile" in capsys.readouterr().err
-    warmup._finish_at_exit()  # nothing running: silent
-    assert capsys.readouterr().err == ""
+def test_a_detached_child_compiles_the_lane_kernel_into_the_disk_cache(tmp_path):
+    """End to end, in a fresh process with empty caches: a map batch runs on one lane and
+    starts the child; the run does not wait for it; once the child has finished, the lane
+    kernel loads from the disk cache and gives the same bits."""
+    script = """
+import json, numpy as np
+from fractaliso_cli.integrate import api, warmup
+from fractaliso_cli.integrate.lanes import host_lanes
+from fractaliso_cli.models import get_model
+m = get_model("mezic_map")
+x0 = np.column_stack([np.linspace(0.05, 0.9, 40), np.linspace(0.1, 0.95, 40)])
+run = lambda: api.map_fourier_averages(m, x0, m.parameter_vector(), omega=1.0,
+                                       observable=0, n_iter=300)
+first = run()
+kernel = api.kernels(m, api.MAP_METHOD, host_lanes()).map_fourier_batch
+running = not warmup.ready(kernel)
+assert warmup.wait(300)
+later = run()
+print(json.dumps({"first": first.lanes, "running": running, "later": later.lanes,
+                   "same": bool(np.array_equal(first.average, later.average)),
+                   "on_disk": warmup.cached_on_disk(kernel)}))
+"""
+    env = {**os.environ, "FRACTALISO_CACHE_DIR": str(tmp_path / "kernels"),
+           "NUMBA_CACHE_DIR": str(tmp_path / "numba")}
+    env.pop(ENV_VAR, None)
+    out = subprocess.run([sys.executable, "-c", script], env=env, capture_output=True,
+                         text=True, timeout=600, check=True)
+    got = json.loads(out.stdout.strip().splitlines()[-1])
+    assert got == {"first": 1, "running": True, "later": host_lanes(), "same": True,
+                   "on_disk": True}
+    assert "ready in" in (tmp_path / "kernels" / "kernels" / "warmup.log").read_text()

@@ -72,12 +72,13 @@ def _run(model: Model, method: str, lanes, name: str, expression: Observable | N
     """Run kernel ``name`` of the batch's module (the lane count of :func:`resolve_lanes`
     for the rows of ``args[0]``) on ``args``; returns the lane count it ran.  With "auto"
     lanes whose kernel is not compiled yet, the one-lane kernel runs the batch (bitwise the
-    same numbers) while the lanes compile in the background (:mod:`.warmup`)."""
+    same numbers) while a background process compiles the lanes (:mod:`.warmup`)."""
     n_lanes = resolve_lanes(lanes, len(args[0]))
     kernel = getattr(kernels(model, method, n_lanes, expression), name)
     if n_lanes > 1 and auto_lanes(lanes) and not warmup.ready(kernel):
         one = getattr(kernels(model, method, 1, expression), name)
-        warmup.compile_behind(kernel, one, args, f"{model.name} ({method}, {n_lanes} lanes)")
+        warmup.compile_behind(kernel, one, args, f"{model.name} ({method}, {n_lanes} lanes)",
+                              (model, method, n_lanes, expression, name))
         kernel, n_lanes = one, 1
     _call(kernel, n_lanes, *args)
     return n_lanes

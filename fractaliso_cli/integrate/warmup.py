@@ -1,42 +1,42 @@
-"""Lane kernels compiled in the background while their batches run on one lane.
+"""Lane kernels compiled in a background process while their batches run on one lane.
 
 A batch with ``lanes="auto"`` whose lane kernel is not compiled yet (neither in this process
 nor in numba's disk cache) runs on the one-lane kernel, which gives bitwise the same numbers,
-while a thread compiles the lane kernel; later batches (chunks) run on the lanes once it is
-ready.  The kernels are ``nogil``: the one-lane batch runs beside the compile, which holds the
-GIL only for its Python parts, so the two overlap fully where a core is free for each; where
-they share one core the compile takes about as much longer as the batches take (VdP, 2-core
-znver4 with one core busy: 100 s instead of 60 s) and a large run may end before the lanes
-are ready.  ``lanes = 8`` (or $FRACTALISO_LANES=8) keeps the compile in the foreground.
+while a child process compiles the lane kernel into numba's disk cache; later batches (chunks)
+load it from there and run on the lanes once the child has finished.  ``lanes = 8`` (or
+$FRACTALISO_LANES=8) keeps the compile in the foreground.
 
-At exit (an ``atexit`` hook) the process waits for a compile in progress and says so on
-stderr: numba saves the lane kernel to its cache once compiled, so the next run starts on the
-lanes.  Without the wait the compile thread (a daemon, as the chunk workers that start it
-are) would die with nothing saved (numba writes its cache only after a compile), and runs
-shorter than the compile would never get past one lane.  Ctrl-C during the wait skips it.
+The child (``python -m fractaliso_cli.integrate.warmup``, sent the model, method, lane count,
+observable, kernel name and argument types by pickle) is detached from the run: the run
+neither waits for it nor shares its interpreter's lock with it, and it finishes and saves the
+kernel after the run has ended, so that the next run starts on the lanes.  It runs at a lower
+priority (nice 10), and the children of every run on this machine compile one at a time, in
+turn, on a lock file beside the kernels (``warmup.lock``, held while compiling, released by the
+system when a child dies); what a child says goes to ``warmup.log`` there.
 """
 
 from __future__ import annotations
 
-import atexit
 import logging
 import os
+import pickle
+import subprocess
 import sys
 import threading
 import time
 
-from .lanes import slp_vectorized
-
 LOG = logging.getLogger("fractaliso")
 _LOCK = threading.Lock()
-_THREADS: dict[object, threading.Thread] = {}
+_CHILDREN: dict[object, object] = {}
+"""Kernel -> the child compiling it (anything with ``poll()``): one per kernel and process."""
+NICE = 10
 
 
 def cached_on_disk(kernel) -> bool:
     """Whether numba's disk cache holds an overload of the dispatcher ``kernel``: its index
     (for this numba version and source stamp) names a data file that exists.  It reads
     numba's private ``_cache._cache_file`` and says False where that is missing; a wrong False
-    costs one batch on one lane (the background "compile" then loads from the cache)."""
+    costs one batch on one lane (the child then loads the kernel from the cache)."""
     cache = getattr(kernel, "_cache", None)
     try:
         entries = cache._cache_file._load_index()
@@ -48,69 +48,109 @@ def cached_on_disk(kernel) -> bool:
 
 def ready(kernel) -> bool:
     """Whether ``kernel`` runs without compiling first: compiled in this process
-    (``signatures``) or in numba's disk cache, and not being compiled in the background."""
+    (``signatures``) or in numba's disk cache, and no child of this process still compiling
+    it."""
     with _LOCK:
-        thread = _THREADS.get(kernel)
-    if thread is not None:
-        return not thread.is_alive()
+        child = _CHILDREN.get(kernel)
+    if child is not None and child.poll() is None:
+        return False
     return bool(kernel.signatures) or cached_on_disk(kernel)
 
 
-def compile_behind(kernel, one, args: tuple, label: str = "") -> None:
-    """Compile (or load) the one-lane kernel ``one`` for ``args`` here, then start compiling
-    ``kernel`` for the same argument types in a background thread; once per kernel, and a
-    later call returns before ``one.compile``, which would wait for numba's compiler lock
-    while the background compile holds it."""
+def compile_behind(kernel, one, args: tuple, label: str, request: tuple) -> None:
+    """Compile (or load) the one-lane kernel ``one`` for ``args`` here, then start a child
+    compiling ``kernel`` for the same argument types; once per kernel and process (a child
+    that could not compile it is not started again).  ``request``: (model, method, lanes,
+    observable or None, kernel name), what the child needs to find ``kernel``."""
     with _LOCK:
-        if kernel in _THREADS:
+        if kernel in _CHILDREN:
             return
     sig = tuple(one.typeof_pyval(a) for a in args)
     one.compile(sig)
     with _LOCK:
-        if kernel in _THREADS:
+        if kernel in _CHILDREN:
             return
-        thread = threading.Thread(target=_compile, args=(kernel, sig, label), daemon=True,
-                                  name=f"fractaliso-lanes-{kernel.py_func.__name__}")
-        _THREADS[kernel] = thread
-        thread.start()
-    LOG.info("running on one lane while the kernel %s of %s compiles in the background",
+        try:
+            _CHILDREN[kernel] = _spawn(pickle.dumps((*request, sig)))
+        except Exception:  # noqa: BLE001 (no child: the batches stay on one lane)
+            LOG.debug("could not start the background compile of %s", label, exc_info=True)
+            _CHILDREN[kernel] = _Finished()
+            return
+    LOG.info("running on one lane while the kernel %s of %s compiles in a background "
+             "process (it goes on after this run; the next run starts on the lanes)",
              kernel.py_func.__name__, label)
 
 
-def _compile(kernel, sig: tuple, label: str) -> None:
-    from numba.core.compiler_lock import global_compiler_lock
+class _Finished:
+    """Stands for a child that never started."""
 
-    t0 = time.perf_counter()
+    def poll(self):
+        return 1
+
+
+def _spawn(payload: bytes):
+    """Start the detached child and hand it ``payload`` on its standard input."""
+    from ..models.generated import cache_dir
+
+    log = open(cache_dir() / "warmup.log", "ab")  # noqa: SIM115 (the child inherits it)
+    detach = ({"start_new_session": True} if os.name == "posix"
+              else {"creationflags": getattr(subprocess, "DETACHED_PROCESS", 0)})
     try:
-        with global_compiler_lock, slp_vectorized():
-            kernel.compile(sig)
-    except Exception:  # noqa: BLE001 (the next batch compiles it in the foreground and raises)
-        LOG.debug("background compile of %s failed", label, exc_info=True)
-        return
-    LOG.info("kernel %s of %s ready after %.1f s in the background",
-             kernel.py_func.__name__, label, time.perf_counter() - t0)
+        child = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
+                                 stdout=log, stderr=log, close_fds=True, **detach)
+    finally:
+        log.close()
+    child.stdin.write(payload)
+    child.stdin.close()
+    return child
 
 
 def wait(timeout: float | None = None) -> bool:
-    """Wait for the background compiles; whether none is still running."""
-    with _LOCK:
-        threads = list(_THREADS.values())
+    """Wait for the children of this process; whether none is still running."""
     deadline = None if timeout is None else time.monotonic() + timeout
-    for t in threads:
-        t.join(None if deadline is None else max(0.0, deadline - time.monotonic()))
-    return not any(t.is_alive() for t in threads)
-
-
-def _finish_at_exit() -> None:
     with _LOCK:
-        if not any(t.is_alive() for t in _THREADS.values()):
-            return
-    print("fractaliso: finishing the background compile of the lane kernels, so that the "
-          "next run starts on them (Ctrl-C skips it)", file=sys.stderr, flush=True)
+        children = list(_CHILDREN.values())
+    for child in children:
+        while child.poll() is None:
+            if deadline is not None and time.monotonic() > deadline:
+                return False
+            time.sleep(0.05)
+    return True
+
+
+def _hold_the_machine_lock():
+    """Wait for, then hold, the lock that lets one child compile at a time (POSIX; None
+    elsewhere: no lock)."""
     try:
-        wait()
-    except KeyboardInterrupt:
-        pass
+        import fcntl
+    except ImportError:
+        return None
+    from ..models.generated import cache_dir
+
+    handle = open(cache_dir() / "warmup.lock", "a")  # noqa: SIM115 (held until exit)
+    fcntl.flock(handle, fcntl.LOCK_EX)
+    return handle
 
 
-atexit.register(_finish_at_exit)
+def main() -> int:
+    """The child: compile the requested kernel into numba's disk cache."""
+    payload = sys.stdin.buffer.read()
+    if hasattr(os, "nice"):
+        os.nice(NICE)
+    lock = _hold_the_machine_lock()
+    model, method, lanes, observable, name, sig = pickle.loads(payload)
+    from . import api
+    from .lanes import slp_vectorized
+
+    t0 = time.perf_counter()
+    kernel = getattr(api.kernels(model, method, lanes, observable), name)
+    with slp_vectorized():
+        kernel.compile(sig)
+    print(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {model.name} {method} {lanes} lanes "
+          f"{name}: ready in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
+    del lock
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
