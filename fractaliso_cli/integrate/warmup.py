@@ -96,7 +96,8 @@ def _spawn(payload: bytes):
     detach = ({"start_new_session": True} if os.name == "posix"
               else {"creationflags": getattr(subprocess, "DETACHED_PROCESS", 0)})
     try:
-        child = subprocess.Popen([sys.executable, "-m", __name__], stdin=subprocess.PIPE,
+        child = subprocess.Popen([sys.executable, "-m", __name__,
+                                  str(cache_dir() / "warmup.lock")], stdin=subprocess.PIPE,
                                  stdout=log, stderr=log, close_fds=True, **detach)
     finally:
         log.close()
@@ -118,16 +119,15 @@ def wait(timeout: float | None = None) -> bool:
     return True
 
 
-def _hold_the_machine_lock():
+def _hold(lock_path: str):
     """Wait for, then hold, the lock that lets one child compile at a time (POSIX; None
-    elsewhere: no lock)."""
+    elsewhere: no lock).  Only the standard library is imported before it is held, so a
+    waiting child stays small."""
     try:
         import fcntl
     except ImportError:
         return None
-    from ..models.generated import cache_dir
-
-    handle = open(cache_dir() / "warmup.lock", "a")  # noqa: SIM115 (held until exit)
+    handle = open(lock_path, "a")  # noqa: SIM115 (held until exit)
     fcntl.flock(handle, fcntl.LOCK_EX)
     return handle
 
@@ -137,7 +137,7 @@ def main() -> int:
     payload = sys.stdin.buffer.read()
     if hasattr(os, "nice"):
         os.nice(NICE)
-    lock = _hold_the_machine_lock()
+    lock = _hold(sys.argv[1])
     model, method, lanes, observable, name, sig = pickle.loads(payload)
     from . import api
     from .lanes import slp_vectorized
