@@ -95,10 +95,12 @@ def _spawn(payload: bytes):
     log = open(cache_dir() / "warmup.log", "ab")  # noqa: SIM115 (the child inherits it)
     detach = ({"start_new_session": True} if os.name == "posix"
               else {"creationflags": getattr(subprocess, "DETACHED_PROCESS", 0)})
+    # the parent's import path, so that a model defined in a module only it can see loads
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(p for p in sys.path if p)}
     try:
         child = subprocess.Popen([sys.executable, "-m", __name__,
                                   str(cache_dir() / "warmup.lock")], stdin=subprocess.PIPE,
-                                 stdout=log, stderr=log, close_fds=True, **detach)
+                                 stdout=log, stderr=log, close_fds=True, env=env, **detach)
     finally:
         log.close()
     child.stdin.write(payload)
