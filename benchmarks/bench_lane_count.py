@@ -1,10 +1,11 @@
-"""Which lane count is fastest: the fixed-horizon phase workloads of ``bench_lanes.py`` run
-with each lane count of ``--counts``, alternately, on one thread (thread CPU time, best of
+"""Which lane count is fastest: the workloads of ``bench_lanes.py`` (the fixed-horizon phase by
+default; ``--workloads`` also takes those of the other kernel families) run with each lane count of ``--counts``, alternately, on one thread (thread CPU time, best of
 ``--repeat``), with the CPU flags; the ratios are against the count ``lanes = "auto"`` picks
 on this CPU (:func:`fractaliso_cli.integrate.lanes.host_lanes`).  Every count gives the same
 bits, which it checks.
 
     python benchmarks/bench_lane_count.py --counts 4,8,16
+    python benchmarks/bench_lane_count.py --counts 4,8 --workloads ml_e_adaptive,map,ftle,sample
     NUMBA_CPU_NAME=haswell python benchmarks/bench_lane_count.py --counts 4,8   # AVX2 code
 
 With ``NUMBA_CPU_NAME`` the kernels are compiled for that CPU (haswell: AVX2 and FMA, no
@@ -17,17 +18,28 @@ import argparse
 import math
 import os
 import sys
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_estimate import cpu_flags  # noqa: E402
-from bench_lanes import WORKLOADS, _same, points, problem_of, run_once  # noqa: E402
+from bench_lanes import (  # noqa: E402
+    OTHER,
+    WORKLOADS,
+    _same,
+    other_workload,
+    points,
+    problem_of,
+    run_once,
+)
 
 from fractaliso_cli.integrate.lanes import host_lanes  # noqa: E402
 
 
 def compare(key: str, counts: list[int], repeat: int) -> dict[int, float]:
     """Best thread CPU seconds per lane count for workload ``key`` (asserting equal bits)."""
+    if key in OTHER:
+        return compare_other(key, counts, repeat)
     w = WORKLOADS[key]
     problem = problem_of(w)
     x0 = points(w, problem.model)
@@ -45,10 +57,30 @@ def compare(key: str, counts: list[int], repeat: int) -> dict[int, float]:
     return best
 
 
+def compare_other(key: str, counts: list[int], repeat: int) -> dict[int, float]:
+    """:func:`compare` for a workload of another kernel family (bench_lanes' OTHER)."""
+    fn, fields, _ = other_workload(key)
+    for nl in counts:
+        fn(nl, warm=True)
+    best = dict.fromkeys(counts, math.inf)
+    res = {}
+    for _ in range(repeat):
+        for nl in counts:
+            t0 = time.thread_time()
+            res[nl] = fn(nl)
+            best[nl] = min(best[nl], time.thread_time() - t0)
+    for nl in counts[1:]:
+        if not _same(res[nl], res[counts[0]], fields):
+            raise SystemExit(f"{key}: {nl} lanes differ from {counts[0]}")
+    return best
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--counts", default="4,8,16")
-    ap.add_argument("--workloads", default="vdp,lorenz,fr")
+    ap.add_argument("--workloads", default="vdp,lorenz,fr",
+                    help="of bench_lanes' WORKLOADS (fixed horizon) or OTHER (the other "
+                         "families: ml_e_adaptive, map, map_smooth, ftle, map_ftle, sample)")
     ap.add_argument("--repeat", type=int, default=5)
     args = ap.parse_args()
     counts = [int(c) for c in args.counts.split(",")]

@@ -197,8 +197,9 @@ def _same(a, b, fields) -> bool:
     return all(np.array_equal(getattr(a, f), getattr(b, f), equal_nan=True) for f in fields)
 
 
-def run_other(key: str, lanes: int, repeat: int, log) -> dict:
-    """An adaptive-horizon, map or FTLE workload, scalar against lanes on one thread."""
+def other_workload(key: str):
+    """(fn, the result fields compared, x0) of an adaptive-horizon, map, sampling or FTLE
+    workload: fn(lanes, warm=False) runs it (warm: a short run that compiles or loads)."""
     kind, source, n, note = OTHER[key]
     if kind == "adaptive":
         cfg, _ = load_config(CONFIGS / source)
@@ -266,6 +267,13 @@ def run_other(key: str, lanes: int, repeat: int, log) -> dict:
             return ftle(model, x0[:2] if warm else x0, p, horizon=1.0 if warm else 10.0,
                         integrator=integ, lanes=nl)
         fields = ("ftle", "status", "nfev", "final_state")
+    return fn, fields, x0
+
+
+def run_other(key: str, lanes: int, repeat: int, log) -> dict:
+    """An adaptive-horizon, map or FTLE workload, scalar against lanes on one thread."""
+    kind, _, _, note = OTHER[key]
+    fn, fields, x0 = other_workload(key)
     best, res = _best(fn, lanes, repeat)
     nfev = float(res[1].nfev.sum())
     log(f"[{key}] scalar {best[1]:.3f} s, lanes {best[lanes]:.3f} s")
