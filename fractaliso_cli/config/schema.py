@@ -478,7 +478,7 @@ class ExecutionSpec(_Strict):
                             "observable), the FTLE and trajectory-sampling kernels (1: one at "
                             "a time; the numbers are the same for every count); auto: 8 "
                             "with AVX2 or AVX-512 (the fastest measured, 16 aside), else 4; "
-                            "16 runs 1.1-1.4x faster per core on AVX-512 but compiles each "
+                            "16 runs the phase 1.1-1.4x faster per core but compiles each "
                             "kernel module about twice as slowly: for long runs")
 
 

@@ -18,15 +18,19 @@ ENV_VAR = "FRACTALISO_LANES"
 """Environment override of ``lanes="auto"``: auto, 1, 4, 8 or 16."""
 
 AUTO_LANES = (("avx512f", 8), ("avx2", 8))
-"""``lanes = "auto"`` by the widest vector extension of the CPU, as measured per core on the
-fixed-horizon phase of VdP, Lorenz and FR (``benchmarks/bench_lane_count.py``, one thread):
+"""``lanes = "auto"`` by the widest vector extension of the CPU, as measured per core
+(``benchmarks/bench_lane_count.py``, one thread, best of 3; every count gives the same bits):
 
-- AVX2: 8 lanes, two vectors a step, run 1.22x, 1.25x, 1.16x faster than 4 (kernels compiled
-  for haswell on an AVX-512 machine), and 1.17x, 1.26x, 1.25x on an AVX2 machine
-  (``bench_lanes.py`` with 4 and with 8 lanes).
-- AVX-512: 16 lanes run 1.11x, 1.39x, 1.13x faster than 8 (``bench_lane_count.py``), but
-  every kernel module takes about twice as long to compile, and a first run compiles several:
-  8 (``lanes = 16`` in a config for long runs)."""
+- AVX2 (AMD EPYC znver3): 8 lanes, two vectors a step, run the fixed-horizon phase of VdP,
+  Lorenz and FR 1.20x, 1.28x, 1.17x faster than 4 (haswell code on an AVX-512 machine: 1.22x,
+  1.25x, 1.16x).  The other families: sampling 1.30x, maps 1.28x (1.18x with an expression
+  observable), the adaptive horizon of ML (E) 1.01x; the FTLE kernels run 5-6% slower on 8
+  than on 4 (Lorenz 0.95x, the map 0.94x): one table serves every family, at that cost.
+  16 lanes run 1.10x, 1.11x, 1.16x faster than 8 on the phase, 0.90x on ML (E)'s adaptive
+  horizon.
+- AVX-512 (znver4): 16 lanes run the phase 1.11x, 1.39x, 1.13x faster than 8.
+- 16 is not the default on either: every kernel module takes about twice as long to compile,
+  and a first run compiles several (``lanes = 16`` in a config for long runs)."""
 FALLBACK_LANES = 4
 """Without AVX2: two 128-bit vectors."""
 _LOCK = threading.Lock()
