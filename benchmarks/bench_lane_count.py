@@ -1,8 +1,9 @@
 """Which lane count is fastest: the workloads of ``bench_lanes.py`` (the fixed-horizon phase by
-default; ``--workloads`` also takes those of the other kernel families) run with each lane count of ``--counts``, alternately, on one thread (thread CPU time, best of
-``--repeat``), with the CPU flags; the ratios are against the count ``lanes = "auto"`` picks
-on this CPU (:func:`fractaliso_cli.integrate.lanes.host_lanes`).  Every count gives the same
-bits, which it checks.
+default; ``--workloads`` also takes those of the other kernel families) run with each lane count
+of ``--counts``, alternately, on one thread (thread CPU time, best of ``--repeat``), with the
+CPU flags; the ratios are against the count ``lanes = "auto"`` picks on this CPU
+(:func:`fractaliso_cli.integrate.lanes.host_lanes`). Every count gives the same bits, which it
+checks.
 
     python benchmarks/bench_lane_count.py --counts 4,8,16
     python benchmarks/bench_lane_count.py --counts 4,8 --workloads ml_e_adaptive,map,ftle,sample

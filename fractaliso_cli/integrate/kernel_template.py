@@ -21,6 +21,10 @@ is refilled with the next row of the batch; a lane with no row left mirrors a ru
 operations in the same order whatever LANES is, so results are bitwise the same for every
 lane count (no fastmath; libm calls are scalar calls).
 
+The functions called at every step (or row, or period) allocate nothing and take
+``_nrt=False``: without it numba updates the reference count of every array argument on each
+call, atomic operations that took 11% of a one-lane Lorenz run.
+
 Step control follows scipy's ``RK45``/``DOP853`` (Hairer's rules): weighted RMS error with
 scale atol + rtol max(|y|, |y_new|) over the *state only*; the Fourier quadrature is carried by
 the same stages but never enters the error norm, so pure relative control (atol = 1e-300) cannot
@@ -59,13 +63,13 @@ JACOBI_MAX_SWEEPS = 60  # cyclic Jacobi converges quadratically: a few sweeps fo
 JACOBI_TOL = 1e-32  # stop when the off-diagonal mass is below (1e-16)^2 of the diagonal
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _observe_variable(y, p, obs, g, k):
     """g = x[obs] (real): the default observable, a state variable."""
     g[k] = y[obs]
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _cis_small(a):
     """(cos a, sin a) by Taylor series for |a| <= SMALL_ANGLE (truncation error < 1e-21)."""
     a2 = a * a
@@ -77,7 +81,7 @@ def _cis_small(a):
     return c, s
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _variational(u, p, du, JW):
     """x' = F(x), M' = J(x) M for u = (x, M row-major), n + n^2 components; the Jacobian is
     written to the scratch JW (n, n)."""
@@ -92,7 +96,7 @@ def _variational(u, p, du, JW):
             du[n + i * n + j] = acc
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _f(y, p, out, sysid, JW):
     """The integrated vector field: the model (sysid 0) or its variational system (1)."""
     if sysid == 0:
@@ -101,7 +105,7 @@ def _f(y, p, out, sysid, JW):
         _variational(y, p, out, JW)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _controlled(n):
     """How many leading components of an n-vector the step control weighs: ERROR_DIM, or
     all of them (ERROR_DIM = 0).  A variational model controls its state x only, so that
@@ -109,7 +113,7 @@ def _controlled(n):
     return n if ERROR_DIM == 0 else ERROR_DIM
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _rms_scaled(v, scale):
     acc = 0.0
     for k in range(v.shape[0]):
@@ -156,7 +160,7 @@ def _initial_step(y, f0, p, rtol, atol, span, ytmp, ftmp, sysid, JW):
     return min(100.0 * h0, h1, span)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _escaped(y, radius):
     for k in range(y.shape[0]):
         v = y[k]
@@ -165,7 +169,7 @@ def _escaped(y, radius):
     return False
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _circle_distance(a, b):
     d = abs(a - b) % (2.0 * math.pi)
     return min(d, 2.0 * math.pi - d)
@@ -174,7 +178,7 @@ def _circle_distance(a, b):
 # ---- one step in every lane ------------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _lane_control(S, err, acc_mask):
     """Per-lane accept/reject (acc_mask[l] = 1.0 or 0.0) and the next step proposal, by
     blends: an accepted step grows by SAFETY err**ERROR_EXPONENT (at most MAX_FACTOR, not at
@@ -194,7 +198,7 @@ def _lane_control(S, err, acc_mask):
         acc_mask[l] = 1.0 if ok else 0.0
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _lane_accept(Y, Yn, K, S, acc_mask, radius, esc, ns):
     """Accepted lanes: t advances, Y <- Yn, K[0] <- K[s]; esc[l] = 1.0 where the first ns
     components of the new state of an accepted lane are non-finite or beyond the radius."""
@@ -217,7 +221,7 @@ def _lane_accept(Y, Yn, K, S, acc_mask, radius, esc, ns):
             esc[l] = 1.0 if (a and bad and checked) else esc[l]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, ns, omega, radius, err, acc_mask,
                  quad_mask, esc, ct, st, QW):
     """After an attempt in every lane: error norms over the first ns components (the
@@ -240,7 +244,7 @@ def _lane_settle(Y, Yn, K, S, G, ACC, rows, rtol, atol, ns, omega, radius, err, 
             S[NSTEPS_L, l] += 1.0
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _lane_prepare(S, l, max_steps, max_step):
     """Status before lane l's next attempt (OK, MAX_STEPS or STEP_UNDERFLOW); sets its
     attempt size S[HH, l] = min(proposal, distance to S[TSTOP, l], max_step) and whether it
@@ -257,7 +261,7 @@ def _lane_prepare(S, l, max_steps, max_step):
     return OK
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _lane_mirror(Y, K, S, rows):
     """Idle lanes copy the state, FSAL stage and attempt size of a running lane, so that
     their (discarded) arithmetic stays on a valid trajectory; False when none is running."""
@@ -281,7 +285,7 @@ def _lane_mirror(Y, K, S, rows):
 # ---- starting a row in a lane ---------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _lane_take_row(l, y1, t, a0, a1, Y, S, ACC):
     """Lane l starts afresh at state y1 and time t, with (a0, a1) accumulated: the one row
     loader of every family."""
@@ -454,7 +458,7 @@ def fourier_batch(x0s, t0s, h0s, acc0s, p, rtol, atol, t_end, t_window, omega, o
 # ---- sampling --------------------------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _sample_outputs(i, l, times, Y, S, J, out_states):
     """Write lane l's state for every output time it has reached (times[J[l]] <= t), then
     stop at the next one; returns DONE when all are written, else OK."""
@@ -470,7 +474,7 @@ def _sample_outputs(i, l, times, Y, S, J, out_states):
     return OK
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _finish_sample(i, l, status, J, times, out_states, out_status):
     """Row i ends: NaN for the output times a failed trajectory did not reach."""
     for j in range(J[l], times.shape[0]):
@@ -625,7 +629,7 @@ def section_crossings(x0, p, rtol, atol, t_end, var, level, radius, max_steps, o
 # ---- adaptive horizon -----------------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _period_end(l, status, period, n_max, t_min, tol, settle, max_steps, max_step, S, ACC):
     """After integrating lane l's current period (to its end, or stopped with ``status``):
     the period's estimate Θ_k = ∠ACC updates the calm count; returns OK when the lane starts
@@ -756,7 +760,7 @@ def adaptive_batch(x0s, p, rtol, atol, period, t_min, t_max, tol, settle, omega,
 # ---- finite-time Lyapunov exponents ---------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _rescale_matrix(M):
     """Divide M by its largest |entry|; returns the log of the factor."""
     big = 0.0
@@ -823,7 +827,7 @@ def _log_largest_singular_value(M):
     return 0.5 * math.log(lam) if lam > 0.0 else -np.inf
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _rescale_lane(l, Y, K, S, Mv):
     """Lane l's M divided by its largest |entry| when that passes RESCALE_ABOVE (or its
     inverse) after an accepted step, and the FSAL stage with it (F is linear in M); the log
@@ -944,7 +948,7 @@ def ftle_batch(x0s, p, rtol, atol, t_end, radius, max_steps, first_step, max_ste
 # ---- maps -----------------------------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _map_step(y, p, moduli, ynew):
     rhs(y, p, ynew)
     for k in range(y.shape[0]):
@@ -953,7 +957,7 @@ def _map_step(y, p, moduli, ynew):
             ynew[k] = ynew[k] - mod * math.floor(ynew[k] / mod)
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _map_step_lanes(Y, p, moduli, Yn):
     """_map_step in every lane, then Y <- Yn."""
     n = Y.shape[0]
@@ -979,7 +983,7 @@ def _map_load(x0s, g, Y, live):
     return min(LANES, m - g)
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _map_escapes(g, Y, live, radius, out_status, out_state, left):
     """Live lanes outside the domain (checked before each iteration): their status ESCAPED
     and state are written, left[l] = 1 (the caller writes its own output), and they stop
@@ -998,7 +1002,7 @@ def _map_escapes(g, Y, live, radius, out_status, out_state, left):
     return count
 
 
-@njit(cache=True, nogil=True)
+@njit(cache=True, nogil=True, _nrt=False)
 def _map_follow(Y, live):
     """Lanes that are not live take the state of the first live one, so that their
     (discarded) arithmetic stays on an orbit of the map; returns that lane."""
@@ -1081,7 +1085,7 @@ def map_fourier_batch(x0s, p, moduli, n_iter, n_window, omega, obs, radius, out_
                     out_state[i, k] = Y[k, l]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
 def _rescale_products(Mn, M, LS, BIG):
     """M[:, :, l] <- Mn[:, :, l] rescaled as ``_rescale_matrix`` does (divided by its
     largest |entry| when that is beyond RESCALE_ABOVE or below its inverse), by blends;

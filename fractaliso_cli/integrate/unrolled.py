@@ -26,7 +26,10 @@ from .tableaus import Tableau
 SLP_GROUP = 4
 """Lanes written out together in the quadrature (one 256-bit vector)."""
 
-_DECO = '@njit(cache=True, nogil=True, error_model="numpy")'
+_DECO = '@njit(cache=True, nogil=True, error_model="numpy", _nrt=False)'
+"""Every generated function is called at every step and allocates nothing: no reference
+counting (see the kernel template)."""
+_DECO_DIRECT = "@njit(cache=True, nogil=True, _nrt=False)"
 
 
 def _lin(terms: list[tuple[float, str]]) -> str:
@@ -126,7 +129,7 @@ def _quad_direct(tab: Tableau, complex_observable: bool, n_obs: int = 1) -> list
     one cos/sin per stage, for each of the ``n_obs`` observables (observable j: Re g at
     gst[2 j STRIDE + i], Im g at gst[(2 j + 1) STRIDE + i]; its sums in acc[2j], acc[2j + 1])."""
     if n_obs == 1:
-        lines = ["@njit(cache=True, nogil=True)", "def _quad_direct(gst, t, h, omega, acc):",
+        lines = [_DECO_DIRECT, "def _quad_direct(gst, t, h, omega, acc):",
                  "    re = 0.0", "    im = 0.0"]
         for i in range(tab.n_stages):
             b, c = float(tab.B[i]), float(tab.C[i])
@@ -134,7 +137,7 @@ def _quad_direct(tab: Tableau, complex_observable: bool, n_obs: int = 1) -> list
                 lines += [f"    ang = omega * (t + {c!r} * h)",
                           *_term(b, i, "math.cos(ang)", "math.sin(ang)", complex_observable)]
         return lines + ["    acc[0] += h * re", "    acc[1] += h * im", "", ""]
-    lines = ["@njit(cache=True, nogil=True)", "def _quad_direct(gst, t, h, omega, acc):"]
+    lines = [_DECO_DIRECT, "def _quad_direct(gst, t, h, omega, acc):"]
     lines += [f"    re{j} = 0.0\n    im{j} = 0.0" for j in range(n_obs)]
     for i in range(tab.n_stages):
         b, c = float(tab.B[i]), float(tab.C[i])
