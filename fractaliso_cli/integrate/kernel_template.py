@@ -21,9 +21,11 @@ is refilled with the next row of the batch; a lane with no row left mirrors a ru
 operations in the same order whatever LANES is, so results are bitwise the same for every
 lane count (no fastmath; libm calls are scalar calls).
 
-The functions called at every step (or row, or period) allocate nothing and take
-``_nrt=False``: without it numba updates the reference count of every array argument on each
-call, atomic operations that took 11% of a one-lane Lorenz run.
+The functions called at every step (or row, or period) that allocate nothing and call no
+model function take ``_nrt=False``: without it numba updates the reference count of every
+array argument on each call, atomic operations that took 11% of a one-lane Lorenz run.  Those
+that call ``rhs``, ``jac`` or ``_observe`` keep it, since numba compiles a callee with its
+caller's setting and a model may build arrays (the variational model's Jacobian on the stack).
 
 Step control follows scipy's ``RK45``/``DOP853`` (Hairer's rules): weighted RMS error with
 scale atol + rtol max(|y|, |y_new|) over the *state only*; the Fourier quadrature is carried by
@@ -81,7 +83,7 @@ def _cis_small(a):
     return c, s
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True)
 def _variational(u, p, du, JW):
     """x' = F(x), M' = J(x) M for u = (x, M row-major), n + n^2 components; the Jacobian is
     written to the scratch JW (n, n)."""
@@ -96,7 +98,7 @@ def _variational(u, p, du, JW):
             du[n + i * n + j] = acc
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True)
 def _f(y, p, out, sysid, JW):
     """The integrated vector field: the model (sysid 0) or its variational system (1)."""
     if sysid == 0:
@@ -948,7 +950,7 @@ def ftle_batch(x0s, p, rtol, atol, t_end, radius, max_steps, first_step, max_ste
 # ---- maps -----------------------------------------------------------------------------------
 
 
-@njit(cache=True, nogil=True, _nrt=False)
+@njit(cache=True, nogil=True)
 def _map_step(y, p, moduli, ynew):
     rhs(y, p, ynew)
     for k in range(y.shape[0]):
@@ -957,7 +959,7 @@ def _map_step(y, p, moduli, ynew):
             ynew[k] = ynew[k] - mod * math.floor(ynew[k] / mod)
 
 
-@njit(cache=True, nogil=True, error_model="numpy", _nrt=False)
+@njit(cache=True, nogil=True, error_model="numpy")
 def _map_step_lanes(Y, p, moduli, Yn):
     """_map_step in every lane, then Y <- Yn."""
     n = Y.shape[0]

@@ -26,9 +26,10 @@ from .tableaus import Tableau
 SLP_GROUP = 4
 """Lanes written out together in the quadrature (one 256-bit vector)."""
 
-_DECO = '@njit(cache=True, nogil=True, error_model="numpy", _nrt=False)'
-"""Every generated function is called at every step and allocates nothing: no reference
-counting (see the kernel template)."""
+_DECO = '@njit(cache=True, nogil=True, error_model="numpy")'
+_DECO_STEP = '@njit(cache=True, nogil=True, error_model="numpy", _nrt=False)'
+"""The error norm and the quadrature: called at every step, allocating nothing and calling no
+model function, without reference counting (see the kernel template)."""
 _DECO_DIRECT = "@njit(cache=True, nogil=True, _nrt=False)"
 
 
@@ -80,7 +81,7 @@ def _attempt(tab: Tableau, lanes: int, name: str, call: str, last: str,
 def _error(tab: Tableau, lanes: int) -> list[str]:
     e = [float(c) for c in tab.E]
     e3 = [float(c) for c in tab.E3]
-    lines = [_DECO, "def _lane_error(Y, Yn, K, S, rtol, atol, err, n):",
+    lines = [_DECO_STEP, "def _lane_error(Y, Yn, K, S, rtol, atol, err, n):",
              *_per_lane(lanes, "s5_{l} = 0.0"),
              *_per_lane(lanes, "s3_{l} = 0.0"),
              "    for k in range(n):"]
@@ -164,7 +165,7 @@ def _quad(tab: Tableau, lanes: int, complex_observable: bool, n_obs: int = 1) ->
     # call); lanes with nothing to add compute them unused.  Several observables share each
     # stage's e^{-iω(t + c_i h)}, each term as _term's.
     multi = n_obs > 1
-    lines = [_DECO, "def _lane_quad(G, S, omega, ACC, mask, ct, st, W):",
+    lines = [_DECO_STEP, "def _lane_quad(G, S, omega, ACC, mask, ct, st, W):",
              "    for l in range(LANES):",
              "        W[0, l] = omega * S[T, l]",
              "        W[2, l] = omega * S[HH, l]",
