@@ -168,3 +168,19 @@ print(json.dumps({"first": first.lanes, "running": running, "later": later.lanes
     assert got == {"first": 1, "running": True, "later": host_lanes(), "same": True,
                    "on_disk": True}
     assert "ready in" in (tmp_path / "kernels" / "kernels" / "warmup.log").read_text()
+
+
+def test_a_child_loads_a_request_whose_model_is_generated():
+    """A gradient's variational model lives in a generated module that only the parent has
+    imported: the child finds it in the cache folder."""
+    from fractaliso_cli.analysis.variational import variational_model
+
+    model = variational_model(MODEL)
+    payload = pickle.dumps((model, "DOP853", host_lanes(), None, "fourier_batch", ()))
+    script = ("import sys; from fractaliso_cli.integrate import api, warmup; "
+              "r = warmup.load_request(sys.stdin.buffer.read()); "
+              "print(r[0].name, api.kernels(r[0], r[1], r[2]).__name__)")
+    out = subprocess.run([sys.executable, "-c", script], input=payload, capture_output=True,
+                         timeout=300, check=True)
+    kernel_module = api.kernels(model, "DOP853", host_lanes()).__name__
+    assert out.stdout.decode().split() == [model.name, kernel_module]
