@@ -17,7 +17,7 @@ from fractaliso_cli.analysis.phase import PhaseProblem
 from fractaliso_cli.execution.phases import run_phases
 from fractaliso_cli.integrate import api, warmup
 from fractaliso_cli.integrate.api import Integrator, ode_fourier_averages
-from fractaliso_cli.integrate.lanes import ENV_VAR, auto_lanes, host_lanes, slp_vectorized
+from fractaliso_cli.integrate.lanes import ENV_VAR, auto_lanes, host_lanes
 from fractaliso_cli.models import get_model
 
 MODEL = get_model("vdp")
@@ -50,9 +50,7 @@ class _GatedChild:
 
     def _compile(self, gate):
         gate.wait(60)
-        model, method, lanes, observable, name, sig = self.request
-        with slp_vectorized():
-            getattr(api.kernels(model, method, lanes, observable), name).compile(sig)
+        warmup.compile_request(*self.request)
         self.done.set()
 
     def poll(self):
@@ -172,13 +170,13 @@ print(json.dumps({"first": first.lanes, "running": running, "later": later.lanes
 
 def test_a_child_loads_a_request_whose_model_is_generated():
     """A gradient's variational model lives in a generated module that only the parent has
-    imported: the child finds it in the cache folder."""
+    imported: unpickled in a fresh process, it builds that module again."""
     from fractaliso_cli.analysis.variational import variational_model
 
     model = variational_model(MODEL)
     payload = pickle.dumps((model, "DOP853", host_lanes(), None, "fourier_batch", ()))
-    script = ("import sys; from fractaliso_cli.integrate import api, warmup; "
-              "r = warmup.load_request(sys.stdin.buffer.read()); "
+    script = ("import pickle, sys; from fractaliso_cli.integrate import api; "
+              "r = pickle.loads(sys.stdin.buffer.read()); "
               "print(r[0].name, api.kernels(r[0], r[1], r[2]).__name__)")
     out = subprocess.run([sys.executable, "-c", script], input=payload, capture_output=True,
                          timeout=300, check=True)

@@ -22,7 +22,7 @@ from __future__ import annotations
 import hashlib
 import math
 import threading
-from dataclasses import fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 
 from ..integrate.codegen import kernel_key
@@ -85,7 +85,21 @@ def variational_source(model: Model) -> str:
     ])
 
 
-def variational_model(model: Model, state_control: bool = True) -> Model:
+@dataclass(frozen=True)
+class VariationalModel(Model):
+    """The model of :func:`variational_model`, pickled as what builds it (``base`` and
+    ``state_control``): another process (a Dask worker, the lane kernels' compile process)
+    then writes and imports its generated module itself, as a user-defined model's
+    ``__reduce__`` does."""
+
+    base: Model | None = field(default=None, repr=False, compare=False)
+    state_control: bool = True
+
+    def __reduce__(self):
+        return (variational_model, (self.base, self.state_control))
+
+
+def variational_model(model: Model, state_control: bool = True) -> VariationalModel:
     """The model Y' = (F(x), J(x) Φ) of :func:`variational_source` (an ODE of dimension
     n + n², variables x..., then Phi_<j>_<k>; domain radius inf: Φ is not bounded by the
     state's domain).  With ``state_control`` its step control weighs x only (``error_dim`` =
@@ -115,7 +129,7 @@ def variational_model(model: Model, state_control: bool = True) -> Model:
                     title=f"{model.title or model.name}: variational system",
                     cache_key=f"{model.cache_key}+{digest}",
                     error_dim=model.dim if state_control else 0)
-        out = Model(**base)
+        out = VariationalModel(**base, base=model, state_control=state_control)
         _MODELS[ident] = out
         return out
 

@@ -17,8 +17,6 @@ system when a child dies); what a child says goes to ``warmup.log`` there.
 
 from __future__ import annotations
 
-import importlib.abc
-import importlib.util
 import logging
 import os
 import pickle
@@ -136,25 +134,16 @@ def _hold(lock_path: str):
     return handle
 
 
-class _GeneratedModules(importlib.abc.MetaPathFinder):
-    """Finds the generated modules of the cache folder (a variational model's, a user
-    model's) by name, as the parent registered them: the request's model may live in one."""
+def compile_request(model, method: str, lanes: int, observable, name: str, sig: tuple):
+    """Compile kernel ``name`` of the module of (model, method, lanes, observable) for the
+    argument types ``sig`` (saved to numba's disk cache); the kernel."""
+    from . import api
+    from .lanes import slp_vectorized
 
-    def find_spec(self, name, path, target=None):
-        from ..models.generated import generated_path
-
-        file = generated_path(name) if path is None else None
-        if file is None or not file.exists():
-            return None
-        return importlib.util.spec_from_file_location(name, file)
-
-
-def load_request(payload: bytes) -> tuple:
-    """(model, method, lanes, observable, kernel name, argument types) from ``payload``,
-    the generated modules it names found in the cache folder."""
-    if not any(isinstance(f, _GeneratedModules) for f in sys.meta_path):
-        sys.meta_path.append(_GeneratedModules())
-    return pickle.loads(payload)
+    kernel = getattr(api.kernels(model, method, lanes, observable), name)
+    with slp_vectorized():
+        kernel.compile(sig)
+    return kernel
 
 
 def main() -> int:
@@ -163,14 +152,9 @@ def main() -> int:
     if hasattr(os, "nice"):
         os.nice(NICE)
     lock = _hold(sys.argv[1])
-    model, method, lanes, observable, name, sig = load_request(payload)
-    from . import api
-    from .lanes import slp_vectorized
-
+    model, method, lanes, observable, name, sig = pickle.loads(payload)
     t0 = time.perf_counter()
-    kernel = getattr(api.kernels(model, method, lanes, observable), name)
-    with slp_vectorized():
-        kernel.compile(sig)
+    compile_request(model, method, lanes, observable, name, sig)
     print(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {model.name} {method} {lanes} lanes "
           f"{name}: ready in {time.perf_counter() - t0:.1f} s", file=sys.stderr)
     del lock
