@@ -90,18 +90,18 @@ def _wait_for_children() -> float:
     """Wait until no background compile process (``fractaliso_cli.integrate.warmup``) is
     left on this machine; the seconds waited."""
     t0 = time.perf_counter()
-    while any(b"fractaliso_cli.integrate.warmup" in p.read_bytes()
-              for p in Path("/proc").glob("[0-9]*/cmdline") if _readable(p)):
+    while any(b"fractaliso_cli.integrate.warmup" in _cmdline(p)
+              for p in Path("/proc").glob("[0-9]*/cmdline")):
         time.sleep(0.2)
     return time.perf_counter() - t0
 
 
-def _readable(path: Path) -> bool:
+def _cmdline(path: Path) -> bytes:
+    """A process's command line (empty once it has gone)."""
     try:
-        path.read_bytes()
-        return True
+        return path.read_bytes()
     except OSError:
-        return False
+        return b""
 
 
 def cpu_flags() -> str:

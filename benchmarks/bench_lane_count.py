@@ -37,31 +37,27 @@ from bench_lanes import (  # noqa: E402
 from fractaliso_cli.integrate.lanes import host_lanes  # noqa: E402
 
 
-def compare(key: str, counts: list[int], repeat: int) -> dict[int, float]:
-    """Best thread CPU seconds per lane count for workload ``key`` (asserting equal bits)."""
+def workload(key: str):
+    """(fn(lanes, warm=False), the result fields compared) of workload ``key``: a
+    fixed-horizon phase of WORKLOADS or another family's of OTHER (warm: a short run that
+    compiles or loads)."""
     if key in OTHER:
-        return compare_other(key, counts, repeat)
+        fn, fields, _ = other_workload(key)
+        return fn, fields
     w = WORKLOADS[key]
     problem = problem_of(w)
     x0 = points(w, problem.model)
+
+    def fn(nl, warm=False):
+        return run_once(problem, x0[:2] if warm else x0, nl)[1]
+    return fn, ("average", "status", "nfev", "final_state")
+
+
+def compare(key: str, counts: list[int], repeat: int) -> dict[int, float]:
+    """Best thread CPU seconds per lane count for workload ``key``, the counts run
+    alternately (asserting equal bits)."""
+    fn, fields = workload(key)
     for nl in counts:  # compile or load outside the timings
-        run_once(problem, x0[:2], nl)
-    best = dict.fromkeys(counts, math.inf)
-    res = {}
-    for _ in range(repeat):
-        for nl in counts:
-            secs, res[nl] = run_once(problem, x0, nl)
-            best[nl] = min(best[nl], secs)
-    for nl in counts[1:]:
-        if not _same(res[nl], res[counts[0]], ("average", "status", "nfev", "final_state")):
-            raise SystemExit(f"{key}: {nl} lanes differ from {counts[0]}")
-    return best
-
-
-def compare_other(key: str, counts: list[int], repeat: int) -> dict[int, float]:
-    """:func:`compare` for a workload of another kernel family (bench_lanes' OTHER)."""
-    fn, fields, _ = other_workload(key)
-    for nl in counts:
         fn(nl, warm=True)
     best = dict.fromkeys(counts, math.inf)
     res = {}
