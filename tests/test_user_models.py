@@ -405,3 +405,31 @@ def test_jacobian_division_by_zero_names_the_equation():
     with pytest.raises(UserModelError) as exc:
         user_mod.user_model(spec)
     assert exc.value.field == "model.auxiliary.s"
+
+
+def test_a_neuron_typed_as_in_the_builtin_source_gives_its_bits(rng):
+    """ML (E) typed as models/neurons.py writes it: the same right-hand side bit for bit, so the
+    lowering's tanh and cosh are the built-in models' (integrate/vmath.py, not libm)."""
+    builtin = get_model("ml_elliptic")
+    params = dict(zip(builtin.parameters, builtin.parameter_vector()))
+    params["I_app"] = params.pop("I")
+    spec = dict(
+        name="t_ml_elliptic", kind="ode", variables=["V", "n", "h"], parameters=params,
+        auxiliary={"minf": "0.5 * (1.0 + tanh((V - V1) / V2))",
+                   "winf": "0.5 * (1.0 + tanh((V - V3) / V4))",
+                   "z": "h / (Ca0 + h)", "ICa": "gCa * minf * (V - VCa)"},
+        equations={"V": "(-ICa - gK * n * (V - VK) - gL * (V - VL) - gKCa * z * (V - VK)"
+                        " + I_app) / C",
+                   "n": "phi * (winf - n) * cosh((V - V3) / (2.0 * V4))",
+                   "h": "eps1 * (-mu * ICa - h)"},
+        start=list(builtin.reference.point))
+    model = user_mod.user_model(spec)
+    rhs, _ = model.compiled()
+    builtin_rhs, _ = builtin.compiled()
+    p_user = model.parameter_vector()
+    p_builtin = builtin.parameter_vector()
+    ours, ref = np.empty(3), np.empty(3)
+    for x in rng.normal(0.0, 1.0, (2000, 3)) * np.array([40.0, 0.3, 1.0]):
+        rhs(x, p_user, ours)
+        builtin_rhs(x, p_builtin, ref)
+        np.testing.assert_array_equal(ours, ref)

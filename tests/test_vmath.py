@@ -411,3 +411,16 @@ def test_same_bits_on_other_instruction_sets():
     here = digest({})
     for label, (name, features) in _TARGETS.items():
         assert digest({"NUMBA_CPU_NAME": name, "NUMBA_CPU_FEATURES": features}) == here, label
+
+
+def test_the_neuron_models_name_this_vmath():
+    """numba keys a cached function on its own file only: the neuron models inline vmath, so
+    their file names the vmath.py they were written against, and an edit of vmath.py must edit
+    models/neurons.py too (which recompiles them).  A generated module (a user model, an
+    observable) names it in its text, whose hash names the file."""
+    from fractaliso_cli.models import neurons
+    from fractaliso_cli.models.user.source import HELPERS
+
+    assert neurons.VMATH_DIGEST == vmath.SOURCE_DIGEST, (
+        f"vmath.py changed: set VMATH_DIGEST = {vmath.SOURCE_DIGEST!r} in models/neurons.py")
+    assert vmath.SOURCE_DIGEST in HELPERS  # a user model's or observable's module names it

@@ -27,13 +27,15 @@ from .. import __version__
 from ..models.generated import cache_dir, load_generated  # noqa: F401  (cache_dir: re-export)
 from ..models.observable import OBSERVE_NAME, Observable
 from . import kernel_template
+from .lane_rhs import lane_source
 
 _BY_KEY: dict[tuple, ModuleType] = {}
 _PACKAGE = __name__.split(".")[0]
 _TOP_LEVEL_IMPORT = re.compile(
     r"^(?:from\s+(?P<base>[.\w]+)\s+import\s+(?P<names>\([^)]*\)|[^\n]*)|"
     r"import\s+(?P<modules>[^\n]*))", re.M)
-_GENERATORS = ("kernel_template.py", "unrolled.py", "tableaus.py", "status.py", "codegen.py")
+_GENERATORS = ("kernel_template.py", "unrolled.py", "tableaus.py", "status.py", "codegen.py",
+               "lane_rhs.py")
 """The files whose text the generated modules depend on (all in this folder)."""
 
 
@@ -60,8 +62,12 @@ def module_source(rhs_module: str, rhs_name: str, jac_name: str, method: str, la
         observe = f"from {observable.module} import {OBSERVE_NAME} as _observe  # noqa: F401"
     else:
         observe = "_observe = _observe_variable"
+    rhs_lanes = int(lanes) > 1 and lane_source(getattr(import_module(rhs_module), rhs_name),
+                                               int(lanes)) is not None
     generated = [
         f"from {rhs_module} import {rhs_name} as rhs, {jac_name} as jac  # noqa: E402,F401",
+        *([f"from {__package__}.lane_rhs import lane_rhs  # noqa: E402",
+           f"_rhs_lanes = lane_rhs(rhs, {int(lanes)})"] if rhs_lanes else []),
         observe,
         f"LANES = {int(lanes)}",
         f"EXPRESSION_OBSERVABLE = {expression}",
@@ -70,7 +76,8 @@ def module_source(rhs_module: str, rhs_name: str, jac_name: str, method: str, la
         f"ERROR_DIM = {int(error_dim)}",
         "", "",
         method_source(TABLEAUS[method], int(lanes),
-                      "expression" if expression else "variable", is_complex, n_obs)]
+                      "expression" if expression else "variable", is_complex, n_obs,
+                      rhs_lanes)]
     return header + _template_source() + "\n" + "\n".join(generated)
 
 

@@ -10,7 +10,9 @@ Functions (the kernel template calls them; ``S`` is the per-lane solver state, `
 observable at each stage, Re g in ``G[i]``, Im g in ``G[STRIDE + i]``):
 
 ``_lane_attempt(Y, S, p, K, Yt, Yn, G, obs)``: one step of size S[HH, l] of the model in every
-lane (K[0] = F(Y) on entry, K[s] = F(Yn) on exit: first-same-as-last).
+lane (K[0] = F(Y) on entry, K[s] = F(Yn) on exit: first-same-as-last); with more than one
+lane, F of every lane by one call of the rewritten ``_rhs_lanes`` (:mod:`.lane_rhs`) where
+the model's rhs allows it, else lane by lane.
 ``_lane_attempt_var(Y, S, p, K, Yt, Yn, G, JW)``: the same for the variational system.
 ``_lane_error(Y, Yn, K, S, rtol, atol, err, n)``: scipy's error norm over the first n
 components: the RMS of h E·K / scale, or Hairer's blend of two estimates (DOP853).
@@ -45,9 +47,10 @@ def _per_lane(lanes: int, template: str, indent: str = "    ") -> list[str]:
 
 
 def _attempt(tab: Tableau, lanes: int, name: str, call: str, last: str,
-             observe: str) -> list[str]:
+             observe: str, all_lanes: str = "") -> list[str]:
     """``name(Y, S, p, K, Yt, Yn, G, <last>)``: one RK attempt of every lane, the vector field
-    evaluated lane by lane by ``call`` (``{y}``, ``{k}``: the lane's state and stage columns).
+    evaluated lane by lane by ``call`` (``{y}``, ``{k}``: the lane's state and stage columns),
+    or of all lanes at once by ``all_lanes`` (``{Y}``: the states, ``{i}``: the stage).
     ``observe`` "variable": G[i, l] is the state variable ``obs`` at stage i; "expression":
     ``_observe`` writes Re g to G[i, l] and Im g to G[STRIDE + i, l]; "": no observable."""
     s = tab.n_stages
@@ -68,14 +71,20 @@ def _attempt(tab: Tableau, lanes: int, name: str, call: str, last: str,
 
     for i in range(1, s):
         lines += combination("Yt", [float(tab.A[i, j]) for j in range(i)])
-        lines += ["    for l in range(LANES):"]
         if stage_g:
-            lines += ["        " + stage_g.format(i=i, y="Yt")]
-        lines += ["        " + call.format(y="Yt[:, l]", k=f"K[{i}, :, l]")]
+            lines += ["    for l in range(LANES):", "        " + stage_g.format(i=i, y="Yt")]
+        lines += _call(lanes, call, all_lanes, "Yt", i)
     lines += combination("Yn", [float(tab.B[j]) for j in range(s)])
-    lines += ["    for l in range(LANES):",
-              "        " + call.format(y="Yn[:, l]", k=f"K[{s}, :, l]"), "", ""]
-    return lines
+    return lines + _call(lanes, call, all_lanes, "Yn", s) + ["", ""]
+
+
+def _call(lanes: int, call: str, all_lanes: str, y: str, i: int) -> list[str]:
+    """The vector field at state columns ``y`` into K[i]: ``all_lanes`` (a rewritten
+    right-hand side over every lane) where given and lanes > 1, else lane by lane."""
+    if all_lanes and lanes > 1:
+        return ["    " + all_lanes.format(Y=y, i=i)]
+    return ["    for l in range(LANES):",
+            "        " + call.format(y=f"{y}[:, l]", k=f"K[{i}, :, l]")]
 
 
 def _error(tab: Tableau, lanes: int) -> list[str]:
@@ -240,7 +249,8 @@ def _quad(tab: Tableau, lanes: int, complex_observable: bool, n_obs: int = 1) ->
 
 
 def method_source(tab: Tableau, lanes: int, observe: str = "variable",
-                  complex_observable: bool = False, n_obs: int = 1) -> str:
+                  complex_observable: bool = False, n_obs: int = 1,
+                  rhs_lanes: bool = False) -> str:
     """The constants and functions of method ``tab`` with ``lanes`` lanes (see the module
     docstring); ``observe`` as in :func:`_attempt`, ``complex_observable`` for a g with an
     imaginary part, ``n_obs`` observables accumulated together (an expression observable
@@ -252,7 +262,8 @@ def method_source(tab: Tableau, lanes: int, observe: str = "variable",
                  f"START_EXPONENT = {tab.start_exponent!r}  # Hairer's first-step rule",
                  "", ""]
     lines = constants
-    lines += _attempt(tab, lanes, "_lane_attempt", "rhs({y}, p, {k})", "obs", observe)
+    lines += _attempt(tab, lanes, "_lane_attempt", "rhs({y}, p, {k})", "obs", observe,
+                      "_rhs_lanes({Y}, p, K[{i}])" if rhs_lanes else "")
     lines += _attempt(tab, lanes, "_lane_attempt_var", "_variational({y}, p, {k}, JW[l])",
                       "JW", "")
     lines += _error(tab, lanes)

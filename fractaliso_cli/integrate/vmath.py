@@ -31,17 +31,28 @@ subnormal spacing), log of 0, negative and subnormal inputs.
 
 No fastmath and no FMA (LLVM does not contract a*b + c without fast-math flags), so a call
 gives the same bits compiled scalar or vectorized, on AVX2 or AVX-512.  The results are not
-libm's bit for bit (libm is not correctly rounded either), so the kernels do not use this
-module yet: it is a building block, and wiring it into the models changes their last bits.
+libm's bit for bit (libm is not correctly rounded either).
+
+Used by the neuron models (models/neurons.py: tanh, cosh, sinh, exp, expm1) and by the
+lowering of a user-defined model's exp, expm1, log, tanh, cosh, sinh.  sin and cos stay
+libm's there (the Payne-Hanek reduction costs about what libm does), and so does ``**``.
+numba keys a cached function on its own file only, so a file whose functions inline these
+carries ``SOURCE_DIGEST`` (neurons.py checks it in a test; a user model's generated text
+names it, which renames the file).
 """
 
 from __future__ import annotations
 
+import hashlib
 import math
+from pathlib import Path
 
 import numpy as np
 from numba import njit, types
 from numba.extending import intrinsic
+
+SOURCE_DIGEST = hashlib.sha256(Path(__file__).read_bytes()).hexdigest()[:16]
+"""The first 16 hex digits of this file's sha256: what callers' numba caches must follow."""
 
 _JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
 # The public functions and the larger helpers are inlined by numba into the caller: LLVM's

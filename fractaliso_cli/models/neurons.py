@@ -9,13 +9,17 @@ table_simu of Appendix C.
 
 from __future__ import annotations
 
-import math
-
 from numba import njit
 
+from ..integrate import vmath
 from ..paper import OMEGA0, REFERENCE
 from .base import Model, ReferenceCycle
 from .registry import register
+
+# tanh, cosh, sinh, exp and expm1 are vmath's (vectorizable across lanes, within 0.62 ulp).
+# numba keys the cached functions below on this file only: this is the digest of the vmath.py
+# they inline, and tests/test_vmath.py fails when the two differ.
+VMATH_DIGEST = "2e2a7d230e219007"
 
 # Accurate cycle values: DOP853 at rtol 1e-11/atol 1e-12 with Poincaré-section root finding,
 # computed for this project (team errata sheet, "Reference cycle values"); the paper prints
@@ -79,13 +83,13 @@ def ml3_rhs(x, p, dx):
     phi, eps1, mu, Ca0 = p[9], p[10], p[11], p[12]
     V1, V2, V3, V4 = p[13], p[14], p[15], p[16]
     V, n, h = x[0], x[1], x[2]
-    minf = 0.5 * (1.0 + math.tanh((V - V1) / V2))
-    winf = 0.5 * (1.0 + math.tanh((V - V3) / V4))
+    minf = 0.5 * (1.0 + vmath.tanh((V - V1) / V2))
+    winf = 0.5 * (1.0 + vmath.tanh((V - V3) / V4))
     z = h / (Ca0 + h)
     ICa = gCa * minf * (V - VCa)
     dx[0] = (-ICa - gK * n * (V - VK) - gL * (V - VL) - gKCa * z * (V - VK) + I) / C
     # errata 10: the paper's "cosh^-1" in tau(V) is 1/cosh, so 1/tau = cosh(.)
-    dx[1] = phi * (winf - n) * math.cosh((V - V3) / (2.0 * V4))
+    dx[1] = phi * (winf - n) * vmath.cosh((V - V3) / (2.0 * V4))
     dx[2] = eps1 * (-mu * ICa - h)
 
 
@@ -96,8 +100,8 @@ def ml3_jac(x, p, J):
     phi, eps1, mu, Ca0 = p[9], p[10], p[11], p[12]
     V1, V2, V3, V4 = p[13], p[14], p[15], p[16]
     V, n, h = x[0], x[1], x[2]
-    tm = math.tanh((V - V1) / V2)
-    tw = math.tanh((V - V3) / V4)
+    tm = vmath.tanh((V - V1) / V2)
+    tw = vmath.tanh((V - V3) / V4)
     minf = 0.5 * (1.0 + tm)
     dminf = 0.5 * (1.0 - tm * tm) / V2
     winf = 0.5 * (1.0 + tw)
@@ -105,8 +109,8 @@ def ml3_jac(x, p, J):
     z = h / (Ca0 + h)
     dz = Ca0 / ((Ca0 + h) * (Ca0 + h))
     u = (V - V3) / (2.0 * V4)
-    ch = math.cosh(u)
-    sh = math.sinh(u)
+    ch = vmath.cosh(u)
+    sh = vmath.sinh(u)
     dICa = gCa * (dminf * (V - VCa) + minf)  # d/dV of gCa m_inf(V) (V - VCa)
     J[0, 0] = (-dICa - gK * n - gL - gKCa * z) / C
     J[0, 1] = -gK * (V - VK) / C
@@ -127,16 +131,16 @@ def ml4_rhs(x, p, dx):
     V1, V2, V3, V4 = p[13], p[14], p[15], p[16]
     eps2, tau_s, gCaS, V5, V6 = p[17], p[18], p[19], p[20], p[21]
     V, n, h, s = x[0], x[1], x[2], x[3]
-    minf = 0.5 * (1.0 + math.tanh((V - V1) / V2))
-    winf = 0.5 * (1.0 + math.tanh((V - V3) / V4))
-    sinf = 0.5 * (1.0 + math.tanh((V - V5) / V6))
+    minf = 0.5 * (1.0 + vmath.tanh((V - V1) / V2))
+    winf = 0.5 * (1.0 + vmath.tanh((V - V3) / V4))
+    sinf = 0.5 * (1.0 + vmath.tanh((V - V5) / V6))
     z = h / (Ca0 + h)
     ICa = gCa * minf * (V - VCa)
     dx[0] = (
         -ICa - gK * n * (V - VK) - gL * (V - VL) - gKCa * z * (V - VK) - gCaS * s * (V - VCa) + I
     ) / C
     # errata 10: 1/tau(V) = cosh((V - V3) / (2 V4))
-    dx[1] = phi * (winf - n) * math.cosh((V - V3) / (2.0 * V4))
+    dx[1] = phi * (winf - n) * vmath.cosh((V - V3) / (2.0 * V4))
     # errata 11: h is driven by the fast Ca current only (no gCaS term)
     dx[2] = eps1 * (-mu * ICa - h)
     # errata 11: s' = eps2 (s_inf - s) / tau_s literally (rate 0.02 / 0.05 = 0.4 per ms)
@@ -151,9 +155,9 @@ def ml4_jac(x, p, J):
     V1, V2, V3, V4 = p[13], p[14], p[15], p[16]
     eps2, tau_s, gCaS, V5, V6 = p[17], p[18], p[19], p[20], p[21]
     V, n, h, s = x[0], x[1], x[2], x[3]
-    tm = math.tanh((V - V1) / V2)
-    tw = math.tanh((V - V3) / V4)
-    ts = math.tanh((V - V5) / V6)
+    tm = vmath.tanh((V - V1) / V2)
+    tw = vmath.tanh((V - V3) / V4)
+    ts = vmath.tanh((V - V5) / V6)
     minf = 0.5 * (1.0 + tm)
     dminf = 0.5 * (1.0 - tm * tm) / V2
     winf = 0.5 * (1.0 + tw)
@@ -162,8 +166,8 @@ def ml4_jac(x, p, J):
     z = h / (Ca0 + h)
     dz = Ca0 / ((Ca0 + h) * (Ca0 + h))
     u = (V - V3) / (2.0 * V4)
-    ch = math.cosh(u)
-    sh = math.sinh(u)
+    ch = vmath.cosh(u)
+    sh = vmath.sinh(u)
     dICa = gCa * (dminf * (V - VCa) + minf)
     J[0, 0] = (-dICa - gK * n - gL - gKCa * z - gCaS * s) / C
     J[0, 1] = -gK * (V - VK) / C
@@ -426,25 +430,30 @@ _VS_SHIFT = 8265.0 / 105.0
 _SERIES_U = 1e-3
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _xexpm1(u):
-    """u / (exp(u) - 1) and its derivative, without the removable 0/0 at u = 0 (errata 7)."""
-    if abs(u) < _SERIES_U:
-        # Bernoulli series u/(e^u - 1) = 1 - u/2 + u^2/12 - u^4/720 + u^6/30240 - ...
-        u2 = u * u
-        val = 1.0 - 0.5 * u + u2 * (1.0 / 12.0 - u2 * (1.0 / 720.0 - u2 / 30240.0))
-        der = -0.5 + u * (1.0 / 6.0 - u2 * (1.0 / 180.0 - u2 / 5040.0))
-        return val, der
+    """u / (exp(u) - 1) and its derivative, without the removable 0/0 at u = 0 (errata 7).
+
+    Branch-free, so that the lanes vectorize: every form is computed and one is selected.
+    """
+    # Bernoulli series u/(e^u - 1) = 1 - u/2 + u^2/12 - u^4/720 + u^6/30240 - ... for small u
+    u2 = u * u
+    series = 1.0 - 0.5 * u + u2 * (1.0 / 12.0 - u2 * (1.0 / 720.0 - u2 / 30240.0))
+    series_der = -0.5 + u * (1.0 / 6.0 - u2 * (1.0 / 180.0 - u2 / 5040.0))
+    small = abs(u) < _SERIES_U
+    # exp and expm1 of -|u|: no overflow for large u
+    a = -abs(u)
+    e = vmath.exp(a)
+    em1 = -1.0 if small else vmath.expm1(a)  # never 0 where it divides
     if u > 0.0:
-        # e^-u form: no overflow for large u
-        e = math.exp(-u)
-        den = -math.expm1(-u)  # 1 - e^-u
+        den = -em1  # 1 - e^-u
         val = u * e / den
         der = e * (den - u) / (den * den)
-        return val, der
-    em1 = math.expm1(u)
-    val = u / em1
-    der = (em1 - u * math.exp(u)) / (em1 * em1)
+    else:
+        val = u / em1
+        der = (em1 - u * e) / (em1 * em1)
+    if small:
+        return series, series_der
     return val, der
 
 
@@ -457,14 +466,14 @@ def plant_rhs(x, p, dx):
     Vs = _VS_SLOPE * V + _VS_SHIFT  # errata 7: Vs = (127 V + 8265) / 105
     # errata 7: alpha_m = 0.1 (50 - Vs) / (exp((50 - Vs)/10) - 1) = u / expm1(u), u = (50-Vs)/10
     am = _xexpm1((50.0 - Vs) / 10.0)[0]
-    bm = 4.0 * math.exp((25.0 - Vs) / 18.0)
+    bm = 4.0 * vmath.exp((25.0 - Vs) / 18.0)
     # errata 7: alpha_n = 0.01 (55 - Vs) / (exp((55 - Vs)/10) - 1) = 0.1 u / expm1(u)
     an = 0.1 * _xexpm1((55.0 - Vs) / 10.0)[0]
-    bn = 0.125 * math.exp((45.0 - Vs) / 80.0)
-    ah = 0.07 * math.exp((25.0 - Vs) / 20.0)
-    bh = 1.0 / (math.exp((55.0 - Vs) / 10.0) + 1.0)
+    bn = 0.125 * vmath.exp((45.0 - Vs) / 80.0)
+    ah = 0.07 * vmath.exp((25.0 - Vs) / 20.0)
+    bh = 1.0 / (vmath.exp((55.0 - Vs) / 10.0) + 1.0)
     minf = am / (am + bm)
-    xinf = 1.0 / (math.exp(-0.15 * (V + 50.0)) + 1.0)  # errata 4: x_inf of V, not Vs
+    xinf = 1.0 / (vmath.exp(-0.15 * (V + 50.0)) + 1.0)  # errata 4: x_inf of V, not Vs
     m3 = minf * minf * minf
     n2 = n * n
     # errata 5: the paper's "k_KCa" is gKCa
@@ -492,21 +501,21 @@ def plant_jac(x, p, J):
     bu, dbu = _xexpm1((50.0 - Vs) / 10.0)
     am = bu
     dam = -0.1 * dbu
-    bm = 4.0 * math.exp((25.0 - Vs) / 18.0)
+    bm = 4.0 * vmath.exp((25.0 - Vs) / 18.0)
     dbm = -bm / 18.0
     bu, dbu = _xexpm1((55.0 - Vs) / 10.0)
     an = 0.1 * bu
     dan = -0.01 * dbu
-    bn = 0.125 * math.exp((45.0 - Vs) / 80.0)
+    bn = 0.125 * vmath.exp((45.0 - Vs) / 80.0)
     dbn = -bn / 80.0
-    ah = 0.07 * math.exp((25.0 - Vs) / 20.0)
+    ah = 0.07 * vmath.exp((25.0 - Vs) / 20.0)
     dah = -ah / 20.0
-    bh = 1.0 / (math.exp((55.0 - Vs) / 10.0) + 1.0)
+    bh = 1.0 / (vmath.exp((55.0 - Vs) / 10.0) + 1.0)
     dbh = 0.1 * bh * (1.0 - bh)
     sm = am + bm
     minf = am / sm
     dminf = (dam * bm - am * dbm) / (sm * sm) * _VS_SLOPE  # d m_inf / dV
-    xinf = 1.0 / (math.exp(-0.15 * (V + 50.0)) + 1.0)
+    xinf = 1.0 / (vmath.exp(-0.15 * (V + 50.0)) + 1.0)
     dxinf = 0.15 * xinf * (1.0 - xinf)
     m2 = minf * minf
     m3 = m2 * minf

@@ -1,40 +1,45 @@
 """The text of a user-defined model's generated module: ``user_rhs`` and ``user_jac``.
 
 Both are compiled with ``njit(cache=True)`` and error model "numpy", so that 1/0 gives inf
-and an escaped trajectory rather than an exception; the auxiliaries are local variables.
+and an escaped trajectory rather than an exception; the auxiliaries are local variables.  The
+helpers are inlined (``inline="always"``) and exp, log, tanh, ... are vmath's, so that the lane
+kernels' rewritten right-hand side (integrate/lane_rhs.py) vectorizes across lanes.
 """
 
 from __future__ import annotations
 
+from ...integrate.vmath import SOURCE_DIGEST
 from .lowering import kernel_code
 
 RHS_NAME = "user_rhs"
 JAC_NAME = "user_jac"
 
-HELPERS = '''
+HELPERS = f'''
 import math as _math
 
 from numba import njit as _njit
+
+from fractaliso_cli.integrate import vmath as _vmath  # vmath.py {SOURCE_DIGEST}, inlined
 
 _NAN = float("nan")
 _INF = float("inf")
 
 
-@_njit(cache=True, nogil=True, error_model="numpy")
+@_njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _minimum(a, b):
     if a != a:
         return a
     return a if a <= b else b
 
 
-@_njit(cache=True, nogil=True, error_model="numpy")
+@_njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _maximum(a, b):
     if a != a:
         return a
     return a if a >= b else b
 
 
-@_njit(cache=True, nogil=True, error_model="numpy")
+@_njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def _sign(a):
     if a > 0.0:
         return 1.0
