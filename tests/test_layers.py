@@ -30,14 +30,20 @@ LAYERS = {
     "portable": 0.25, "fingerprint": 0.25,
     "paper": 0, "closed_forms": 0, "__init__": 0,
 }
+# Modules that import nothing of the package, on a layer of their own below their folder's:
+# vmath is the kernels' math and the models' (which sit below integrate) too.
+LEAF_MODULES = {"integrate.vmath": 0.25}
+LAYERS.update(LEAF_MODULES)
 # Compute packages take arrays and return dataclasses: no CLI, schema, file or figure library.
 COMPUTE = ["models", "integrate", "analysis"]
 FORBIDDEN_THIRD_PARTY = {"typer", "pydantic", "h5py", "matplotlib", "yaml"}
 
 
 def _unit(module: str) -> str:
-    """The layer unit of a dotted module name inside the package: its first component."""
-    return module.split(".")[0]
+    """The layer unit of a dotted module name inside the package: a leaf module, or its first
+    component."""
+    leaf = next((m for m in LEAF_MODULES if module == m or module.startswith(m + ".")), None)
+    return leaf or module.split(".")[0]
 
 
 def module_name(path: Path, root: Path = PKG) -> str:
@@ -91,7 +97,8 @@ def layer_violations(root: Path = PKG, layers: dict = LAYERS) -> list[str]:
             if not internal:
                 continue
             dst_unit = _unit(target)
-            if not (root / dst_unit).is_dir() and not (root / f"{dst_unit}.py").exists():
+            path_of = dst_unit.replace(".", "/")
+            if not (root / path_of).is_dir() and not (root / f"{path_of}.py").exists():
                 dst_unit = "__init__"  # "from .. import __version__": the package itself
             if dst_unit == src_unit:
                 continue
