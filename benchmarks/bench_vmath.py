@@ -19,7 +19,6 @@ from __future__ import annotations
 import argparse
 import math
 import platform
-import re
 import sys
 import time
 from pathlib import Path
@@ -32,7 +31,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_compile import cpu_flags  # noqa: E402
 
 from fractaliso_cli.integrate import vmath  # noqa: E402
-from fractaliso_cli.integrate.lanes import slp_vectorized  # noqa: E402
+from fractaliso_cli.integrate.lanes import slp_vectorized, vector_ops  # noqa: E402
 
 LANES = 8
 
@@ -132,13 +131,6 @@ CASES = {
     "sinh": (vmath.sinh, njit(inline="always")(lambda x: math.sinh(x)), (-3.0, 3.0), None),
     "pow": (vmath.pow, _math_pow, (0.1, 10.0), (0.5, 3.0)),
 }
-
-
-def vector_ops(run) -> tuple[int, int]:
-    """(packed, scalar) double add/sub/mul/div instructions in the compiled loop."""
-    asm = run.inspect_asm(run.signatures[0])
-    return (len(re.findall(r"\bv(?:add|sub|mul|div)pd\b", asm)),
-            len(re.findall(r"\bv(?:add|sub|mul|div)sd\b", asm)))
 
 
 def _state(lo, hi, second, steps):

@@ -1,14 +1,13 @@
 """A right-hand side rewritten over all lanes (integrate/lane_rhs.py): which bodies are
 rewritten, the same bits as lane-by-lane calls, and vector instructions in its machine code."""
 
-import re
-
 import numpy as np
 import pytest
 from numba import njit
 
 from fractaliso_cli.analysis.variational import variational_model
 from fractaliso_cli.integrate.lane_rhs import lane_rhs, lane_source
+from fractaliso_cli.integrate.lanes import vector_ops
 from fractaliso_cli.models import all_models, get_model
 from fractaliso_cli.models.user import user_model
 
@@ -21,17 +20,24 @@ def _functions(model):
     return rhs
 
 
-@pytest.mark.parametrize("name", ODES)
-def test_every_builtin_ode_is_rewritten_and_gives_the_same_bits(name, rng):
-    model = get_model(name)
-    rhs = _functions(model)
-    assert lane_source(rhs, LANES) is not None
+def _all_lanes(rhs):
+    """The rewritten right-hand side of ``rhs``, called from a compiled caller as the lane
+    kernels call it (numba inlines it there)."""
     together = lane_rhs(rhs, LANES)
 
     @njit(nogil=True, error_model="numpy")
     def all_lanes(X, p, DX):
         together(X, p, DX)
 
+    return all_lanes
+
+
+@pytest.mark.parametrize("name", ODES)
+def test_every_builtin_ode_is_rewritten_and_gives_the_same_bits(name, rng):
+    model = get_model(name)
+    rhs = _functions(model)
+    assert lane_source(rhs, LANES) is not None
+    all_lanes = _all_lanes(rhs)
     n = len(model.variables)
     p = model.parameter_vector()
     start = np.array(model.reference.point) if model.reference else np.ones(n)
@@ -77,24 +83,13 @@ def test_a_user_model_is_rewritten():
     assert text is not None and "_vmath.tanh" in text
 
 
-def _packed_and_scalar(dispatcher) -> tuple[int, int]:
-    asm = dispatcher.inspect_asm(dispatcher.signatures[0])
-    return (len(re.findall(r"\bv?(?:add|sub|mul|div)pd\b", asm)),
-            len(re.findall(r"\bv?(?:add|sub|mul|div)sd\b", asm)))
-
-
 @pytest.mark.parametrize("name", ["ml_elliptic", "plant"])
 def test_neuron_right_hand_sides_vectorize_across_lanes(name):
     """exp/tanh/cosh from vmath and the lanes innermost: LLVM packs the lanes (almost no
     scalar arithmetic left), which is what makes the lanes pay on these models."""
     model = get_model(name)
-    together = lane_rhs(_functions(model), LANES)
-
-    @njit(nogil=True, error_model="numpy")
-    def all_lanes(X, p, DX):
-        together(X, p, DX)
-
+    all_lanes = _all_lanes(_functions(model))
     n = len(model.variables)
     all_lanes(np.ones((n, LANES)), model.parameter_vector(), np.zeros((n, LANES)))
-    packed, scalar = _packed_and_scalar(all_lanes)
+    packed, scalar = vector_ops(all_lanes)
     assert packed > 100 and scalar < packed / 10, (packed, scalar)

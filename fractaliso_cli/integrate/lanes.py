@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import functools
 import os
+import re
 import threading
 from contextlib import contextmanager
 
@@ -58,6 +59,14 @@ def slp_vectorized():
             _SLP["depth"] -= 1
             if _SLP["depth"] == 0:
                 config.SLP_VECTORIZE = _SLP["saved"]
+
+
+def vector_ops(dispatcher) -> tuple[int, int]:
+    """(packed, scalar) double add/sub/mul/div instructions in the machine code of a compiled
+    numba ``dispatcher`` (its first signature): whether LLVM packed its lanes."""
+    asm = dispatcher.inspect_asm(dispatcher.signatures[0])
+    return (len(re.findall(r"\bv?(?:add|sub|mul|div)pd\b", asm)),
+            len(re.findall(r"\bv?(?:add|sub|mul|div)sd\b", asm)))
 
 
 @functools.cache
